@@ -1,0 +1,297 @@
+"""The collision world of one robot in one scene, checked by Coal through Pinocchio.
+
+A :class:`CollisionWorld` joins the robot's collision geometry and the scene's obstacles into one
+``pin.GeometryModel`` with two kinds of pairs: the robot's self pairs (SRDF-filtered) and every
+moving robot geometry against every obstacle. Geometry fixed to the base (a Panda's link 0)
+cannot move, so its pairs with obstacles are checked once, when the world is built; if one
+collides, every configuration is in collision and :attr:`CollisionWorld.static_collisions`
+says why.
+
+The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request or thread.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from core.errors import InvalidInputError
+from core.robot import JointKind, Robot
+from core.scene import Obstacle
+
+__all__ = ["CollisionWorld", "ContactPair", "PairKind"]
+
+
+class PairKind(enum.Enum):
+    SELF = "self"
+    ENVIRONMENT = "environment"
+
+
+@dataclass(frozen=True)
+class ContactPair:
+    """Two geometries in contact; ``first`` is always the robot's."""
+
+    first: str
+    second: str
+    kind: PairKind
+    first_link: str
+    second_link: str
+
+
+def _obstacle_name(obstacle: Obstacle, index: int) -> str:
+    return obstacle.name or f"obstacle_{index}"
+
+
+class CollisionWorld:
+    """Collision queries for ``robot`` among ``obstacles``.
+
+    Args:
+        robot: the loaded robot; its models are copied, never modified.
+        obstacles: the scene's obstacles, in the base frame.
+        margin_m: safety margin: a robot geometry closer than this to an obstacle counts as
+            colliding. Self pairs are checked without margin, since an arm's adjacent meshes sit
+            millimetres apart by design.
+        n_threads: threads for batch checks (Pinocchio's OpenMP pool).
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), *,
+                 margin_m: float = 0.0, n_threads: int = 1):
+        if not (math.isfinite(margin_m) and 0.0 <= margin_m <= 1.0):
+            raise InvalidInputError("must lie in [0, 1] m", field="margin_m")
+        if n_threads < 1:
+            raise InvalidInputError("must be at least 1", field="n_threads")
+        self.robot = robot
+        self.obstacles = tuple(obstacles)
+        self.margin_m = float(margin_m)
+        self.n_threads = int(n_threads)
+        self.model = robot.model
+        geom = robot.collision_model.copy()
+        n_robot = geom.ngeoms
+        self._links = list(robot.geometry_links) or [""] * n_robot
+        names: set[str] = {geom.geometryObjects[i].name for i in range(n_robot)}
+        for k, obstacle in enumerate(self.obstacles):
+            name = _obstacle_name(obstacle, k)
+            if name in names:
+                raise InvalidInputError(f"duplicate geometry name {name!r}",
+                                        field=f"obstacles[{k}].name")
+            names.add(name)
+            placement = pin.SE3(obstacle.pose.rotation, obstacle.pose.position)
+            obj = pin.GeometryObject(name, 0, 0, placement, obstacle.collision_geometry())
+            geom.addGeometryObject(obj)
+            self._links.append(name)
+        moving = [i for i in range(n_robot) if geom.geometryObjects[i].parentJoint != 0]
+        fixed = [i for i in range(n_robot) if geom.geometryObjects[i].parentJoint == 0]
+        obstacle_ids = list(range(n_robot, geom.ngeoms))
+        self._n_self = len(geom.collisionPairs)
+        for o in obstacle_ids:
+            for i in moving:
+                geom.addCollisionPair(pin.CollisionPair(i, o))
+        self._n_env = len(geom.collisionPairs) - self._n_self
+        self.geometry_model = geom
+        self.data = self.model.createData()
+        self.geometry_data = self._make_geometry_data()
+        self._pool: pin.GeometryPool | None = None
+        self.static_collisions = self._check_static(fixed, obstacle_ids)
+        self._motion_radii = self._displacement_radii()
+
+    # ----------------------------------------------------------------- construction helpers
+    def _configure(self, gdata: pin.GeometryData) -> None:
+        """Request settings every geometry data of this world gets.
+
+        Pinocchio turns on Coal's cached GJK guess for every pair. With it, a box-box pair that
+        collides was reported free right after a query at a free configuration (a silent wrong
+        answer, reproduced in the tests); the default guess costs a few percent, no more.
+        """
+        with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for request in gdata.collisionRequests:
+                request.enable_cached_gjk_guess = False
+            for request in gdata.distanceRequests:
+                request.enable_cached_gjk_guess = False
+        if self.margin_m <= 0.0:
+            return
+        for k in range(self._n_self, self._n_self + self._n_env):
+            gdata.collisionRequests[k].security_margin = self.margin_m
+            gdata.collisionRequests[k].distance_upper_bound = self.margin_m
+
+    def _make_geometry_data(self) -> pin.GeometryData:
+        gdata = pin.GeometryData(self.geometry_model)
+        self._configure(gdata)
+        return gdata
+
+    def _check_static(self, fixed: list[int], obstacle_ids: list[int]) -> tuple[ContactPair, ...]:
+        """Pairs between base-fixed robot geometry and obstacles, checked once."""
+        if not fixed or not obstacle_ids:
+            return ()
+        import coal  # the narrow phase directly: these pairs are not in the model
+
+        hits = []
+        for i in fixed:
+            gi = self.geometry_model.geometryObjects[i]
+            for o in obstacle_ids:
+                go = self.geometry_model.geometryObjects[o]
+                request = coal.CollisionRequest()
+                request.security_margin = self.margin_m
+                result = coal.CollisionResult()
+                if coal.collide(gi.geometry, coal.Transform3s(gi.placement), go.geometry,
+                                coal.Transform3s(go.placement), request, result):
+                    hits.append(self._contact(i, o))
+        return tuple(hits)
+
+    def _displacement_radii(self) -> np.ndarray:
+        """Per joint, a bound on how far any robot point is from that joint's axis (m/rad).
+
+        A robot point moves by at most ``sum_k radii[k] * |dx_k|`` when the joint coordinates
+        change by ``dx`` along a straight line (revolute and continuous joints: radius times
+        angle; prismatic joints: the displacement itself, so radius 1). The radius bounds the
+        distance from the joint origin to every point of the geometries it carries, by the
+        triangle inequality over the joint placements down the chain, any configuration.
+        """
+        model, geom = self.model, self.robot.collision_model
+        dof = self.robot.dof
+        # Farthest reach of each joint's own geometry from that joint's origin.
+        reach = np.zeros(model.njoints)
+        for obj in geom.geometryObjects:
+            g = obj.geometry
+            g.computeLocalAABB()
+            centre = obj.placement.act(np.asarray(g.aabb_center))
+            reach[obj.parentJoint] = max(reach[obj.parentJoint],
+                                         float(np.linalg.norm(centre)) + float(g.aabb_radius))
+        # Travel of prismatic joints below a joint lengthens the chain.
+        travel = np.zeros(model.njoints)
+        for j in range(1, model.njoints):
+            if self.robot.joint_kinds[j - 1] is JointKind.PRISMATIC:
+                travel[j] = max(abs(self.robot.lower[j - 1]), abs(self.robot.upper[j - 1]))
+        # Children come after parents in Pinocchio's joint order: sweep leaves to root.
+        radius = reach.copy()
+        for j in range(model.njoints - 1, 0, -1):
+            parent = model.parents[j]
+            offset = float(np.linalg.norm(model.jointPlacements[j].translation)) + travel[j]
+            radius[parent] = max(radius[parent], offset + radius[j])
+        out = np.array([1.0 if self.robot.joint_kinds[k] is JointKind.PRISMATIC
+                        else radius[k + 1] for k in range(dof)])
+        out.flags.writeable = False
+        return out
+
+    # ------------------------------------------------------------------------ queries
+    @property
+    def n_pairs(self) -> int:
+        """Pairs checked per configuration (self + robot-obstacle)."""
+        return len(self.geometry_model.collisionPairs)
+
+    @property
+    def motion_radii(self) -> np.ndarray:
+        """See :meth:`_displacement_radii`: ``(dof,)``, m per unit joint motion."""
+        return self._motion_radii
+
+    def _contact(self, i: int, j: int) -> ContactPair:
+        gm = self.geometry_model
+        n_robot = self.robot.collision_model.ngeoms
+        kind = PairKind.ENVIRONMENT if j >= n_robot else PairKind.SELF
+        return ContactPair(gm.geometryObjects[i].name, gm.geometryObjects[j].name, kind,
+                           self._links[i], self._links[j])
+
+    def _check_dof(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.robot.dof,):
+            raise InvalidInputError(f"expected {self.robot.dof} joint values, got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise InvalidInputError("joint values must be finite")
+        return x
+
+    def is_free(self, x: np.ndarray) -> bool:
+        """True when configuration ``x`` (joint coordinates, ``(dof,)``) touches nothing."""
+        if self.static_collisions:
+            return False
+        q = self.robot.to_q(self._check_dof(x))
+        return not pin.computeCollisions(self.model, self.data, self.geometry_model,
+                                         self.geometry_data, q, True)
+
+    def colliding_pairs(self, x: np.ndarray) -> list[ContactPair]:
+        """Every pair in contact at ``x``, base-fixed ones included, in pair order."""
+        q = self.robot.to_q(self._check_dof(x))
+        pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data,
+                              q, False)
+        hits = list(self.static_collisions)
+        for k, result in enumerate(self.geometry_data.collisionResults):
+            if result.isCollision():
+                pair = self.geometry_model.collisionPairs[k]
+                hits.append(self._contact(pair.first, pair.second))
+        return hits
+
+    def clearance(self, x: np.ndarray) -> float:
+        """Smallest distance (m) from the robot to any obstacle at ``x``; ``inf`` without
+        obstacles. Zero or negative means contact (Coal's signed distance where it gives one)."""
+        if not self._n_env:
+            return math.inf
+        q = self.robot.to_q(self._check_dof(x))
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
+                                     self.geometry_data, q)
+        best = math.inf
+        for k in range(self._n_self, self._n_self + self._n_env):
+            best = min(best, pin.computeDistance(self.geometry_model, self.geometry_data,
+                                                 k).min_distance)
+        return best
+
+    def are_free(self, X: np.ndarray) -> np.ndarray:
+        """Flags ``(N,)`` for a batch of configurations ``(N, dof)``.
+
+        With ``n_threads > 1`` the batch runs on Pinocchio's parallel checker (a pool of
+        geometry data, created on first use); otherwise configuration by configuration.
+        """
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.robot.dof:
+            raise InvalidInputError(f"expected an (N, {self.robot.dof}) array")
+        if not np.all(np.isfinite(X)):
+            raise InvalidInputError("joint values must be finite")
+        if self.static_collisions:
+            return np.zeros(len(X), dtype=bool)
+        if len(X) == 0:
+            return np.zeros(0, dtype=bool)
+        if self.n_threads == 1:
+            return np.array([self.is_free(x) for x in X], dtype=bool)
+        if self._pool is None:
+            self._pool = pin.GeometryPool(self.model, self.geometry_model, self.n_threads)
+            for gdata in self._pool.getGeometryDatas():
+                self._configure(gdata)
+        Q = np.asfortranarray(self.robot.to_q(X).T)
+        hits = pin.computeCollisionsInParallel(self.n_threads, self._pool, Q, True)
+        return ~np.asarray(hits, dtype=bool)
+
+    def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,
+                       resolution_m: float) -> np.ndarray:
+        """Configurations ``(K, dof)`` along the straight joint-space segment, both ends
+        included, spaced so that no robot point moves more than ``resolution_m`` between two
+        consecutive samples (bound: :attr:`motion_radii`)."""
+        if not (math.isfinite(resolution_m) and resolution_m > 0.0):
+            raise InvalidInputError("must be a positive length in m", field="resolution_m")
+        a, b = self._check_dof(x_from), self._check_dof(x_to)
+        sweep = float(np.dot(self._motion_radii, np.abs(b - a)))
+        n = max(1, math.ceil(sweep / resolution_m))
+        if n > 1_000_000:
+            raise InvalidInputError("segment needs more than a million checks at this resolution",
+                                    field="resolution_m")
+        s = np.linspace(0.0, 1.0, n + 1)[:, None]
+        return a + s * (b - a)
+
+    def motion_is_free(self, x_from: np.ndarray, x_to: np.ndarray, *,
+                       resolution_m: float) -> bool:
+        """True when every sample of :meth:`motion_samples` is free.
+
+        Between two samples no robot point moves farther than ``resolution_m``, so at any
+        instant every point is within ``resolution_m / 2`` of where it was at a free sample: a
+        motion reported free comes no deeper than ``resolution_m / 2`` into anything, and with
+        ``margin_m`` at least ``resolution_m / 2`` it touches no obstacle at all.
+        """
+        samples = self.motion_samples(x_from, x_to, resolution_m=resolution_m)
+        # Ends first: a colliding end is the most common way for a motion to fail.
+        order = [len(samples) - 1, 0, *range(1, len(samples) - 1)]
+        if self.n_threads > 1 and len(samples) > 8:
+            return bool(np.all(self.are_free(samples[order])))
+        return all(self.is_free(samples[k]) for k in order)

@@ -1,0 +1,150 @@
+"""The loaded robot: an immutable bundle of Pinocchio model, collision model and limits.
+
+``robots/`` builds a :class:`Robot` once per process; everything request-scoped (``pin.Data``,
+``pin.GeometryData``) is created by the caller. Planning happens in *joint coordinates*: one
+number per planning joint (an angle in rad for revolute and continuous joints, a displacement in
+m for prismatic ones). Pinocchio stores a continuous joint as a (cos, sin) pair, so its
+configuration vector ``q`` can be longer than the joint coordinates; :meth:`Robot.to_q` is the
+one place that converts.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+import pinocchio as pin
+
+from core.errors import InvalidInputError
+
+__all__ = ["JointKind", "Robot"]
+
+
+class JointKind(enum.Enum):
+    REVOLUTE = "revolute"
+    CONTINUOUS = "continuous"
+    PRISMATIC = "prismatic"
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float, copy=True)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class Robot:
+    """A robot reduced to its planning joints.
+
+    Attributes:
+        name: registry name or content id (``sha256:...``).
+        model: Pinocchio model whose joints are exactly the planning joints, in order.
+        collision_model: Coal geometries attached to ``model`` with the self-collision pairs
+            (SRDF-filtered) already set. Never mutate it: copy it to extend it.
+        ee_frame: name of the end-effector frame in ``model``.
+        joint_names: planning joints, ``(dof,)``.
+        joint_kinds: kind of each planning joint.
+        lower, upper: position limits in joint coordinates, ``(dof,)``; ``-inf``/``inf`` for
+            continuous joints.
+        velocity_limit: rad/s or m/s, ``(dof,)``, from the URDF.
+        effort_limit: N m or N, ``(dof,)``, from the URDF.
+        reference: a collision-free reference posture in joint coordinates, ``(dof,)``.
+        locked_joints: joints removed from the model and the values they were locked at.
+        geometry_links: for each collision geometry, the name of the link it belongs to.
+        self_pairs: the self-collision pairs as (geometry index, geometry index).
+    """
+
+    name: str
+    model: pin.Model
+    collision_model: pin.GeometryModel
+    ee_frame: str
+    joint_names: tuple[str, ...]
+    joint_kinds: tuple[JointKind, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+    reference: np.ndarray
+    locked_joints: Mapping[str, float] = field(default_factory=dict)
+    geometry_links: tuple[str, ...] = ()
+    description: str = ""
+    ee_frame_id: int = field(init=False)
+    _q_index: np.ndarray = field(init=False, repr=False)
+    _continuous: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        dof = len(self.joint_names)
+        if self.model.nv != dof or len(self.joint_kinds) != dof:
+            raise InvalidInputError("model joints do not match the planning joints")
+        for name in ("lower", "upper", "velocity_limit", "effort_limit", "reference"):
+            value = _frozen(getattr(self, name))
+            if value.shape != (dof,):
+                raise InvalidInputError(f"expected shape ({dof},), got {value.shape}", field=name)
+            object.__setattr__(self, name, value)
+        if not self.model.existFrame(self.ee_frame):
+            raise InvalidInputError(f"no frame named {self.ee_frame!r}", field="ee_frame")
+        object.__setattr__(self, "ee_frame_id", self.model.getFrameId(self.ee_frame))
+        object.__setattr__(self, "locked_joints", MappingProxyType(dict(self.locked_joints)))
+        q_index = np.array([self.model.joints[j + 1].idx_q for j in range(dof)], dtype=int)
+        continuous = np.array([k is JointKind.CONTINUOUS for k in self.joint_kinds], dtype=bool)
+        q_index.flags.writeable = False
+        continuous.flags.writeable = False
+        object.__setattr__(self, "_q_index", q_index)
+        object.__setattr__(self, "_continuous", continuous)
+
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def self_pairs(self) -> tuple[tuple[int, int], ...]:
+        return tuple((p.first, p.second) for p in self.collision_model.collisionPairs)
+
+    def to_q(self, x: np.ndarray) -> np.ndarray:
+        """Joint coordinates ``(dof,)`` or ``(N, dof)`` to Pinocchio ``q`` ``(nq,)``/``(N, nq)``."""
+        x = np.asarray(x, dtype=float)
+        batch = x.ndim == 2
+        X = np.atleast_2d(x)
+        if X.shape[1] != self.dof:
+            raise InvalidInputError(f"expected {self.dof} joint values, got {X.shape[1]}")
+        Q = np.empty((X.shape[0], self.model.nq))
+        plain = ~self._continuous
+        Q[:, self._q_index[plain]] = X[:, plain]
+        if self._continuous.any():
+            idx = self._q_index[self._continuous]
+            Q[:, idx] = np.cos(X[:, self._continuous])
+            Q[:, idx + 1] = np.sin(X[:, self._continuous])
+        return Q if batch else Q[0]
+
+    def from_q(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio ``q`` ``(nq,)`` to joint coordinates ``(dof,)`` (continuous: atan2)."""
+        q = np.asarray(q, dtype=float)
+        x = q[self._q_index].copy()
+        if self._continuous.any():
+            idx = self._q_index[self._continuous]
+            x[self._continuous] = np.arctan2(q[idx + 1], q[idx])
+        return x
+
+    def within_limits(self, x: np.ndarray, *, tol: float = 1e-9) -> np.ndarray:
+        """Per-joint flags: is each coordinate inside its position limits (``tol`` in rad/m)?"""
+        x = np.asarray(x, dtype=float)
+        return (x >= self.lower - tol) & (x <= self.upper + tol)
+
+    def ee_position(self, x: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
+        """Position ``(3,)`` in m of the end-effector frame in the base frame at coordinates x."""
+        data = data if data is not None else self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.to_q(x))
+        return data.oMf[self.ee_frame_id].translation.copy()
+
+    def ee_positions(self, X: np.ndarray) -> np.ndarray:
+        """End-effector positions ``(N, 3)`` for a batch of coordinates ``(N, dof)``."""
+        data = self.model.createData()
+        Q = self.to_q(np.atleast_2d(X))
+        out = np.empty((Q.shape[0], 3))
+        for i, q in enumerate(Q):
+            pin.forwardKinematics(self.model, data, q)
+            out[i] = pin.updateFramePlacement(self.model, data, self.ee_frame_id).translation
+        return out

@@ -1,0 +1,234 @@
+"""Build an immutable :class:`core.robot.Robot` from URDF (+ SRDF) text.
+
+One path serves the built-in robots and uploaded ones: pre-parse and validate (``robots.urdf``),
+build the Pinocchio model and Coal geometry, check that every ``<collision>`` element became a
+geometry, lock the joints that are not planned, set the self-collision pairs and check the
+reference posture.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from core.errors import InvalidRobotError
+from core.robot import JointKind, Robot
+from robots.urdf import (
+    DEFAULT_URDF_LIMITS,
+    PLANNABLE_TYPES,
+    SrdfInfo,
+    UrdfInfo,
+    UrdfLimits,
+    parse_srdf,
+    parse_urdf,
+)
+
+__all__ = ["build_robot"]
+
+logger = logging.getLogger(__name__)
+
+_KINDS = {"revolute": JointKind.REVOLUTE, "continuous": JointKind.CONTINUOUS,
+          "prismatic": JointKind.PRISMATIC}
+
+
+def _planning_joints(info: UrdfInfo, ee_link: str, requested: Sequence[str] | None) -> list[str]:
+    if requested is None:
+        names = [j for j in info.chain_to(ee_link) if info.joints[j].type != "fixed"]
+        if not names:
+            raise InvalidRobotError("no movable joint between the root and the end-effector",
+                                    field="ee_frame")
+    else:
+        names = list(requested)
+        if not names:
+            raise InvalidRobotError("at least one planning joint is required",
+                                    field="planning_joints")
+        if len(set(names)) != len(names):
+            raise InvalidRobotError("planning joints repeat", field="planning_joints")
+    for i, name in enumerate(names):
+        where = f"planning_joints[{i}]"
+        joint = info.joints.get(name)
+        if joint is None:
+            raise InvalidRobotError(f"no joint named {name!r}", field=where)
+        if joint.type not in PLANNABLE_TYPES:
+            raise InvalidRobotError(f"joint {name!r} is {joint.type}; only revolute, continuous "
+                                    "and prismatic joints can be planned", field=where)
+        if joint.mimic is not None:
+            raise InvalidRobotError(f"joint {name!r} mimics {joint.mimic!r}; mimic joints "
+                                    "cannot be planned", field=where)
+        if not joint.velocity or not joint.effort:
+            raise InvalidRobotError(f"joint {name!r} needs positive velocity and effort limits "
+                                    "in its <limit>", field=f"urdf.joint[{name}].limit")
+    return names
+
+
+def _full_configuration(model: pin.Model, info: UrdfInfo, locked: Mapping[str, float],
+                        planning: list[str]) -> tuple[np.ndarray, list[int], dict[str, float]]:
+    """Neutral ``q`` with locked values set, the joint ids to lock, and the values used."""
+    q = pin.neutral(model)
+    lock_ids: list[int] = []
+    used: dict[str, float] = {}
+    for name in locked:
+        if name not in info.joints:
+            raise InvalidRobotError(f"no joint named {name!r}", field=f"locked_joints.{name}")
+        if name in planning:
+            raise InvalidRobotError("a planning joint cannot be locked",
+                                    field=f"locked_joints.{name}")
+    for jid in range(1, model.njoints):
+        name = model.names[jid]
+        if name in planning:
+            continue
+        lock_ids.append(jid)
+        joint = model.joints[jid]
+        if name in locked:
+            value = float(locked[name])
+            if joint.nq != 1:
+                raise InvalidRobotError("only 1-DOF joints take a locked value",
+                                        field=f"locked_joints.{name}")
+            lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+            if not (np.isfinite(value) and lo - 1e-9 <= value <= hi + 1e-9):
+                raise InvalidRobotError(f"value must lie in [{lo:g}, {hi:g}]",
+                                        field=f"locked_joints.{name}")
+            q[joint.idx_q] = value
+            used[name] = value
+        elif joint.nq == 1:
+            lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+            # Unstated locked joints sit at 0, or the nearest limit when 0 is outside them.
+            q[joint.idx_q] = float(np.clip(0.0, lo, hi))
+            used[name] = float(q[joint.idx_q])
+    return q, lock_ids, used
+
+
+def _self_pairs(geom: pin.GeometryModel, links: list[str], info: UrdfInfo,
+                srdf: SrdfInfo | None) -> list[tuple[int, int]]:
+    """Self-collision pairs: geometries on different bodies, except links joined directly by
+    a URDF joint (their meshes touch at the joint by construction) and the SRDF's disabled
+    pairs."""
+    adjacent = {frozenset((j.parent, j.child)) for j in info.joints.values()}
+    disabled = srdf.disabled_pairs if srdf is not None else frozenset()
+    pairs = []
+    for i in range(geom.ngeoms):
+        ji = geom.geometryObjects[i].parentJoint
+        for j in range(i + 1, geom.ngeoms):
+            if ji == geom.geometryObjects[j].parentJoint:
+                continue  # one rigid body
+            link_pair = frozenset((links[i], links[j]))
+            if link_pair in adjacent or link_pair in disabled:
+                continue
+            pairs.append((i, j))
+    return pairs
+
+
+def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
+                mesh_resolver: Callable[[str], str] | None = None,
+                planning_joints: Sequence[str] | None = None,
+                locked_joints: Mapping[str, float] | None = None,
+                reference: Sequence[float] | Mapping[str, float] | str | None = None,
+                limits: UrdfLimits = DEFAULT_URDF_LIMITS, description: str = "") -> Robot:
+    """Validate and build a robot reduced to its planning joints.
+
+    Args:
+        urdf: URDF text. Mesh references are passed through ``mesh_resolver``.
+        name: name or content id the robot is registered under.
+        ee_frame: link (or frame) whose origin is the end-effector point.
+        srdf: optional SRDF text; its ``disable_collisions`` filter the self pairs.
+        mesh_resolver: maps a normalised relative mesh name to a readable path, or raises.
+        planning_joints: joints to plan, in order; default the movable joints from the root
+            to ``ee_frame``.
+        locked_joints: values (rad or m) for joints that are not planned; others sit at 0.
+        reference: a posture in joint coordinates (list in planning-joint order, or a mapping),
+            or the name of an SRDF ``group_state``; default all zeros clipped to the limits.
+        limits: bounds on the description's size.
+    """
+    info = parse_urdf(urdf, limits=limits, mesh_resolver=mesh_resolver)
+    srdf_info = (parse_srdf(srdf, links=info.links, joints=info.joints, limits=limits)
+                 if srdf is not None else None)
+    if not isinstance(ee_frame, str) or ee_frame not in info.links:
+        raise InvalidRobotError(f"no link named {ee_frame!r}", field="ee_frame")
+    planning = _planning_joints(info, ee_frame, planning_joints)
+
+    try:
+        full_model = pin.buildModelFromXML(info.xml)
+        full_geom = pin.buildGeomFromUrdfString(full_model, info.xml, pin.COLLISION)
+    except Exception:  # native messages hold server paths: never echo them
+        logger.exception("Pinocchio could not build robot %s", name)
+        raise InvalidRobotError("the robot description could not be built (check the mesh "
+                                "files and joint definitions)", field="urdf") from None
+    if full_geom.ngeoms != info.n_collisions:
+        raise InvalidRobotError(f"{info.n_collisions} <collision> elements gave "
+                                f"{full_geom.ngeoms} geometries", field="urdf")
+
+    q_full, lock_ids, used = _full_configuration(full_model, info, locked_joints or {}, planning)
+    model, geom = pin.buildReducedModel(full_model, full_geom, lock_ids, q_full)
+    # buildReducedModel keeps joints in tree order; the robot's order must be the caller's.
+    order = [model.names[j] for j in range(1, model.njoints)]
+    if order != planning:
+        if planning_joints is not None:
+            raise InvalidRobotError(f"planning joints must be listed in tree order: {order}",
+                                    field="planning_joints")
+        planning = order
+    links = [model.frames[g.parentFrame].name for g in geom.geometryObjects]
+    geom.removeAllCollisionPairs()
+    for i, j in _self_pairs(geom, links, info, srdf_info):
+        geom.addCollisionPair(pin.CollisionPair(i, j))
+
+    kinds = tuple(_KINDS[info.joints[j].type] for j in planning)
+    lower = np.array([-np.inf if k is JointKind.CONTINUOUS else model.lowerPositionLimit[
+        model.joints[i + 1].idx_q] for i, k in enumerate(kinds)])
+    upper = np.array([np.inf if k is JointKind.CONTINUOUS else model.upperPositionLimit[
+        model.joints[i + 1].idx_q] for i, k in enumerate(kinds)])
+    velocity = np.array([info.joints[j].velocity for j in planning], dtype=float)
+    effort = np.array([info.joints[j].effort for j in planning], dtype=float)
+
+    ref = _reference(reference, planning, lower, upper, srdf_info)
+    robot = Robot(name=name, model=model, collision_model=geom, ee_frame=ee_frame,
+                  joint_names=tuple(planning), joint_kinds=kinds, lower=lower, upper=upper,
+                  velocity_limit=velocity, effort_limit=effort, reference=ref,
+                  locked_joints=used, geometry_links=tuple(links), description=description)
+    _check_reference_free(robot)
+    return robot
+
+
+def _reference(reference: Sequence[float] | Mapping[str, float] | str | None,
+               planning: list[str], lower: np.ndarray, upper: np.ndarray,
+               srdf: SrdfInfo | None) -> np.ndarray:
+    if reference is None:
+        ref = np.clip(np.zeros(len(planning)), lower, upper)
+    elif isinstance(reference, str):
+        if srdf is None or reference not in srdf.group_states:
+            raise InvalidRobotError(f"no SRDF group_state named {reference!r}", field="reference")
+        state = srdf.group_states[reference]
+        ref = np.array([state.get(j, 0.0) for j in planning])
+    elif isinstance(reference, Mapping):
+        unknown = set(reference) - set(planning)
+        if unknown:
+            raise InvalidRobotError(f"not planning joints: {sorted(unknown)}", field="reference")
+        ref = np.array([float(reference.get(j, 0.0)) for j in planning])
+    else:
+        ref = np.asarray(reference, dtype=float)
+        if ref.shape != (len(planning),):
+            raise InvalidRobotError(f"expected {len(planning)} values", field="reference")
+    if not np.all(np.isfinite(ref)):
+        raise InvalidRobotError("values must be finite", field="reference")
+    outside = np.flatnonzero((ref < lower - 1e-9) | (ref > upper + 1e-9))
+    if outside.size:
+        raise InvalidRobotError(f"joint {planning[outside[0]]!r} is outside its limits",
+                                field="reference")
+    return ref
+
+
+def _check_reference_free(robot: Robot) -> None:
+    data = robot.model.createData()
+    gdata = pin.GeometryData(robot.collision_model)
+    pin.computeCollisions(robot.model, data, robot.collision_model, gdata,
+                          robot.to_q(robot.reference), True)
+    for k, result in enumerate(gdata.collisionResults):
+        if result.isCollision():
+            pair = robot.collision_model.collisionPairs[k]
+            a = robot.collision_model.geometryObjects[pair.first].name
+            b = robot.collision_model.geometryObjects[pair.second].name
+            raise InvalidRobotError(f"the reference posture is in self-collision ({a} with {b}); "
+                                    "give another reference or disable the pair in the SRDF",
+                                    field="reference")

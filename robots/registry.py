@@ -1,0 +1,172 @@
+"""The robot registry: built-in arms by name, uploaded robots by content id.
+
+An uploaded robot is identified by the SHA-256 of its canonical content (URDF, SRDF, mesh files,
+joint selection), so the same upload gives the same id in every process and replica, and it is
+built once per process. Mesh files are written under ``data_dir/meshes/<id>/`` (atomically: a
+temporary folder renamed into place), and every mesh reference in the URDF is resolved inside
+that folder only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import posixpath
+import shutil
+import tempfile
+import threading
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+from core.errors import InvalidRobotError, ResourceLimitError, UnknownRobotError
+from core.robot import Robot
+from robots.build import build_robot
+from robots.builtin import BUILTIN_ROBOTS, load_builtin
+from robots.urdf import DEFAULT_URDF_LIMITS, UrdfLimits, normalise_mesh_name
+
+__all__ = ["CustomRobotSpec", "RobotRegistry"]
+
+ID_PREFIX = "sha256:"
+
+
+@dataclass(frozen=True, kw_only=True)
+class CustomRobotSpec:
+    """An uploaded robot. ``meshes`` maps relative file names to their bytes."""
+
+    urdf: str
+    ee_frame: str
+    srdf: str | None = None
+    meshes: Mapping[str, bytes] = field(default_factory=dict)
+    planning_joints: Sequence[str] | None = None
+    locked_joints: Mapping[str, float] = field(default_factory=dict)
+    reference: Sequence[float] | None = None
+
+    def content_id(self) -> str:
+        canonical = {
+            "urdf": self.urdf,
+            "srdf": self.srdf,
+            "meshes": {name: hashlib.sha256(data).hexdigest()
+                       for name, data in sorted(self.meshes.items())},
+            "ee_frame": self.ee_frame,
+            "planning_joints": list(self.planning_joints) if self.planning_joints else None,
+            "locked_joints": {k: float(v) for k, v in sorted(self.locked_joints.items())},
+            "reference": [float(v) for v in self.reference] if self.reference else None,
+        }
+        blob = json.dumps(canonical, sort_keys=True, separators=(",", ":")).encode()
+        return ID_PREFIX + hashlib.sha256(blob).hexdigest()
+
+
+def _mesh_table(meshes: Mapping[str, bytes], limits: UrdfLimits) -> dict[str, bytes]:
+    if len(meshes) > limits.max_mesh_files:
+        raise ResourceLimitError(f"more than {limits.max_mesh_files} mesh files", field="meshes")
+    total = 0
+    table: dict[str, bytes] = {}
+    for name, data in meshes.items():
+        try:
+            norm = normalise_mesh_name(name)
+        except InvalidRobotError as exc:
+            raise exc.at(f"meshes[{name[:64]!r}]") from None
+        if not isinstance(data, bytes | bytearray) or not data:
+            raise InvalidRobotError("mesh file is empty", field=f"meshes[{norm!r}]")
+        total += len(data)
+        if total > limits.max_mesh_bytes:
+            raise ResourceLimitError(f"mesh files exceed {limits.max_mesh_bytes} bytes",
+                                     field="meshes")
+        if norm in table:
+            raise InvalidRobotError("two mesh files share a name", field=f"meshes[{norm!r}]")
+        table[norm] = bytes(data)
+    return table
+
+
+class RobotRegistry:
+    """Built-in robots (built lazily, once) and uploaded robots (built once per content id).
+
+    Thread-safe. ``data_dir`` holds uploaded mesh files; by default a private temporary folder.
+    """
+
+    def __init__(self, *, data_dir: str | None = None, limits: UrdfLimits = DEFAULT_URDF_LIMITS):
+        self._data_dir = os.path.realpath(data_dir or tempfile.mkdtemp(prefix="reachplan-"))
+        self._limits = limits
+        self._robots: dict[str, Robot] = {}
+        self._specs: dict[str, CustomRobotSpec] = {}
+        self._lock = threading.Lock()
+
+    @property
+    def builtin_names(self) -> list[str]:
+        return sorted(BUILTIN_ROBOTS)
+
+    @property
+    def custom_ids(self) -> list[str]:
+        with self._lock:
+            return sorted(self._specs)
+
+    def get(self, name: str) -> Robot:
+        """The robot registered under ``name`` (built-in name or ``sha256:`` id)."""
+        with self._lock:
+            robot = self._robots.get(name)
+            if robot is not None:
+                return robot
+            spec = self._specs.get(name)
+        if spec is not None:
+            robot = self._build_custom(name, spec)
+        elif name in BUILTIN_ROBOTS:
+            robot = load_builtin(name)
+        else:
+            raise UnknownRobotError(f"no robot named {name[:80]!r}", field="robot")
+        with self._lock:
+            return self._robots.setdefault(name, robot)
+
+    def register(self, spec: CustomRobotSpec) -> str:
+        """Validate, build and register an uploaded robot; returns its content id."""
+        robot_id = spec.content_id()
+        with self._lock:
+            if robot_id in self._robots:
+                return robot_id
+        robot = self._build_custom(robot_id, spec)
+        with self._lock:
+            self._specs.setdefault(robot_id, spec)
+            self._robots.setdefault(robot_id, robot)
+        return robot_id
+
+    def _build_custom(self, robot_id: str, spec: CustomRobotSpec) -> Robot:
+        table = _mesh_table(spec.meshes, self._limits)
+        folder = self._write_meshes(robot_id, table) if table else None
+
+        def resolve(name: str) -> str:
+            # A URDF names package://pkg/meshes/a.stl; the upload may name it with or without
+            # the package folder.
+            candidates = [name, name.split("/", 1)[1] if "/" in name else name]
+            for candidate in candidates:
+                if candidate in table and folder is not None:
+                    path = os.path.realpath(os.path.join(folder, candidate))
+                    if os.path.commonpath([folder, path]) == folder:
+                        return path
+            raise InvalidRobotError("mesh file is not among the uploaded meshes")
+
+        return build_robot(spec.urdf, name=robot_id, ee_frame=spec.ee_frame, srdf=spec.srdf,
+                           mesh_resolver=resolve, planning_joints=spec.planning_joints,
+                           locked_joints=spec.locked_joints, reference=spec.reference,
+                           limits=self._limits, description="uploaded robot")
+
+    def _write_meshes(self, robot_id: str, table: Mapping[str, bytes]) -> str:
+        meshes_root = os.path.join(self._data_dir, "meshes")
+        os.makedirs(meshes_root, exist_ok=True)
+        folder = os.path.join(meshes_root, robot_id.removeprefix(ID_PREFIX))
+        if os.path.isdir(folder):
+            return folder
+        staging = tempfile.mkdtemp(dir=meshes_root, prefix=".staging-")
+        try:
+            for name, data in table.items():
+                target = os.path.join(staging, *posixpath.split(name))
+                os.makedirs(os.path.dirname(target), exist_ok=True)
+                with open(target, "wb") as f:
+                    f.write(data)
+            try:
+                os.rename(staging, folder)
+            except OSError:
+                if not os.path.isdir(folder):  # another process won the race: use its copy
+                    raise
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        return folder

@@ -1,0 +1,24 @@
+"""Shared fixtures: real robots from example-robot-data, loaded once per test session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene
+from core.robot import Robot
+from robots.builtin import load_builtin
+
+REPO = Path(__file__).resolve().parents[1]
+MBM_DIR = REPO / "bench" / "mbm"
+
+
+@pytest.fixture(scope="session")
+def panda() -> Robot:
+    return load_builtin("panda")
+
+
+@pytest.fixture(scope="session")
+def mbm() -> dict[str, list[MbmProblem]]:
+    return {scene: load_mbm_scene(MBM_DIR, scene) for scene in MBM_SCENES}

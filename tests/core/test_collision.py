@@ -1,0 +1,177 @@
+"""Collision world: hand-built cases with answers worked out on paper, then the real Panda."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core.collision import CollisionWorld, PairKind
+from core.errors import InvalidInputError
+from core.robot import Robot
+from core.scene import Box, Mesh, PointCloud, Pose, Sphere
+from robots.build import build_robot
+from tests.robots_planar import THICK, planar_urdf
+
+
+@pytest.fixture(scope="module")
+def arm() -> Robot:
+    return build_robot(planar_urdf(), name="planar", ee_frame="tip")
+
+
+def box_at(x: float, y: float, side: float = 0.1, name: str = "box") -> Box:
+    return Box(name=name, pose=Pose(position=[x, y, 0.0]), size=[side, side, side])
+
+
+class TestPlanarArm:
+    def test_self_pairs_skip_adjacent_links(self, arm: Robot) -> None:
+        names = {frozenset((arm.geometry_links[a], arm.geometry_links[b]))
+                 for a, b in arm.self_pairs}
+        assert frozenset(("link1", "link3")) in names
+        assert frozenset(("link1", "link2")) not in names
+        assert frozenset(("link2", "link3")) not in names
+
+    def test_box_missed_and_hit(self, arm: Robot) -> None:
+        # Box centred at (0.25, 0.3): the stretched arm (y within +-0.025) passes 0.225 below it;
+        # turning j1 towards the box's centre puts link1 through it.
+        world = CollisionWorld(arm, [box_at(0.25, 0.3)])
+        assert world.is_free(np.zeros(3))
+        hit = np.array([math.atan2(0.3, 0.25), 0.0, 0.0])
+        assert not world.is_free(hit)
+        pairs = world.colliding_pairs(hit)
+        assert [(p.first_link, p.second, p.kind) for p in pairs] == [
+            ("link1", "box", PairKind.ENVIRONMENT)]
+
+    def test_self_collision_posture(self, arm: Robot) -> None:
+        # The free check first, on the same world: with Pinocchio's default cached GJK guess
+        # the colliding posture after it was reported free.
+        world = CollisionWorld(arm)
+        # j2 = j3 = pi/2: link3 runs back parallel to link1 at y = 0.1, a 0.05 m gap.
+        assert world.is_free(np.array([0.0, math.pi / 2, math.pi / 2]))
+        # j2 = j3 = 2: link3 points down-left from (0.458, 0.091) and crosses link1 at x ~ 0.38.
+        folded = np.array([0.0, 2.0, 2.0])
+        assert not world.is_free(folded)
+        pairs = world.colliding_pairs(folded)
+        assert {(p.first_link, p.second_link) for p in pairs} == {("link1", "link3")}
+        assert pairs[0].kind is PairKind.SELF
+
+    def test_clearance_matches_geometry(self, arm: Robot) -> None:
+        sphere = Sphere(name="ball", pose=Pose(position=[0.5, 0.5, 0.0]), radius=0.1)
+        world = CollisionWorld(arm, [sphere])
+        expected = 0.5 - 0.1 - THICK / 2  # from the arm's top face at y = 0.025
+        assert world.clearance(np.zeros(3)) == pytest.approx(expected, abs=1e-4)
+        assert math.isinf(CollisionWorld(arm).clearance(np.zeros(3)))
+
+    def test_margin_turns_near_into_collision(self, arm: Robot) -> None:
+        sphere = Sphere(name="ball", pose=Pose(position=[0.5, 0.5, 0.0]), radius=0.1)
+        gap = 0.5 - 0.1 - THICK / 2
+        assert CollisionWorld(arm, [sphere], margin_m=gap - 0.01).is_free(np.zeros(3))
+        assert not CollisionWorld(arm, [sphere], margin_m=gap + 0.01).is_free(np.zeros(3))
+
+    def test_mesh_obstacle(self, arm: Robot) -> None:
+        # A tetrahedron standing across the arm's line at x = 0.8 (on link3), and one moved away.
+        tet = np.array([[0.0, -0.1, -0.1], [0.0, 0.1, -0.1], [0.0, 0.0, 0.1], [0.05, 0.0, 0.0]])
+        tris = [[0, 1, 2], [0, 1, 3], [1, 2, 3], [0, 2, 3]]
+        hit = Mesh(name="tet", pose=Pose(position=[0.8, 0.0, 0.0]), vertices=tet, triangles=tris)
+        miss = Mesh(name="tet", pose=Pose(position=[0.8, 0.5, 0.0]), vertices=tet,
+                    triangles=tris)
+        assert not CollisionWorld(arm, [hit]).is_free(np.zeros(3))
+        assert CollisionWorld(arm, [miss]).is_free(np.zeros(3))
+
+    def test_point_cloud_obstacle(self, arm: Robot) -> None:
+        rng = np.random.default_rng(3)
+        cloud = rng.uniform(-0.05, 0.05, size=(300, 3))
+        on_arm = PointCloud(name="cloud", pose=Pose(position=[0.3, 0.0, 0.0]), points=cloud,
+                            resolution=0.01)
+        beside = PointCloud(name="cloud", pose=Pose(position=[0.3, 0.4, 0.0]), points=cloud,
+                            resolution=0.01)
+        assert not CollisionWorld(arm, [on_arm]).is_free(np.zeros(3))
+        world = CollisionWorld(arm, [beside])
+        assert world.is_free(np.zeros(3))
+        # The nearest cell face is at y = 0.4 - 0.05 (rounded to the 1 cm grid) above the arm.
+        assert 0.3 <= world.clearance(np.zeros(3)) <= 0.34
+
+    def test_batch_matches_single(self, arm: Robot) -> None:
+        world = CollisionWorld(arm, [box_at(0.25, 0.3), box_at(0.7, -0.4, name="b2")],
+                               n_threads=2)
+        rng = np.random.default_rng(0)
+        X = rng.uniform(arm.lower, arm.upper, size=(200, 3))
+        single = np.array([world.is_free(x) for x in X])
+        assert 0 < single.sum() < len(X)  # the sample has both answers
+        np.testing.assert_array_equal(world.are_free(X), single)
+
+    def test_motion_through_box_is_not_free(self, arm: Robot) -> None:
+        world = CollisionWorld(arm, [box_at(0.25, 0.3)])
+        a, b = np.array([-0.5, 0.0, 0.0]), np.array([1.5, 0.0, 0.0])
+        assert world.is_free(a) and world.is_free(b)
+        assert not world.motion_is_free(a, b, resolution_m=0.01)
+        assert world.motion_is_free(a, np.array([-1.5, 0.0, 0.0]), resolution_m=0.01)
+
+    def test_base_fixed_geometry_is_checked_once(self, panda: Robot) -> None:
+        on_base = Box(name="crate", pose=Pose(position=[0.0, 0.0, 0.05]), size=[0.3, 0.3, 0.1])
+        world = CollisionWorld(panda, [on_base])
+        assert [(p.first_link, p.second) for p in world.static_collisions] == [
+            ("panda_link0", "crate")]
+        assert not world.is_free(panda.reference)
+        assert not world.are_free(panda.reference[None, :]).any()
+        assert ("panda_link0", "crate") in {(p.first_link, p.second)
+                                            for p in world.colliding_pairs(panda.reference)}
+
+    def test_bad_inputs_name_the_field(self, arm: Robot) -> None:
+        with pytest.raises(InvalidInputError) as err:
+            CollisionWorld(arm, margin_m=float("nan"))
+        assert err.value.field == "margin_m"
+        with pytest.raises(InvalidInputError) as err:
+            CollisionWorld(arm, [box_at(0.25, 0.3, name="dup"), box_at(1.0, 1.0, name="dup")])
+        assert err.value.field == "obstacles[1].name"
+        world = CollisionWorld(arm)
+        with pytest.raises(InvalidInputError):
+            world.is_free(np.array([0.0, np.nan, 0.0]))
+        with pytest.raises(InvalidInputError):
+            world.is_free(np.zeros(4))
+        with pytest.raises(InvalidInputError) as err:
+            world.motion_samples(np.zeros(3), np.ones(3), resolution_m=0.0)
+        assert err.value.field == "resolution_m"
+
+
+def _geometry_points(world: CollisionWorld, x: np.ndarray) -> np.ndarray:
+    """World positions of every robot geometry's local bounding-box corners at x."""
+    robot = world.robot
+    data = robot.model.createData()
+    gdata = pin.GeometryData(robot.collision_model)
+    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, robot.to_q(x))
+    corners = []
+    for k, obj in enumerate(robot.collision_model.geometryObjects):
+        lo = np.asarray(obj.geometry.aabb_local.min_)
+        hi = np.asarray(obj.geometry.aabb_local.max_)
+        box = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
+                        for c in (lo[2], hi[2])])
+        M = gdata.oMg[k]
+        corners.append(box @ np.asarray(M.rotation).T + np.asarray(M.translation))
+    return np.vstack(corners)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), resolution=st.sampled_from([0.005, 0.01, 0.03]))
+def test_motion_samples_bound_cartesian_displacement(panda: Robot, seed: int,
+                                                     resolution: float) -> None:
+    """No point of the Panda's geometry moves more than the resolution between two samples."""
+    world = CollisionWorld(panda)
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(panda.lower, panda.upper)
+    b = np.clip(a + rng.normal(scale=0.3, size=panda.dof), panda.lower, panda.upper)
+    samples = world.motion_samples(a, b, resolution_m=resolution)
+    np.testing.assert_allclose(samples[0], a)
+    np.testing.assert_allclose(samples[-1], b)
+    # Check sub-steps too: the bound is on the path between samples, not only at them.
+    fine = np.linspace(0.0, 1.0, 5)
+    for s0, s1 in itertools.pairwise(samples):
+        p0 = _geometry_points(world, s0)
+        for f in fine[1:]:
+            p = _geometry_points(world, s0 + f * (s1 - s0))
+            assert np.max(np.linalg.norm(p - p0, axis=1)) <= resolution + 1e-9

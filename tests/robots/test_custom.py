@@ -1,0 +1,222 @@
+"""Uploaded robots: validation of every input class that crashes or fools Pinocchio and Coal."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from core.collision import CollisionWorld
+from core.errors import InvalidRobotError, ResourceLimitError
+from core.robot import JointKind
+from robots.build import build_robot
+from robots.builtin import _share_dir
+from robots.registry import CustomRobotSpec, RobotRegistry
+from tests.robots_planar import planar_urdf
+
+
+@pytest.fixture
+def no_native(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail the test if Pinocchio's URDF parser is reached."""
+    def forbidden(*args, **kwargs):
+        raise AssertionError("Pinocchio was called with an input that must be refused first")
+
+    monkeypatch.setattr(pin, "buildModelFromXML", forbidden)
+    monkeypatch.setattr(pin, "buildGeomFromUrdfString", forbidden)
+
+
+def refused(urdf: str, **kwargs) -> InvalidRobotError:
+    with pytest.raises(InvalidRobotError) as err:
+        build_robot(urdf, name="test", ee_frame=kwargs.pop("ee_frame", "tip"), **kwargs)
+    return err.value
+
+
+def panda_mesh_bytes() -> bytes:
+    path = os.path.join(_share_dir(), "example-robot-data", "robots", "panda_description",
+                        "meshes", "collision", "link1.stl")
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def deep_chain(n: int) -> str:
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint>'
+        for i in range(n))
+    return f'<robot name="deep">{links}{joints}</robot>'
+
+
+class TestRefusedBeforeNativeCode:
+    def test_deep_chain(self, no_native: None) -> None:
+        with pytest.raises(ResourceLimitError) as err:
+            build_robot(deep_chain(5000), name="deep", ee_frame="l5000")
+        assert err.value.field.startswith("urdf")
+
+    def test_deep_chain_within_link_limit(self, no_native: None) -> None:
+        with pytest.raises(ResourceLimitError) as err:
+            build_robot(deep_chain(100), name="deep", ee_frame="l100")
+        assert "deeper" in err.value.message
+
+    @pytest.mark.parametrize("geometry, field", [
+        ('<cylinder radius="nan" length="0.02"/>', "urdf.link[base].collision[0].geometry"
+                                                   ".cylinder.radius"),
+        ('<cylinder radius="0.1" length="-1"/>', "urdf.link[base].collision[0].geometry"
+                                                 ".cylinder.length"),
+        ('<box size="0.1 0 0.1"/>', "urdf.link[base].collision[0].geometry.box.size"),
+        ('<box size="0.1 inf 0.1"/>', "urdf.link[base].collision[0].geometry.box.size"),
+        ('<sphere radius="0"/>', "urdf.link[base].collision[0].geometry.sphere.radius"),
+        ('<sphere radius="1e9"/>', "urdf.link[base].collision[0].geometry.sphere.radius"),
+    ])
+    def test_bad_geometry(self, no_native: None, geometry: str, field: str) -> None:
+        assert refused(planar_urdf(base_geometry=geometry)).field == field
+
+    def test_lower_limit_above_upper(self, no_native: None) -> None:
+        urdf = planar_urdf().replace('lower="-3.1" upper="3.1" velocity="2.0" effort="20"',
+                                     'lower="1" upper="-1" velocity="2.0" effort="20"')
+        assert refused(urdf).field == "urdf.joint[j1].limit"
+
+    def test_zero_axis(self, no_native: None) -> None:
+        urdf = planar_urdf().replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>', 1)
+        assert refused(urdf).field == "urdf.joint[j1].axis.xyz"
+
+    def test_nan_origin(self, no_native: None) -> None:
+        urdf = planar_urdf().replace('<origin xyz="0.5 0 0"/>', '<origin xyz="0.5 nan 0"/>')
+        assert refused(urdf).field == "urdf.joint[j2].origin.xyz"
+
+    def test_mimic_joint_cannot_be_planned(self, no_native: None) -> None:
+        urdf = planar_urdf().replace('<origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>',
+                                     '<origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>'
+                                     '<mimic joint="j2"/>')
+        err = refused(urdf)
+        assert err.field == "planning_joints[2]" and "mimic" in err.message
+
+    def test_floating_joint_cannot_be_planned(self, no_native: None) -> None:
+        extra = ('<link name="box"/><joint name="free" type="floating"><parent link="base"/>'
+                 '<child link="box"/></joint>')
+        err = refused(planar_urdf(extra=extra), ee_frame="box")
+        assert "floating" in err.message
+
+    def test_zero_velocity_limit(self, no_native: None) -> None:
+        urdf = planar_urdf().replace('velocity="2.0" effort="15"', 'velocity="0" effort="15"')
+        assert refused(urdf).field == "urdf.joint[j2].limit"
+
+    def test_entities_and_dtd(self, no_native: None) -> None:
+        bomb = ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa">'
+                '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]><robot name="&b;"/>')
+        assert "DTD" in refused(bomb).message
+
+    def test_malformed_xml_and_wrong_root(self, no_native: None) -> None:
+        assert refused("<robot><link name='a'>").field == "urdf"
+        assert refused("<sdf/>").field == "urdf"
+        assert refused("").field == "urdf"
+
+    def test_srdf_unknown_link(self, no_native: None) -> None:
+        srdf = ('<robot name="planar"><disable_collisions link1="link1" link2="nope" '
+                'reason="Never"/></robot>')
+        assert refused(planar_urdf(), srdf=srdf).field == "srdf.disable_collisions[0]"
+
+    def test_unknown_ee_frame_and_joint(self, no_native: None) -> None:
+        assert refused(planar_urdf(), ee_frame="hand").field == "ee_frame"
+        assert refused(planar_urdf(), planning_joints=["j1", "jx"]).field == "planning_joints[1]"
+
+    @pytest.mark.parametrize("filename", [
+        "package://pkg/../../etc/passwd.stl",
+        "/etc/passwd.stl",
+        "file:///etc/passwd.stl",
+        "package://pkg/meshes/missing.stl",
+        "meshes/link.exe",
+        "..\\..\\secret.stl",
+    ])
+    def test_mesh_paths_are_confined(self, filename: str) -> None:
+        base = f'<mesh filename="{filename}"/>'
+        registry = RobotRegistry()
+        spec = CustomRobotSpec(urdf=planar_urdf(base_geometry=base), ee_frame="tip",
+                               meshes={"pkg/meshes/link.stl": panda_mesh_bytes()})
+        with pytest.raises(InvalidRobotError) as err:
+            registry.register(spec)
+        # One message for every bad path (no existence oracle), no server path in it.
+        assert err.value.field == "urdf.link[base].collision[0].geometry.mesh.filename"
+        assert "/etc" not in err.value.message and "passwd" not in err.value.message
+        assert registry._data_dir not in err.value.message
+
+    def test_uploaded_mesh_names_are_confined(self) -> None:
+        spec = CustomRobotSpec(urdf=planar_urdf(), ee_frame="tip",
+                               meshes={"../outside.stl": panda_mesh_bytes()})
+        with pytest.raises(InvalidRobotError) as err:
+            RobotRegistry().register(spec)
+        assert err.value.field.startswith("meshes[")
+
+
+class TestBuilt:
+    def test_planar_arm(self) -> None:
+        robot = build_robot(planar_urdf(), name="planar", ee_frame="tip")
+        assert robot.joint_names == ("j1", "j2", "j3")
+        np.testing.assert_allclose(robot.ee_position(np.zeros(3)), [1.1, 0.0, 0.0])
+        np.testing.assert_allclose(robot.ee_position(np.array([math.pi / 2, 0, 0])),
+                                   [0.0, 1.1, 0.0], atol=1e-12)
+        np.testing.assert_allclose(robot.velocity_limit, [2.0, 2.0, 2.0])
+        np.testing.assert_allclose(robot.effort_limit, [20.0, 15.0, 10.0])
+
+    def test_reduced_to_requested_joints(self) -> None:
+        robot = build_robot(planar_urdf(), name="planar", ee_frame="tip",
+                            planning_joints=["j1", "j3"], locked_joints={"j2": math.pi / 2})
+        assert robot.joint_names == ("j1", "j3")
+        assert dict(robot.locked_joints) == {"j2": pytest.approx(math.pi / 2)}
+        # link2 (0.1 m) turned up by the locked j2, link3 straight on from it.
+        np.testing.assert_allclose(robot.ee_position(np.zeros(2)), [0.5, 0.6, 0.0], atol=1e-12)
+
+    def test_locked_value_outside_limits(self) -> None:
+        err = refused(planar_urdf(), planning_joints=["j1", "j3"], locked_joints={"j2": 5.0})
+        assert err.field == "locked_joints.j2"
+
+    def test_continuous_joint_is_planned_as_an_angle(self) -> None:
+        robot = build_robot(planar_urdf(joint3="continuous"), name="c", ee_frame="tip")
+        assert robot.joint_kinds[2] is JointKind.CONTINUOUS
+        assert robot.model.nq == 4 and robot.dof == 3
+        assert math.isinf(robot.lower[2]) and math.isinf(robot.upper[2])
+        x = np.array([0.3, -0.2, 2.5])
+        np.testing.assert_allclose(robot.from_q(robot.to_q(x)), x)
+        q = robot.to_q(x)
+        assert q[2:] == pytest.approx([math.cos(2.5), math.sin(2.5)])
+        assert CollisionWorld(robot).is_free(np.zeros(3))
+
+    def test_reference_in_self_collision_is_refused(self) -> None:
+        err = refused(planar_urdf(), reference=[0.0, 2.0, 2.0])
+        assert err.field == "reference" and "link1" in err.message
+
+    def test_srdf_disables_a_pair(self) -> None:
+        srdf = ('<robot name="planar"><disable_collisions link1="link1" link2="link3" '
+                'reason="Never"/></robot>')
+        robot = build_robot(planar_urdf(), name="p", ee_frame="tip", srdf=srdf)
+        links = {frozenset((robot.geometry_links[a], robot.geometry_links[b]))
+                 for a, b in robot.self_pairs}
+        assert frozenset(("link1", "link3")) not in links
+        assert CollisionWorld(robot).is_free(np.array([0.0, 2.0, 2.0]))
+
+
+class TestRegistry:
+    def test_uploaded_mesh_robot_is_cached_by_content(self, tmp_path) -> None:
+        base = '<mesh filename="package://planar/meshes/link.stl"/>'
+        spec = CustomRobotSpec(urdf=planar_urdf(base_geometry=base), ee_frame="tip",
+                               meshes={"meshes/link.stl": panda_mesh_bytes()})
+        registry = RobotRegistry(data_dir=str(tmp_path))
+        robot_id = registry.register(spec)
+        assert robot_id.startswith("sha256:") and len(robot_id) == 7 + 64
+        robot = registry.get(robot_id)
+        assert registry.register(spec) == robot_id and registry.get(robot_id) is robot
+        assert type(robot.collision_model.geometryObjects[0].geometry).__name__.startswith("BVH")
+        # The mesh landed in the registry's own folder, named by the id.
+        mesh_path = robot.collision_model.geometryObjects[0].meshPath
+        assert mesh_path.startswith(str(tmp_path)) and robot_id[7:] in mesh_path
+        # Another process (a fresh registry on the same folder) gets the same id.
+        assert RobotRegistry(data_dir=str(tmp_path)).register(spec) == robot_id
+
+    def test_different_content_different_id(self) -> None:
+        a = CustomRobotSpec(urdf=planar_urdf(), ee_frame="tip")
+        b = CustomRobotSpec(urdf=planar_urdf(link2_length=0.12), ee_frame="tip")
+        assert a.content_id() != b.content_id()
+        assert a.content_id() == CustomRobotSpec(urdf=planar_urdf(), ee_frame="tip").content_id()

@@ -1,0 +1,51 @@
+"""A hand-built planar arm whose collision answers can be worked out on paper.
+
+Three links of 0.05 m square section lie along x when all joints are 0 and turn about z:
+link1 from x = 0 to 0.5, link2 of ``link2_length``, link3 of 0.5. A small base box sits at the
+origin below the arm plane. No SRDF: the self pairs are the non-adjacent ones, link1-link3 and
+base-link2/link3.
+"""
+
+from __future__ import annotations
+
+THICK = 0.05
+
+
+BASE_GEOMETRY = '<box size="0.1 0.1 0.02"/>'
+
+
+def planar_urdf(*, link2_length: float = 0.1, joint3: str = "revolute", extra: str = "",
+                base_geometry: str = BASE_GEOMETRY) -> str:
+    """The arm's URDF; ``base_geometry`` replaces the base's shape, ``extra`` is appended."""
+    def link(name: str, length: float) -> str:
+        return f"""
+  <link name="{name}">
+    <inertial><origin xyz="{length / 2} 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><origin xyz="{length / 2} 0 0"/>
+      <geometry><box size="{length} {THICK} {THICK}"/></geometry></collision>
+  </link>"""
+
+    limit3 = ('<limit velocity="2.0" effort="10"/>' if joint3 == "continuous"
+              else '<limit lower="-3.1" upper="3.1" velocity="2.0" effort="10"/>')
+    return f"""<?xml version="1.0"?>
+<robot name="planar">
+  <link name="base">
+    <collision><origin xyz="0 0 -0.2"/><geometry>{base_geometry}</geometry></collision>
+  </link>
+  {link("link1", 0.5)}
+  {link("link2", link2_length)}
+  {link("link3", 0.5)}
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/>
+    <axis xyz="0 0 1"/><limit lower="-3.1" upper="3.1" velocity="2.0" effort="20"/></joint>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/>
+    <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.1" upper="3.1" velocity="2.0" effort="15"/></joint>
+  <joint name="j3" type="{joint3}"><parent link="link2"/><child link="link3"/>
+    <origin xyz="{link2_length} 0 0"/><axis xyz="0 0 1"/>{limit3}</joint>
+  <joint name="tip_joint" type="fixed"><parent link="link3"/><child link="tip"/>
+    <origin xyz="0.5 0 0"/></joint>
+  {extra}
+</robot>
+"""
