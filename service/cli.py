@@ -27,10 +27,10 @@ def demo(robot_name: str, n_checks: int) -> int:
     ee = robot.ee_position(robot.reference)
     # A table top 10 cm under the reference end-effector point, reaching forward from just
     # behind it, and a can standing on it.
-    table = Box(name="table", pose=Pose(position=[ee[0] + 0.2, ee[1], ee[2] - 0.12]),
-                size=[0.6, 0.8, 0.04])
-    can = Cylinder(name="can", pose=Pose(position=[ee[0] + 0.25, ee[1], ee[2] - 0.03]),
-                   radius=0.04, length=0.14)
+    table = Box(name="table", pose=Pose(position=ee + np.array([0.2, 0.0, -0.12])),
+                size=np.array([0.6, 0.8, 0.04]))
+    can = Cylinder(name="can", pose=Pose(position=ee + np.array([0.25, 0.0, -0.03])), radius=0.04,
+                   length=0.14)
     world = CollisionWorld(robot, [table, can])
     print(f"robot {robot.name}: {robot.dof} joints {list(robot.joint_names)}, "
           f"end-effector {robot.ee_frame}, loaded in {load_s:.2f} s")
