@@ -70,8 +70,12 @@ class TestPlanarArm:
     def test_margin_turns_near_into_collision(self, arm: Robot) -> None:
         sphere = Sphere(name="ball", pose=Pose(position=[0.5, 0.5, 0.0]), radius=0.1)
         gap = 0.5 - 0.1 - THICK / 2
-        assert CollisionWorld(arm, [sphere], margin_m=gap - 0.01).is_free(np.zeros(3))
-        assert not CollisionWorld(arm, [sphere], margin_m=gap + 0.01).is_free(np.zeros(3))
+        x = np.zeros((1, 3))
+        for threads in (1, 2):
+            near = CollisionWorld(arm, [sphere], margin_m=gap - 0.01, n_threads=threads)
+            far = CollisionWorld(arm, [sphere], margin_m=gap + 0.01, n_threads=threads)
+            assert near.is_free(x[0]) and near.are_free(x).all()
+            assert not far.is_free(x[0]) and not far.are_free(x).any()
 
     def test_mesh_obstacle(self, arm: Robot) -> None:
         # A tetrahedron standing across the arm's line at x = 0.8 (on link3), and one moved away.
