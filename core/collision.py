@@ -44,6 +44,21 @@ class ContactPair:
     second_link: str
 
 
+def _bisection_order(n: int) -> list[int]:
+    """The inner indices 1..n-1 of n intervals, coarse to fine (n/2, n/4, 3n/4, ...)."""
+    order: list[int] = []
+    seen = {0, n}
+    level = 1
+    while len(seen) < n + 1:
+        level *= 2
+        for j in range(1, level, 2):
+            i = round(j * n / level)
+            if i not in seen:
+                seen.add(i)
+                order.append(i)
+    return order
+
+
 def _obstacle_name(obstacle: Obstacle, index: int) -> str:
     return obstacle.name or f"obstacle_{index}"
 
@@ -105,6 +120,22 @@ class CollisionWorld:
         self._pool: pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager | None = None
         self.static_collisions = self._check_static(fixed, obstacle_ids)
         self._motion_radii = self._displacement_radii()
+        # Bounding spheres of the moving robot geometries, and which joints carry each.
+        self._moving = moving
+        self._sphere_centres = {}
+        radii = []
+        carried = np.zeros((robot.dof, len(moving)), dtype=bool)
+        for col, g in enumerate(moving):
+            obj = geom.geometryObjects[g]
+            obj.geometry.computeLocalAABB()
+            self._sphere_centres[g] = obj.placement.act(np.asarray(obj.geometry.aabb_center))
+            radii.append(float(obj.geometry.aabb_radius))
+            j = obj.parentJoint
+            while j > 0:
+                carried[j - 1, col] = True
+                j = self.model.parents[j]
+        self._sphere_radii = np.array(radii)
+        self._carried = carried
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -271,6 +302,46 @@ class CollisionWorld:
         hits = pin.computeCollisionsInParallel(self.n_threads, self._pool, Q, True)
         return ~np.asarray(hits, dtype=bool)
 
+    def single_joint_radii(self, x: np.ndarray) -> np.ndarray:
+        """Per joint k, the largest speed (m/s per rad/s) of any robot point when joint k alone
+        moves at configuration ``x``, ``(dof,)``.
+
+        Turning joint k alone turns everything it carries rigidly about its axis, so every
+        point keeps its distance to that axis: the value holds along the whole single-joint
+        motion, not only at ``x``. Each geometry is bounded by its local bounding sphere.
+        """
+        robot = self.robot
+        q = robot.to_q(self._check_dof(x))
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
+                                     self.geometry_data)
+        J = self.data.J  # (6, nv), world frame: linear part at the world origin, then angular
+        centres = np.array([self.geometry_data.oMg[g].act(self._sphere_centres[g])
+                            for g in self._moving])
+        V, W = J[:3, :robot.dof].T, J[3:, :robot.dof].T  # (dof, 3) each
+        # Speed of each sphere centre for each joint alone: |v_k + w_k x c|, (dof, G).
+        speed = np.linalg.norm(V[:, None, :] + np.cross(W[:, None, :], centres[None, :, :]),
+                               axis=2)
+        bound = speed + np.linalg.norm(W, axis=1)[:, None] * self._sphere_radii[None, :]
+        return np.max(np.where(self._carried, bound, 0.0), axis=1)
+
+    def single_joint_motion_is_free(self, x: np.ndarray, joint: int, delta: float, *,
+                                    resolution_m: float, radii: np.ndarray | None = None
+                                    ) -> bool:
+        """Is the motion of ``joint`` alone by ``delta`` from the free configuration ``x`` free?
+        The end configuration is assumed checked; the inner samples are spaced so that no robot
+        point moves more than ``resolution_m`` between two checks (exact per-axis bound)."""
+        radius = (radii if radii is not None else self.single_joint_radii(x))[joint]
+        n = max(1, math.ceil(radius * abs(delta) / resolution_m))
+        if n == 1:
+            return True
+        order = _bisection_order(n)
+        X = np.repeat(np.asarray(x, dtype=float)[None, :], len(order), axis=0)
+        X[:, joint] += delta * np.asarray(order, dtype=float) / n
+        if self.n_threads > 1 and len(X) > 4:
+            return bool(np.all(self.are_free(X)))
+        return all(self.is_free(row) for row in X)
+
     def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,
                        resolution_m: float) -> np.ndarray:
         """Configurations ``(K, dof)`` along the straight joint-space segment, both ends
@@ -297,8 +368,8 @@ class CollisionWorld:
         ``margin_m`` at least ``resolution_m / 2`` it touches no obstacle at all.
         """
         samples = self.motion_samples(x_from, x_to, resolution_m=resolution_m)
-        # Ends first: a colliding end is the most common way for a motion to fail.
-        order = [len(samples) - 1, 0, *range(1, len(samples) - 1)]
+        # Ends first, then by bisection: a collision is found after few checks.
+        order = [len(samples) - 1, 0, *_bisection_order(len(samples) - 1)]
         if self.n_threads > 1 and len(samples) > 8:
             return bool(np.all(self.are_free(samples[order])))
         return all(self.is_free(samples[k]) for k in order)

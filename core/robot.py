@@ -74,6 +74,7 @@ class Robot:
     ee_frame_id: int = field(init=False)
     _q_index: np.ndarray = field(init=False, repr=False)
     _continuous: np.ndarray = field(init=False, repr=False)
+    _q_is_x: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         dof = len(self.joint_names)
@@ -92,6 +93,10 @@ class Robot:
         continuous = np.array([k is JointKind.CONTINUOUS for k in self.joint_kinds], dtype=bool)
         q_index.flags.writeable = False
         continuous.flags.writeable = False
+        # The common case (no continuous joint, q in planning order) needs no index juggling.
+        object.__setattr__(self, "_q_is_x", bool(
+            self.model.nq == dof and not continuous.any()
+            and np.array_equal(q_index, np.arange(dof))))
         object.__setattr__(self, "_q_index", q_index)
         object.__setattr__(self, "_continuous", continuous)
 
@@ -106,6 +111,8 @@ class Robot:
     def to_q(self, x: np.ndarray) -> np.ndarray:
         """Joint coordinates ``(dof,)`` or ``(N, dof)`` to Pinocchio ``q`` ``(nq,)``/``(N, nq)``."""
         x = np.asarray(x, dtype=float)
+        if self._q_is_x and x.shape[-1] == self.dof:
+            return x.copy()
         batch = x.ndim == 2
         X = np.atleast_2d(x)
         if X.shape[1] != self.dof:

@@ -49,3 +49,33 @@ def planar_urdf(*, link2_length: float = 0.1, joint3: str = "revolute", extra: s
   {extra}
 </robot>
 """
+
+
+def two_link_urdf(*, j1_limit: float = 4.0, length1: float = 0.5, length2: float = 0.5) -> str:
+    """Two links turning about z (lengths ``length1``, ``length2``), tip frame at the end."""
+    return f"""<?xml version="1.0"?>
+<robot name="two_link">
+  <link name="base"/>
+  <link name="link1">
+    <inertial><origin xyz="{length1 / 2} 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><origin xyz="{length1 / 2} 0 0"/>
+      <geometry><box size="{length1} {THICK} {THICK}"/></geometry></collision>
+  </link>
+  <link name="link2">
+    <inertial><origin xyz="{length2 / 2} 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><origin xyz="{length2 / 2} 0 0"/>
+      <geometry><box size="{length2} {THICK} {THICK}"/></geometry></collision>
+  </link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="{-j1_limit}" upper="{j1_limit}" velocity="2.0" effort="20"/></joint>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/>
+    <origin xyz="{length1} 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.5" upper="2.5" velocity="2.0" effort="10"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/>
+    <origin xyz="{length2} 0 0"/></joint>
+</robot>
+"""

@@ -1,0 +1,155 @@
+"""Workspace distances R1(n) from the end effector to the goal point.
+
+- :class:`StraightLine`: the paper's R1, the straight-line distance (a lower bound of the end
+  effector's remaining path: admissible).
+- :class:`ObstacleAwareDistance`: the length of the shortest path for a point from the goal
+  around the obstacles, on a voxel grid (a 3-D distance field computed once per plan). It is
+  what keeps a greedy search from pushing the hand into a shelf board above the goal. On the
+  grid it is admissible up to the discretisation (one voxel diagonal), since the hand's point
+  must go around the same obstacles.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.errors import InvalidInputError
+from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
+
+__all__ = ["ObstacleAwareDistance", "StraightLine", "occupancy"]
+
+
+@dataclass(frozen=True)
+class StraightLine:
+    """R1(p) = |p - goal| (m)."""
+
+    goal: np.ndarray
+
+    def __call__(self, p: np.ndarray) -> float:
+        d = p - self.goal
+        return math.sqrt(float(d @ d))
+
+
+def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[int, int, int],
+              voxel_m: float) -> np.ndarray:
+    """Boolean grid ``shape``: which voxels (centres ``origin + (i + 0.5) voxel_m``) touch an
+    obstacle. Each obstacle is dilated by half a voxel diagonal so that thin boards are never
+    missed between two voxel centres."""
+    occ = np.zeros(shape, dtype=bool)
+    pad = 0.5 * math.sqrt(3.0) * voxel_m
+    for ob in obstacles:
+        lo, hi = ob.local_bounds()
+        R, t = ob.pose.rotation, ob.pose.position
+        corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
+                            for c in (lo[2], hi[2])]) @ R.T + t
+        i0 = np.maximum(np.floor((corners.min(axis=0) - pad - origin) / voxel_m), 0).astype(int)
+        i1 = np.minimum(np.ceil((corners.max(axis=0) + pad - origin) / voxel_m),
+                        np.array(shape)).astype(int)
+        if np.any(i1 <= i0):
+            continue
+        axes = [origin[k] + (np.arange(i0[k], i1[k]) + 0.5) * voxel_m for k in range(3)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        local = (grid - t) @ R  # into the obstacle's frame
+        inside = _inside_padded(ob, local, pad)
+        block = occ[i0[0]:i1[0], i0[1]:i1[1], i0[2]:i1[2]]
+        block |= inside.reshape(block.shape)
+    return occ
+
+
+def _inside_padded(ob: Obstacle, p: np.ndarray, pad: float) -> np.ndarray:
+    if isinstance(ob, Box):
+        return np.all(np.abs(p) <= 0.5 * ob.size + pad, axis=1)
+    if isinstance(ob, Sphere):
+        return np.einsum("ij,ij->i", p, p) <= (ob.radius + pad) ** 2
+    if isinstance(ob, Cylinder):
+        return ((p[:, 0] ** 2 + p[:, 1] ** 2 <= (ob.radius + pad) ** 2)
+                & (np.abs(p[:, 2]) <= 0.5 * ob.length + pad))
+    if isinstance(ob, Capsule):
+        z = np.clip(p[:, 2], -0.5 * ob.length, 0.5 * ob.length)
+        d = p.copy()
+        d[:, 2] -= z
+        return np.einsum("ij,ij->i", d, d) <= (ob.radius + pad) ** 2
+    if isinstance(ob, PointCloud | Mesh):
+        # Cells within a pad of any point (cloud) or vertex/sampled surface point (mesh).
+        from scipy.spatial import cKDTree
+
+        if isinstance(ob, PointCloud):
+            pts = (ob.occupied_cells() + 0.5) * ob.resolution
+            reach = pad + 0.5 * math.sqrt(3.0) * ob.resolution
+        else:
+            from core.pointsweep import _surface_points
+
+            pts = _surface_points(ob.vertices, ob.triangles, pad)
+            reach = pad * 1.5
+        dist, _ = cKDTree(pts).query(p, distance_upper_bound=reach)
+        return np.isfinite(dist)
+    raise InvalidInputError(f"no occupancy for {type(ob).__name__}")
+
+
+class ObstacleAwareDistance:
+    """Shortest-path distance (m) from the goal to any point, around the obstacles.
+
+    Computed once on a voxel grid of edge ``voxel_m`` covering the cube around a sphere of
+    ``radius_m`` about ``centre`` (the arm's reach), by the fast marching method (the Eikonal
+    equation with unit speed, obstacles masked). Values between voxel centres are
+    interpolated trilinearly; blocked voxels read as the farthest free distance plus one
+    metre, so the field still slopes away from obstacles; points off the grid read as the
+    straight-line distance plus that same penalty.
+    """
+
+    def __init__(self, goal: np.ndarray, obstacles: Sequence[Obstacle], *, centre: np.ndarray,
+                 radius_m: float, voxel_m: float = 0.05):
+        import skfmm  # fast marching, C implementation
+
+        self.goal = np.asarray(goal, dtype=float)
+        self.voxel_m = voxel_m
+        half = radius_m + 2 * voxel_m
+        self.origin = np.asarray(centre, dtype=float) - half
+        n = math.ceil(2 * half / voxel_m)
+        self.shape = (n, n, n)
+        occ = occupancy(obstacles, self.origin, self.shape, voxel_m)
+        gi = np.floor((self.goal - self.origin) / voxel_m).astype(int)
+        phi = np.ones(self.shape)
+        if np.all((gi >= 1) & (gi < n - 1)):
+            # The goal's neighbourhood is free by definition: the hand has to get there, and a
+            # grasp point between obstacles is often inside their dilated voxels.
+            occ[gi[0] - 1:gi[0] + 2, gi[1] - 1:gi[1] + 2, gi[2] - 1:gi[2] + 2] = False
+            phi[tuple(gi)] = -1.0
+            dist = skfmm.distance(np.ma.MaskedArray(phi, occ), dx=voxel_m)
+            field = np.ma.filled(dist.astype(float), np.inf)
+            field[tuple(gi)] = 0.0
+        else:
+            field = np.full(self.shape, np.inf)
+        finite = field[np.isfinite(field)]
+        self.penalty = (float(finite.max()) if finite.size else 0.0) + 1.0
+        self.field = np.where(np.isfinite(field), field, self.penalty)
+        f = self.field
+        # Corner values of every interpolation cell, in (dx, dy, dz) binary order.
+        self._cells = np.stack([f[a:n - 1 + a, b:n - 1 + b, c:n - 1 + c]
+                                for a in (0, 1) for b in (0, 1) for c in (0, 1)], axis=-1)
+        self._o = tuple(float(x) for x in self.origin)
+
+    def __call__(self, p: np.ndarray) -> float:
+        # Scalar arithmetic: this runs for every vertex the search generates.
+        v = self.voxel_m
+        ux = (float(p[0]) - self._o[0]) / v - 0.5
+        uy = (float(p[1]) - self._o[1]) / v - 0.5
+        uz = (float(p[2]) - self._o[2]) / v - 0.5
+        ix, iy, iz = math.floor(ux), math.floor(uy), math.floor(uz)
+        n = self.shape[0] - 1
+        if not (0 <= ix < n and 0 <= iy < n and 0 <= iz < n):
+            d = p - self.goal
+            return math.sqrt(float(d @ d)) + self.penalty
+        fx, fy, fz = ux - ix, uy - iy, uz - iz
+        c = self._cells[ix, iy, iz]  # the 8 corner values, precomputed
+        c00 = c[0] * (1 - fx) + c[4] * fx
+        c01 = c[1] * (1 - fx) + c[5] * fx
+        c10 = c[2] * (1 - fx) + c[6] * fx
+        c11 = c[3] * (1 - fx) + c[7] * fx
+        c0 = c00 * (1 - fy) + c10 * fy
+        c1 = c01 * (1 - fy) + c11 * fy
+        return float(c0 * (1 - fz) + c1 * fz)

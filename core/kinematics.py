@@ -1,0 +1,95 @@
+"""Kinematic helpers beyond forward kinematics: reach bounds and position-only inverse kinematics.
+
+Both work in joint coordinates (see :mod:`core.robot`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from core.robot import JointKind, Robot
+
+__all__ = ["IkResult", "ee_levers", "reach_radius", "solve_position_ik"]
+
+
+def ee_levers(robot: Robot) -> np.ndarray:
+    """Per joint, a bound (m per rad, or 1 for prismatic) on how fast the end-effector point
+    moves when that joint moves alone, valid in every configuration.
+
+    The bound is the sum of joint-placement lengths from the joint to the end-effector frame
+    (triangle inequality), plus the travel of prismatic joints on the way.
+    """
+    model = robot.model
+    frame = model.frames[robot.ee_frame_id]
+    # Distance from each joint's origin to the end-effector point, bounded down the chain.
+    tip = float(np.linalg.norm(frame.placement.translation))
+    joint = frame.parentJoint
+    lever = np.zeros(model.njoints)
+    lever[joint] = tip
+    while joint > 0:
+        parent = model.parents[joint]
+        extra = float(np.linalg.norm(model.jointPlacements[joint].translation))
+        k = joint - 1
+        if robot.joint_kinds[k] is JointKind.PRISMATIC:
+            extra += max(abs(robot.lower[k]), abs(robot.upper[k]))
+        lever[parent] = lever[joint] + extra
+        joint = parent
+    out = np.array([1.0 if robot.joint_kinds[k] is JointKind.PRISMATIC else lever[k + 1]
+                    for k in range(robot.dof)])
+    return out
+
+
+def reach_radius(robot: Robot) -> tuple[np.ndarray, float]:
+    """A sphere (centre in the base frame, radius in m) that holds every end-effector position.
+
+    The centre is the first planning joint's origin; the radius its lever (see
+    :func:`ee_levers`). A goal point outside it cannot be reached.
+    """
+    model = robot.model
+    centre = np.asarray(model.jointPlacements[1].translation, dtype=float).copy()
+    # Joints fixed above the first planning joint are folded into its placement.
+    return centre, float(ee_levers(robot)[0])
+
+
+@dataclass(frozen=True)
+class IkResult:
+    x: np.ndarray  # joint coordinates, (dof,)
+    error_m: float  # distance from the end-effector point to the target
+    iterations: int
+
+
+def solve_position_ik(robot: Robot, target: np.ndarray, seed: np.ndarray, *,
+                      tolerance_m: float = 1e-3, max_iterations: int = 60,
+                      damping: float = 1e-3, data: pin.Data | None = None) -> IkResult:
+    """Move the end-effector point onto ``target`` from ``seed`` (damped least squares).
+
+    Position only: the remaining freedom keeps the solution close to the seed, since each step
+    is the smallest joint motion that reduces the error. Joint limits are enforced by clipping.
+    Continuous joints are kept within pi of the seed.
+    """
+    data = data if data is not None else robot.model.createData()
+    lower = np.where(np.isfinite(robot.lower), robot.lower, seed - math.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, seed + math.pi)
+    x = np.clip(np.asarray(seed, dtype=float).copy(), lower, upper)
+    model, fid = robot.model, robot.ee_frame_id
+    error = math.inf
+    for it in range(1, max_iterations + 1):
+        q = robot.to_q(x)
+        pin.forwardKinematics(model, data, q)
+        p = pin.updateFramePlacement(model, data, fid).translation
+        err = target - p
+        error = float(np.linalg.norm(err))
+        if error <= tolerance_m:
+            return IkResult(x, error, it)
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        # Limit the step so the linearisation holds (at most 0.2 rad per iteration).
+        dx = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(3), err)
+        step = float(np.max(np.abs(dx)))
+        if step > 0.2:
+            dx *= 0.2 / step
+        x = np.clip(x + dx, lower, upper)
+    return IkResult(x, error, max_iterations)

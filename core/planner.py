@@ -1,0 +1,457 @@
+"""Planning to a goal point: the paper's best-first search over the joint lattice.
+
+``plan_path(world, goal, options)`` searches the lattice of step ``step_rad`` rooted at the
+start with the energy (1), time (2) or weighted (3) evaluation function, lazily checking states
+and transitions against the collision world and accumulating the forbidden ones. Two additions
+make it finish in clutter:
+
+- Goal snapping: when an expanded vertex brings the end effector closer to the goal than any
+  before it, a position-only inverse kinematics solution is sought from that vertex and the
+  straight joint-space motion to it is checked; if it is free the plan ends there. This is how
+  the plan reaches a 1 cm tolerance that a 0.1 rad lattice cannot hit by itself.
+- Coarse-to-fine: when the search at one step runs out of its share of the budget, it starts
+  again at half the step (``refinements``).
+
+Every transition of the plan, lattice steps and the final snap alike, is checked as a motion:
+no robot point moves more than ``motion_resolution_m`` between two checked configurations.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from core.collision import CollisionWorld, ContactPair
+from core.costs import Criterion, EnergyCriterion, TimeCriterion
+from core.errors import InvalidInputError
+from core.grid import Lattice, Vertex
+from core.heuristics import ObstacleAwareDistance, StraightLine
+from core.kinematics import ee_levers, reach_radius, solve_position_ik
+from core.search import Queue, SearchBudget, SearchStatus, best_first
+
+__all__ = ["PlanResult", "PlanStatus", "PlannerOptions", "plan_path"]
+
+
+class PlanStatus(enum.Enum):
+    SOLVED = "solved"
+    START_INVALID = "start_invalid"  # the start collides or is outside the limits
+    GOAL_UNREACHABLE = "goal_unreachable"  # the goal point lies outside the arm's reach
+    NO_PATH = "no_path"  # the search exhausted the lattice at every step tried
+    BUDGET_EXHAUSTED = "budget_exhausted"  # max expansions or timeout
+
+
+class Heuristic(enum.Enum):
+    """What estimates the rest of the way (the second part of (1)-(3))."""
+
+    STRAIGHT_LINE = "straight_line"  # the paper's R1, through the criterion's lever
+    OBSTACLE_AWARE = "obstacle_aware"  # R1 along the shortest way around the obstacles
+    GOAL_SET = "goal_set"  # the criterion's cost to the nearest free IK solution of the goal
+    # GOAL_SET first, joined after a while by OBSTACLE_AWARE (scaled to the same unit) in a
+    # second open list that shares the search's progress.
+    COMBINED = "combined"
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerOptions:
+    """Search settings; every number has its unit in the name.
+
+    Attributes:
+        criterion: energy (1) or time (2).
+        weight: w of (3) in (0, 1); below 0.5 the estimate of the rest dominates.
+        step_rad: lattice step r (rad for revolute joints, m for prismatic ones).
+        tolerance_m: the plan ends with the end effector within this distance of the goal.
+        motion_resolution_m: bound on any robot point's displacement between two checks.
+        max_expansions, timeout_s: the budget, over all refinements together.
+        refinements: how many times the step may be halved when a search fails.
+        snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
+        force: F_k per joint for the energy criterion (default: URDF effort limits).
+        velocity: V_k per joint for the time criterion (default: URDF velocity limits).
+    """
+
+    criterion: Criterion = Criterion.ENERGY
+    weight: float = 0.1
+    step_rad: float = 0.1
+    tolerance_m: float = 0.01
+    motion_resolution_m: float = 0.01
+    max_expansions: int = 20_000
+    timeout_s: float = 10.0
+    refinements: int = 1
+    snap_ik_iterations: int = 60
+    heuristic: Heuristic = Heuristic.COMBINED
+    second_queue_after: int = 100
+    goal_set_size: int = 8
+    goal_set_seeds: int = 40
+    seed: int = 0
+    force: tuple[float, ...] | None = None
+    velocity: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        checks: list[tuple[str, bool, str]] = [
+            ("weight", 0.0 < self.weight < 1.0, "must lie strictly between 0 and 1"),
+            ("step_rad", 1e-3 <= self.step_rad <= 1.0, "must lie in [0.001, 1]"),
+            ("tolerance_m", 1e-4 <= self.tolerance_m <= 0.5, "must lie in [0.0001, 0.5] m"),
+            ("motion_resolution_m", 1e-3 <= self.motion_resolution_m <= 0.1,
+             "must lie in [0.001, 0.1] m"),
+            ("max_expansions", 1 <= self.max_expansions <= 2_000_000,
+             "must lie in [1, 2000000]"),
+            ("timeout_s", 0.0 < self.timeout_s <= 600.0, "must lie in (0, 600] s"),
+            ("refinements", 0 <= self.refinements <= 4, "must lie in [0, 4]"),
+            ("snap_ik_iterations", 0 <= self.snap_ik_iterations <= 1000,
+             "must lie in [0, 1000]"),
+        ]
+        for name, ok, message in checks:
+            value = getattr(self, name)
+            if isinstance(value, float) and not math.isfinite(value):
+                ok = False
+            if not ok:
+                raise InvalidInputError(message, field=name)
+        if not isinstance(self.criterion, Criterion):
+            raise InvalidInputError("must be 'energy' or 'time'", field="criterion")
+        if not isinstance(self.heuristic, Heuristic):
+            raise InvalidInputError("unknown heuristic", field="heuristic")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanResult:
+    """The outcome of a search, with the paper's metrics.
+
+    ``waypoints`` is the discrete plan ``(L + 1, dof)`` in joint coordinates, start first; the
+    final snap is split into lattice-sized transitions so the nodes stay evenly spaced.
+    ``expanded`` is P, ``transitions`` is L, ``goal_directedness`` is L / P.
+    """
+
+    status: PlanStatus
+    message: str
+    waypoints: np.ndarray
+    expanded: int = 0
+    generated: int = 0
+    forbidden_states: int = 0
+    forbidden_transitions: int = 0
+    transitions: int = 0
+    goal_directedness: float = 0.0
+    joint_path_length_rad: float = 0.0
+    ee_path_length_m: float = 0.0
+    cost: float = math.inf
+    cost_unit: str = ""
+    planning_time_s: float = 0.0
+    ee_error_m: float = math.inf
+    step_rad: float = 0.0
+    lattice_size: int = 0
+    goal_set_size: int = 0
+    collisions: tuple[ContactPair, ...] = field(default_factory=tuple)
+
+    @property
+    def solved(self) -> bool:
+        return self.status is PlanStatus.SOLVED
+
+
+def _criterion(world: CollisionWorld, options: PlannerOptions) -> EnergyCriterion | TimeCriterion:
+    robot = world.robot
+    levers = ee_levers(robot)
+    if options.criterion is Criterion.ENERGY:
+        force = np.array(options.force if options.force is not None else robot.effort_limit)
+        if force.shape != (robot.dof,):
+            raise InvalidInputError(f"expected {robot.dof} values", field="force")
+        return EnergyCriterion(force=force, lever_m=float(levers.max()))
+    velocity = np.array(options.velocity if options.velocity is not None
+                        else robot.velocity_limit)
+    if velocity.shape != (robot.dof,):
+        raise InvalidInputError(f"expected {robot.dof} values", field="velocity")
+    return TimeCriterion(velocity=velocity, ee_speed_mps=float(np.dot(levers, velocity)))
+
+
+def _start_problems(world: CollisionWorld, x: np.ndarray) -> tuple[str, tuple[ContactPair, ...]]:
+    robot = world.robot
+    outside = np.flatnonzero(~robot.within_limits(x))
+    if outside.size:
+        k = int(outside[0])
+        return (f"joint {robot.joint_names[k]} is at {x[k]:.4f}, outside "
+                f"[{robot.lower[k]:.4f}, {robot.upper[k]:.4f}]"), ()
+    if not world.is_free(x):
+        pairs = tuple(world.colliding_pairs(x))
+        names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
+        return f"the start configuration is in collision: {names}", pairs
+    return "", ()
+
+
+def _split(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
+    """Points from a (excluded) to b (included), no joint moving more than ``step`` apart."""
+    n = max(1, math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9))
+    s = np.arange(1, n + 1)[:, None] / n
+    return a + s * (b - a)
+
+
+def goal_configurations(world: CollisionWorld, goal: np.ndarray, start: np.ndarray, *,
+                        tolerance_m: float, count: int, max_seeds: int,
+                        rng: np.random.Generator, ik_iterations: int = 100) -> np.ndarray:
+    """Free configurations ``(M, dof)`` that put the end effector on ``goal``, nearest to
+    ``start`` first.
+
+    Position-only inverse kinematics from the start, then from random seeds; each solution is
+    varied in the Jacobian's null space (motions that leave the end-effector point where it
+    is, such as the Panda's last joint turning the fingers about the approach axis), since a
+    goal point between obstacles is often free only for a few hand orientations.
+    """
+    robot = world.robot
+    data = robot.model.createData()
+    lower = np.where(np.isfinite(robot.lower), robot.lower, start - math.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, start + math.pi)
+    found: list[np.ndarray] = []
+
+    def keep(x: np.ndarray) -> None:
+        if all(np.max(np.abs(x - y)) > 0.1 for y in found) and world.is_free(x):
+            found.append(x)
+
+    for i in range(max_seeds):
+        seed = start if i == 0 else rng.uniform(lower, upper)
+        ik = solve_position_ik(robot, goal, seed, tolerance_m=0.25 * tolerance_m,
+                               max_iterations=ik_iterations, data=data)
+        if ik.error_m > tolerance_m:
+            continue
+        keep(ik.x)
+        q = robot.to_q(ik.x)
+        J = pin.computeFrameJacobian(robot.model, data, q, robot.ee_frame_id,
+                                     pin.LOCAL_WORLD_ALIGNED)[:3]
+        null = np.eye(robot.dof) - np.linalg.pinv(J) @ J
+        for _ in range(6):
+            dx = null @ rng.normal(scale=1.0, size=robot.dof)
+            varied = solve_position_ik(robot, goal, np.clip(ik.x + dx, lower, upper),
+                                       tolerance_m=0.25 * tolerance_m,
+                                       max_iterations=ik_iterations, data=data)
+            if varied.error_m <= tolerance_m:
+                keep(varied.x)
+        if len(found) >= count:
+            break
+    if not found:
+        return np.zeros((0, robot.dof))
+    G = np.array(found)
+    return G[np.argsort(np.sum(np.abs(G - start), axis=1), kind="stable")]
+
+
+class _StepSearch:
+    """The search at one lattice step: caches, heuristic, checks and goal snapping."""
+
+    def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+                 options: PlannerOptions, criterion: EnergyCriterion | TimeCriterion,
+                 step: float, goal_set: np.ndarray, field: Callable[[], Any]):
+        self.world, self.goal, self.options = world, goal, options
+        self.criterion = criterion
+        self.robot = world.robot
+        self.lattice = Lattice(origin=start, step_rad=step, lower=self.robot.lower,
+                               upper=self.robot.upper)
+        self.step = step
+        self.goal_set = goal_set
+        self.data = self.robot.model.createData()
+        self.r1 = StraightLine(goal)
+        self._r1: dict[Vertex, float] = {}
+        self._radii: dict[Vertex, np.ndarray] = {}
+        self._step_cost = {(k, s): criterion.edge(np.eye(self.robot.dof)[k] * step)
+                           for k, s in self.lattice.moves()}
+        self._best_r1_snap = math.inf
+        self._best_set_snap = math.inf
+        self.snaps_tried = 0
+        self._field = field  # builds (once) the obstacle-aware distance and its scale
+        self._geo: dict[Vertex, float] = {}
+
+    def _ee(self, v: Vertex) -> np.ndarray:
+        return self.robot.ee_position(self.lattice.config(v), self.data)
+
+    # -- the paper's R1 and the heuristics
+    def distance(self, v: Vertex) -> float:
+        d = self._r1.get(v)
+        if d is None:
+            d = self._r1[v] = self.r1(self._ee(v))
+        return d
+
+    def straight_line(self, v: Vertex) -> float:
+        return self.criterion.heuristic(self.distance(v))
+
+    def to_goal_set(self, v: Vertex) -> float:
+        x = self.lattice.config(v)
+        return float(self.criterion.edges(self.goal_set - x).min())
+
+    def around_obstacles(self, v: Vertex) -> float:
+        h = self._geo.get(v)
+        if h is None:
+            distance, scale = self._field()
+            h = self._geo[v] = scale * distance(self._ee(v))
+        return h
+
+    def queues(self) -> list[Queue[Vertex]]:
+        kind = self.options.heuristic
+        if kind in (Heuristic.GOAL_SET, Heuristic.COMBINED) and not len(self.goal_set):
+            kind = Heuristic.OBSTACLE_AWARE  # no free IK solution was found to aim at
+        if kind is Heuristic.STRAIGHT_LINE:
+            return [Queue(self.straight_line)]
+        if kind is Heuristic.OBSTACLE_AWARE:
+            return [Queue(self.around_obstacles)]
+        if kind is Heuristic.GOAL_SET:
+            return [Queue(self.to_goal_set)]
+        return [Queue(self.to_goal_set),
+                Queue(self.around_obstacles, start_after=self.options.second_queue_after)]
+
+    def neighbours(self, v: Vertex) -> list[tuple[Vertex, float]]:
+        return [(n, self._step_cost[(k, s)]) for n, k, s in self.lattice.neighbours(v)]
+
+    # -- lazy checks
+    def accept_vertex(self, v: Vertex) -> bool:
+        return self.world.is_free(self.lattice.config(v))
+
+    def accept_edge(self, u: Vertex, v: Vertex) -> bool:
+        k = next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
+        x = self.lattice.config(u)
+        radii = self._radii.get(u)
+        if radii is None:
+            radii = self._radii[u] = self.world.single_joint_radii(x)
+        return self.world.single_joint_motion_is_free(
+            x, k, self.step * (v[k] - u[k]), resolution_m=self.options.motion_resolution_m,
+            radii=radii)
+
+    def is_goal(self, v: Vertex) -> bool:
+        return self.distance(v) <= self.options.tolerance_m
+
+    # -- goal snapping
+    def _connect(self, x: np.ndarray, target: np.ndarray) -> bool:
+        self.snaps_tried += 1
+        return self.world.motion_is_free(x, target,
+                                         resolution_m=self.options.motion_resolution_m)
+
+    def finish(self, v: Vertex) -> np.ndarray | None:
+        x = self.lattice.config(v)
+        if len(self.goal_set):
+            costs = self.criterion.edges(self.goal_set - x)
+            best = int(np.argmin(costs))
+            # Try again only after getting markedly closer: a failed connection from nearby
+            # usually fails for the same obstacle.
+            if costs[best] < 0.7 * self._best_set_snap:
+                self._best_set_snap = float(costs[best])
+                if self._connect(x, self.goal_set[best]):
+                    return self.goal_set[best]
+        d = self.distance(v)
+        if d < self._best_r1_snap - 1e-6 and self.options.snap_ik_iterations > 0:
+            self._best_r1_snap = d
+            ik = solve_position_ik(self.robot, self.goal, x,
+                                   tolerance_m=0.25 * self.options.tolerance_m,
+                                   max_iterations=self.options.snap_ik_iterations,
+                                   data=self.data)
+            if ik.error_m <= self.options.tolerance_m and self._connect(x, ik.x):
+                return ik.x
+        return None
+
+
+def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+              options: PlannerOptions = PlannerOptions(),
+              clock: Callable[[], float] = time.perf_counter) -> PlanResult:
+    """Plan from joint coordinates ``start`` until the end effector is within
+    ``options.tolerance_m`` of the point ``goal`` (m, base frame)."""
+    t0 = clock()
+    robot = world.robot
+    goal = np.asarray(goal, dtype=float)
+    start = np.asarray(start, dtype=float)
+    if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+        raise InvalidInputError("expected [x, y, z] in m", field="goal")
+    if start.shape != (robot.dof,) or not np.all(np.isfinite(start)):
+        raise InvalidInputError(f"expected {robot.dof} finite joint values", field="start")
+    empty = np.zeros((0, robot.dof))
+
+    def result(status: PlanStatus, message: str, **kw) -> PlanResult:
+        return PlanResult(status=status, message=message,
+                          waypoints=kw.pop("waypoints", empty),
+                          planning_time_s=clock() - t0, **kw)
+
+    problem, pairs = _start_problems(world, start)
+    if problem:
+        return result(PlanStatus.START_INVALID, problem, collisions=pairs)
+    centre, reach = reach_radius(robot)
+    if np.linalg.norm(goal - centre) > reach + options.tolerance_m:
+        return result(PlanStatus.GOAL_UNREACHABLE,
+                      f"the goal is {np.linalg.norm(goal - centre):.3f} m from the arm's "
+                      f"first joint, beyond its reach of {reach:.3f} m")
+
+    criterion = _criterion(world, options)
+    goal_set = empty
+    if options.heuristic in (Heuristic.GOAL_SET, Heuristic.COMBINED):
+        goal_set = goal_configurations(world, goal, start, tolerance_m=options.tolerance_m,
+                                       count=options.goal_set_size,
+                                       max_seeds=options.goal_set_seeds,
+                                       rng=np.random.default_rng(options.seed))
+    field_cache: list[tuple[ObstacleAwareDistance, float]] = []
+
+    def field() -> tuple[ObstacleAwareDistance, float]:
+        """The obstacle-aware distance and its scale (cost per metre), built on first use.
+
+        In the lever's unit for OBSTACLE_AWARE alone; for COMBINED the scale makes the start's
+        estimate equal the goal-set estimate, so both open lists weigh g and h alike.
+        """
+        if not field_cache:
+            distance = ObstacleAwareDistance(goal, world.obstacles, centre=centre,
+                                             radius_m=reach)
+            scale = criterion.heuristic(1.0)
+            if options.heuristic is Heuristic.COMBINED and len(goal_set):
+                d0 = distance(robot.ee_position(start))
+                h0 = float(criterion.edges(goal_set - start).min())
+                if d0 > 1e-3:
+                    scale = h0 / d0
+            field_cache.append((distance, scale))
+        return field_cache[0]
+
+    deadline = t0 + options.timeout_s
+    expansions_left = options.max_expansions
+    totals = {"expanded": 0, "generated": 0, "forbidden_states": 0, "forbidden_transitions": 0}
+    step = options.step_rad
+    lattice_size = Lattice(origin=start, step_rad=step, lower=robot.lower,
+                           upper=robot.upper).size
+    last_status = SearchStatus.EXHAUSTED
+    for attempt in range(options.refinements + 1):
+        search = _StepSearch(world, goal, start, options, criterion, step, goal_set, field)
+        # Each step gets an equal share of what is left of the budget.
+        share = options.refinements + 1 - attempt
+        budget = SearchBudget(max_expansions=max(1, expansions_left // share),
+                              timeout_s=max(0.0, (deadline - clock()) / share))
+        outcome = best_first(tuple([0] * robot.dof), neighbours=search.neighbours,
+                             heuristic=search.queues(), weight=options.weight,
+                             is_goal=search.is_goal, accept_vertex=search.accept_vertex,
+                             accept_edge=search.accept_edge, finish=search.finish,
+                             budget=budget, clock=clock)
+        totals["expanded"] += outcome.expanded
+        totals["generated"] += outcome.generated
+        totals["forbidden_states"] += outcome.forbidden_vertices
+        totals["forbidden_transitions"] += outcome.forbidden_edges
+        expansions_left -= outcome.expanded
+        last_status = outcome.status
+        if outcome.status is SearchStatus.FOUND:
+            nodes = np.array([search.lattice.config(v) for v in outcome.path])
+            cost = outcome.cost
+            if outcome.finish is not None:
+                cost += criterion.edge(outcome.finish - nodes[-1])
+                nodes = np.vstack([nodes, _split(nodes[-1], outcome.finish, step)])
+            ee = robot.ee_positions(nodes)
+            transitions = len(nodes) - 1
+            return result(
+                PlanStatus.SOLVED, f"solved at step {step:g} rad", waypoints=nodes,
+                transitions=transitions,
+                goal_directedness=transitions / max(1, totals["expanded"]),
+                joint_path_length_rad=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0),
+                                                                  axis=1))),
+                ee_path_length_m=float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))),
+                cost=cost, cost_unit=criterion.unit,
+                ee_error_m=float(np.linalg.norm(ee[-1] - goal)), step_rad=step,
+                lattice_size=lattice_size, goal_set_size=len(goal_set), **totals)
+        if clock() >= deadline or expansions_left <= 0:
+            break
+        step *= 0.5
+    if last_status is SearchStatus.EXHAUSTED:
+        return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
+                      f"step {step:g} rad", step_rad=step, lattice_size=lattice_size,
+                      goal_set_size=len(goal_set), **totals)
+    reason = "timeout" if last_status is SearchStatus.TIMEOUT else "expansion limit"
+    return result(PlanStatus.BUDGET_EXHAUSTED, f"budget exhausted ({reason}) before a plan "
+                  "was found", step_rad=step, lattice_size=lattice_size,
+                  goal_set_size=len(goal_set), **totals)

@@ -1,0 +1,191 @@
+"""The planner: known answers on a two-link arm, every outcome, and real Panda problems."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from core.benchmarks import MbmProblem
+from core.collision import CollisionWorld
+from core.costs import Criterion
+from core.errors import InvalidInputError
+from core.planner import Heuristic, PlannerOptions, PlanStatus, plan_path
+from core.robot import Robot
+from core.scene import Box, Pose
+from robots.build import build_robot
+from tests.robots_planar import two_link_urdf
+
+
+@pytest.fixture(scope="module")
+def arm() -> Robot:
+    return build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
+
+
+def yaw(angle: float) -> np.ndarray:
+    return np.array([0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2)])
+
+
+# A* on the lattice: admissible straight-line estimate, w = 0.5, no goal snapping, so the
+# answer is the cheapest lattice path into the tolerance ball.
+ASTAR = dict(heuristic=Heuristic.STRAIGHT_LINE, weight=0.5, snap_ik_iterations=0,
+             refinements=0, tolerance_m=0.03, step_rad=0.05)
+
+
+def lattice_optimum(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+                    options: PlannerOptions) -> float:
+    """The cheapest lattice path's energy by plain Dijkstra (no heuristic), for comparison."""
+    import heapq
+
+    robot, r = world.robot, options.step_rad
+    force = np.asarray(robot.effort_limit)
+    lo = np.ceil((robot.lower - start) / r - 1e-9).astype(int)
+    hi = np.floor((robot.upper - start) / r + 1e-9).astype(int)
+    best = {(0, 0): 0.0}
+    heap = [(0.0, (0, 0))]
+    done = set()
+    while heap:
+        g, v = heapq.heappop(heap)
+        if v in done:
+            continue
+        done.add(v)
+        x = start + r * np.array(v)
+        if np.linalg.norm(robot.ee_position(x) - goal) <= options.tolerance_m:
+            return g
+        for k in range(2):
+            for s in (1, -1):
+                n = list(v)
+                n[k] += s
+                n = tuple(n)
+                if not lo[k] <= n[k] <= hi[k] or n in done:
+                    continue
+                xn = start + r * np.array(n)
+                if not world.is_free(xn) or not world.motion_is_free(
+                        x, xn, resolution_m=options.motion_resolution_m):
+                    continue
+                gn = g + r * force[k]
+                if gn < best.get(n, math.inf):
+                    best[n] = gn
+                    heapq.heappush(heap, (gn, n))
+    return math.inf
+
+
+def test_the_arm_goes_the_long_way_around_a_wall(arm: Robot) -> None:
+    # Goal straight out at 2.5 rad; a wall along the ray at 1.25 rad blocks every posture of
+    # the arm that sweeps past it, so j1 must turn the other way: to 2.5 - 2 pi = -3.78 rad.
+    wall = Box(name="wall", pose=Pose(position=0.8 * np.array([math.cos(1.25),
+                                                               math.sin(1.25), 0.0]),
+                                      orientation=yaw(1.25)),
+               size=np.array([1.0, 0.04, 0.2]))
+    world = CollisionWorld(arm, [wall])
+    goal = np.array([math.cos(2.5), math.sin(2.5), 0.0])
+    options = PlannerOptions(**dict(ASTAR, step_rad=0.1, tolerance_m=0.05))
+    result = plan_path(world, goal, np.zeros(2), options)
+    assert result.status is PlanStatus.SOLVED
+    j1 = result.waypoints[:, 0]
+    assert np.all(np.diff(j1) <= 0)  # never a step towards the wall
+    assert j1[-1] == pytest.approx(2.5 - 2 * math.pi, abs=0.15)
+    assert result.ee_error_m <= 0.05
+    # A* with the admissible estimate and w = 0.5 finds the lattice optimum.
+    assert result.cost == pytest.approx(lattice_optimum(world, goal, np.zeros(2), options))
+    assert result.transitions == len(result.waypoints) - 1
+    assert result.goal_directedness == pytest.approx(result.transitions / result.expanded)
+
+
+def test_energy_and_time_criteria_choose_different_elbows(arm: Robot) -> None:
+    # From a bent start, the goal has an elbow-up solution that moves j2 a lot and an
+    # elbow-down one that moves j1 a lot. Joint 2 is expensive in energy, joint 1 slow.
+    world = CollisionWorld(arm)
+    start = np.array([0.0, -0.5])
+    goal = np.array([0.6, 0.6, 0.0])
+    common = dict(ASTAR, force=(1.0, 10.0), velocity=(0.1, 10.0))
+    energy = plan_path(world, goal, start, PlannerOptions(criterion=Criterion.ENERGY,
+                                                          **common))
+    timed = plan_path(world, goal, start, PlannerOptions(criterion=Criterion.TIME, **common))
+    assert energy.solved and timed.solved
+    assert energy.waypoints[-1, 1] < 0 < timed.waypoints[-1, 1]
+    assert energy.cost_unit == "J" and timed.cost_unit == "s"
+
+
+def test_small_weight_expands_fewer_vertices(arm: Robot) -> None:
+    world = CollisionWorld(arm)
+    start, goal = np.array([0.0, -0.5]), np.array([0.6, 0.6, 0.0])
+    greedy = plan_path(world, goal, start, PlannerOptions(**dict(ASTAR, weight=0.05)))
+    balanced = plan_path(world, goal, start, PlannerOptions(**ASTAR))
+    assert greedy.solved and balanced.solved
+    assert greedy.expanded < balanced.expanded
+    assert greedy.goal_directedness > balanced.goal_directedness
+
+
+def test_start_in_collision_names_the_pair(arm: Robot) -> None:
+    block = Box(name="block", pose=Pose(position=np.array([0.5, 0.0, 0.0])),
+                size=np.array([0.1, 0.1, 0.1]))
+    result = plan_path(CollisionWorld(arm, [block]), np.array([0.0, 1.0, 0.0]), np.zeros(2))
+    assert result.status is PlanStatus.START_INVALID
+    assert "block" in result.message and result.collisions
+    assert result.waypoints.shape == (0, 2)
+
+
+def test_start_outside_limits_names_the_joint(arm: Robot) -> None:
+    result = plan_path(CollisionWorld(arm), np.array([0.0, 1.0, 0.0]), np.array([0.0, 2.9]))
+    assert result.status is PlanStatus.START_INVALID and "j2" in result.message
+
+
+def test_goal_out_of_reach(arm: Robot) -> None:
+    result = plan_path(CollisionWorld(arm), np.array([3.0, 0.0, 0.0]), np.zeros(2))
+    assert result.status is PlanStatus.GOAL_UNREACHABLE and not result.solved
+
+
+def test_enclosed_goal_exhausts_the_lattice(arm: Robot) -> None:
+    # A post through the goal point: the tip can never get there.
+    post = Box(name="post", pose=Pose(position=np.array([0.0, 0.8, 0.0])),
+               size=np.array([0.2, 0.2, 0.4]))
+    options = PlannerOptions(**dict(ASTAR, step_rad=0.2, tolerance_m=0.01))
+    result = plan_path(CollisionWorld(arm, [post]), np.array([0.0, 0.8, 0.0]), np.zeros(2),
+                       options)
+    assert result.status is PlanStatus.NO_PATH
+    assert result.forbidden_states > 0 and result.expanded > 0
+
+
+def test_budget_exhausted(arm: Robot) -> None:
+    options = PlannerOptions(**dict(ASTAR, max_expansions=3))
+    result = plan_path(CollisionWorld(arm), np.array([math.cos(2.5), math.sin(2.5), 0.0]),
+                       np.zeros(2), options)
+    assert result.status is PlanStatus.BUDGET_EXHAUSTED and result.expanded == 3
+
+
+def test_bad_options_name_the_field() -> None:
+    for field, value in (("weight", 0.0), ("weight", 1.0), ("step_rad", 0.0),
+                         ("tolerance_m", float("nan")), ("max_expansions", 0),
+                         ("timeout_s", -1.0)):
+        with pytest.raises(InvalidInputError) as err:
+            PlannerOptions(**{field: value})
+        assert err.value.field == field
+
+
+def check_plan(world: CollisionWorld, problem: MbmProblem, options: PlannerOptions):
+    result = plan_path(world, problem.goal_point, problem.start, options)
+    assert result.status is PlanStatus.SOLVED, (problem.scene, problem.index, result.message)
+    np.testing.assert_array_equal(result.waypoints[0], problem.start)
+    assert result.ee_error_m <= options.tolerance_m
+    assert np.all(world.robot.within_limits(result.waypoints).all(axis=1))
+    # Every transition checked again, independently and finer than the planner did.
+    for a, b in zip(result.waypoints[:-1], result.waypoints[1:], strict=True):
+        assert world.motion_is_free(a, b, resolution_m=0.005)
+    return result
+
+
+@pytest.mark.parametrize("scene, index", [("table_pick", 0), ("bookshelf_small", 2),
+                                          ("box", 0), ("box", 1)])
+def test_real_panda_problems(panda: Robot, mbm: dict[str, list[MbmProblem]], scene: str,
+                             index: int) -> None:
+    problem = mbm[scene][index]
+    world = CollisionWorld(panda, problem.obstacles)
+    options = PlannerOptions()
+    result = check_plan(world, problem, options)
+    assert result.goal_directedness > 0
+    # Deterministic: the same request gives the same plan.
+    again = plan_path(world, problem.goal_point, problem.start, options)
+    np.testing.assert_array_equal(again.waypoints, result.waypoints)
+    assert again.expanded == result.expanded
