@@ -128,7 +128,8 @@ class CollisionWorld:
         for col, g in enumerate(moving):
             obj = geom.geometryObjects[g]
             obj.geometry.computeLocalAABB()
-            self._sphere_centres[g] = obj.placement.act(np.asarray(obj.geometry.aabb_center))
+            # In the geometry's own frame: oMg places it in the world.
+            self._sphere_centres[g] = np.asarray(obj.geometry.aabb_center, dtype=float).copy()
             radii.append(float(obj.geometry.aabb_radius))
             j = obj.parentJoint
             while j > 0:

@@ -33,6 +33,7 @@ class Lattice:
     step_rad: float
     lower: np.ndarray  # (dof,)
     upper: np.ndarray  # (dof,)
+    long_moves: tuple[int, ...] = ()  # extra move lengths, in steps (e.g. (3,))
     index_lo: tuple[int, ...] = field(init=False)  # smallest index per joint
     index_hi: tuple[int, ...] = field(init=False)  # largest index per joint
 
@@ -69,12 +70,15 @@ class Lattice:
                                                     strict=True))
 
     def moves(self) -> list[tuple[int, int]]:
-        """The motion primitives: (joint, +-1), in a fixed order (the search's tie-break)."""
-        return [(k, s) for k in range(self.dof) for s in (1, -1)]
+        """The motion primitives (joint, signed number of steps), in a fixed order (the
+        search's tie-break): +-1 step of each joint, then the long moves."""
+        short = [(k, s) for k in range(self.dof) for s in (1, -1)]
+        return short + [(k, s * n) for n in self.long_moves for k in range(self.dof)
+                        for s in (1, -1)]
 
     def neighbours(self, v: Vertex) -> Iterator[tuple[Vertex, int, int]]:
-        """Vertices one step away along one joint and inside the limits: (vertex, joint, sign).
-        """
+        """Vertices one move away along one joint and inside the limits:
+        (vertex, joint, signed steps)."""
         for k, s in self.moves():
             i = v[k] + s
             if self.index_lo[k] <= i <= self.index_hi[k]:

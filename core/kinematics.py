@@ -93,3 +93,43 @@ def solve_position_ik(robot: Robot, target: np.ndarray, seed: np.ndarray, *,
             dx *= 0.2 / step
         x = np.clip(x + dx, lower, upper)
     return IkResult(x, error, max_iterations)
+
+
+def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: float = 0.01,
+                   tolerance_m: float = 2e-3, iterations: int = 8,
+                   data: pin.Data | None = None) -> np.ndarray | None:
+    """Configurations ``(m + 1, dof)`` that move the end effector from its place at ``x0`` along
+    the straight line to ``target`` (m) with its orientation held, ``step_m`` apart; ``None``
+    when the arm cannot follow the line (joint limits, singularity) within ``tolerance_m``.
+
+    Each point of the line is reached by damped least squares on the 6-D error (position and
+    orientation), seeded with the previous configuration.
+    """
+    data = data if data is not None else robot.model.createData()
+    model, fid = robot.model, robot.ee_frame_id
+    lower = np.where(np.isfinite(robot.lower), robot.lower, x0 - math.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, x0 + math.pi)
+    x = np.asarray(x0, dtype=float).copy()
+    pin.framesForwardKinematics(model, data, robot.to_q(x))
+    start = data.oMf[fid].copy()
+    p0, R0 = start.translation.copy(), start.rotation.copy()
+    length = float(np.linalg.norm(target - p0))
+    m = max(1, math.ceil(length / step_m))
+    path = [x.copy()]
+    for i in range(1, m + 1):
+        p_i = p0 + (i / m) * (target - p0)
+        for _ in range(iterations):
+            q = robot.to_q(x)
+            pin.forwardKinematics(model, data, q)
+            M = pin.updateFramePlacement(model, data, fid)
+            err = np.concatenate([p_i - M.translation, pin.log3(R0 @ M.rotation.T)])
+            if np.linalg.norm(err[:3]) < 0.25 * tolerance_m and np.linalg.norm(err[3:]) < 1e-3:
+                break
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            dx = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
+            x = np.clip(x + dx, lower, upper)
+        pin.framesForwardKinematics(model, data, robot.to_q(x))
+        if np.linalg.norm(data.oMf[fid].translation - p_i) > tolerance_m:
+            return None
+        path.append(x.copy())
+    return np.array(path)

@@ -19,6 +19,7 @@ no robot point moves more than ``motion_resolution_m`` between two checked confi
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -33,7 +34,7 @@ from core.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.errors import InvalidInputError
 from core.grid import Lattice, Vertex
 from core.heuristics import ObstacleAwareDistance, StraightLine
-from core.kinematics import ee_levers, reach_radius, solve_position_ik
+from core.kinematics import cartesian_line, ee_levers, reach_radius, solve_position_ik
 from core.search import Queue, SearchBudget, SearchStatus, best_first
 
 __all__ = ["PlanResult", "PlanStatus", "PlannerOptions", "plan_path"]
@@ -88,6 +89,9 @@ class PlannerOptions:
     second_queue_after: int = 100
     goal_set_size: int = 8
     goal_set_seeds: int = 40
+    target_stagger: int = 20
+    approach_m: float = 0.1
+    long_moves: tuple[int, ...] = ()
     seed: int = 0
     force: tuple[float, ...] | None = None
     velocity: tuple[float, ...] | None = None
@@ -188,51 +192,107 @@ def _split(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
     return a + s * (b - a)
 
 
-def goal_configurations(world: CollisionWorld, goal: np.ndarray, start: np.ndarray, *,
-                        tolerance_m: float, count: int, max_seeds: int,
-                        rng: np.random.Generator, ik_iterations: int = 100) -> np.ndarray:
-    """Free configurations ``(M, dof)`` that put the end effector on ``goal``, nearest to
-    ``start`` first.
-
-    Position-only inverse kinematics from the start, then from random seeds; each solution is
-    varied in the Jacobian's null space (motions that leave the end-effector point where it
-    is, such as the Panda's last joint turning the fingers about the approach axis), since a
-    goal point between obstacles is often free only for a few hand orientations.
-    """
+def _retreat(world: CollisionWorld, x: np.ndarray, goal: np.ndarray, options: PlannerOptions,
+             data: pin.Data) -> np.ndarray | None:
+    """A checked straight retreat of the hand from goal configuration ``x``: back along the
+    tool axis, else straight up, ``options.approach_m`` long; the configurations from the
+    retreated one back to ``x``, or None."""
     robot = world.robot
-    data = robot.model.createData()
-    lower = np.where(np.isfinite(robot.lower), robot.lower, start - math.pi)
-    upper = np.where(np.isfinite(robot.upper), robot.upper, start + math.pi)
-    found: list[np.ndarray] = []
-
-    def keep(x: np.ndarray) -> None:
-        if all(np.max(np.abs(x - y)) > 0.1 for y in found) and world.is_free(x):
-            found.append(x)
-
-    for i in range(max_seeds):
-        seed = start if i == 0 else rng.uniform(lower, upper)
-        ik = solve_position_ik(robot, goal, seed, tolerance_m=0.25 * tolerance_m,
-                               max_iterations=ik_iterations, data=data)
-        if ik.error_m > tolerance_m:
+    pin.framesForwardKinematics(robot.model, data, robot.to_q(x))
+    tool_z = data.oMf[robot.ee_frame_id].rotation[:, 2]
+    for direction in (-tool_z, np.array([0.0, 0.0, 1.0])):
+        line = cartesian_line(robot, x, goal + options.approach_m * direction, data=data)
+        if line is None or not world.is_free(line[-1]):
             continue
-        keep(ik.x)
-        q = robot.to_q(ik.x)
-        J = pin.computeFrameJacobian(robot.model, data, q, robot.ee_frame_id,
-                                     pin.LOCAL_WORLD_ALIGNED)[:3]
+        if all(world.motion_is_free(a, b, resolution_m=options.motion_resolution_m)
+               for a, b in itertools.pairwise(line)):
+            return line[::-1]
+    return None
+
+
+class GoalSet:
+    """Where the search aims, built lazily: free configurations that put the end effector on
+    the goal point, each with a pre-goal posture.
+
+    Position-only inverse kinematics from the start, then from seeds spreading out around it
+    and finally anywhere within the limits; each solution is varied in the Jacobian's null
+    space (motions that leave the end-effector point where it is, such as the Panda's last
+    joint turning the fingers about the approach axis), since a goal point between obstacles
+    is often free only for a few hand orientations. From each solution the hand backs out
+    along a straight line (``approach_m``); the search aims at the backed-out posture
+    (``targets``), away from the clutter around the goal, and a plan through it ends with the
+    checked straight approach (``approaches``). Targets are made on demand, so an easy problem
+    pays for one or two.
+    """
+
+    def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+                 options: PlannerOptions, rng: np.random.Generator):
+        self.world, self.goal, self.start, self.options, self.rng = (world, goal, start,
+                                                                     options, rng)
+        robot = world.robot
+        self._data = robot.model.createData()
+        self._lower = np.where(np.isfinite(robot.lower), robot.lower, start - math.pi)
+        self._upper = np.where(np.isfinite(robot.upper), robot.upper, start + math.pi)
+        self._seeds_used = 0
+        self._solutions: list[np.ndarray] = []  # goal configurations, for de-duplication
+        self.targets: list[np.ndarray] = []
+        self.approaches: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self.targets)
+
+    def ensure(self, n: int) -> int:
+        """Make targets until there are ``n`` (at most ``goal_set_size``) or the seeds run
+        out; returns how many there are."""
+        n = min(n, self.options.goal_set_size)
+        while len(self.targets) < n and self._seeds_used < self.options.goal_set_seeds:
+            self._from_seed(self._seeds_used)
+            self._seeds_used += 1
+        return len(self.targets)
+
+    def _ik(self, seed: np.ndarray):
+        return solve_position_ik(self.world.robot, self.goal, seed,
+                                 tolerance_m=0.25 * self.options.tolerance_m,
+                                 max_iterations=60, data=self._data)
+
+    def _from_seed(self, i: int) -> None:
+        robot, rng, tol = self.world.robot, self.rng, self.options.tolerance_m
+        # Seeds near the start first (the solutions in the start's own branch are the ones a
+        # short path reaches), spreading out, then anywhere within the limits.
+        spread = 0.25 * (1 + i)
+        seed = (self.start if i == 0 else rng.uniform(self._lower, self._upper)
+                if spread > 2.0 else np.clip(self.start + rng.normal(scale=spread,
+                                                                     size=robot.dof),
+                                             self._lower, self._upper))
+        ik = self._ik(seed)
+        if ik.error_m > tol:
+            return
+        self._keep(ik.x)
+        J = pin.computeFrameJacobian(robot.model, self._data, robot.to_q(ik.x),
+                                     robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
         null = np.eye(robot.dof) - np.linalg.pinv(J) @ J
-        for _ in range(6):
+        for _ in range(4):
             dx = null @ rng.normal(scale=1.0, size=robot.dof)
-            varied = solve_position_ik(robot, goal, np.clip(ik.x + dx, lower, upper),
-                                       tolerance_m=0.25 * tolerance_m,
-                                       max_iterations=ik_iterations, data=data)
-            if varied.error_m <= tolerance_m:
-                keep(varied.x)
-        if len(found) >= count:
-            break
-    if not found:
-        return np.zeros((0, robot.dof))
-    G = np.array(found)
-    return G[np.argsort(np.sum(np.abs(G - start), axis=1), kind="stable")]
+            varied = self._ik(np.clip(ik.x + dx, self._lower, self._upper))
+            if varied.error_m <= tol:
+                self._keep(varied.x)
+
+    def _keep(self, x: np.ndarray) -> None:
+        if len(self.targets) >= self.options.goal_set_size:
+            return
+        if any(np.max(np.abs(x - y)) <= 0.1 for y in self._solutions):
+            return
+        self._solutions.append(x)
+        if not self.world.is_free(x):
+            return
+        line = (_retreat(self.world, x, self.goal, self.options, self._data)
+                if self.options.approach_m > 0 else None)
+        if line is None:
+            self.targets.append(x)
+            self.approaches.append(np.zeros((0, len(x))))
+        else:
+            self.targets.append(line[0])
+            self.approaches.append(line[1:])
 
 
 class _StepSearch:
@@ -240,22 +300,22 @@ class _StepSearch:
 
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                  options: PlannerOptions, criterion: EnergyCriterion | TimeCriterion,
-                 step: float, goal_set: np.ndarray, field: Callable[[], Any]):
+                 step: float, goal_set: GoalSet, field: Callable[[], Any]):
         self.world, self.goal, self.options = world, goal, options
         self.criterion = criterion
         self.robot = world.robot
         self.lattice = Lattice(origin=start, step_rad=step, lower=self.robot.lower,
-                               upper=self.robot.upper)
+                               upper=self.robot.upper, long_moves=options.long_moves)
         self.step = step
         self.goal_set = goal_set
         self.data = self.robot.model.createData()
         self.r1 = StraightLine(goal)
         self._r1: dict[Vertex, float] = {}
         self._radii: dict[Vertex, np.ndarray] = {}
-        self._step_cost = {(k, s): criterion.edge(np.eye(self.robot.dof)[k] * step)
+        self._step_cost = {(k, s): criterion.edge(np.eye(self.robot.dof)[k] * step * s)
                            for k, s in self.lattice.moves()}
         self._best_r1_snap = math.inf
-        self._best_set_snap = math.inf
+        self._best_set_snap: dict[int, float] = {}
         self.snaps_tried = 0
         self._field = field  # builds (once) the obstacle-aware distance and its scale
         self._geo: dict[Vertex, float] = {}
@@ -275,7 +335,7 @@ class _StepSearch:
 
     def to_goal_set(self, v: Vertex) -> float:
         x = self.lattice.config(v)
-        return float(self.criterion.edges(self.goal_set - x).min())
+        return float(self.criterion.edges(np.array(self.goal_set.targets) - x).min())
 
     def around_obstacles(self, v: Vertex) -> float:
         h = self._geo.get(v)
@@ -284,9 +344,20 @@ class _StepSearch:
             h = self._geo[v] = scale * distance(self._ee(v))
         return h
 
+    def to_target(self, i: int) -> Callable[[Vertex], float]:
+        """The estimate towards target i; infinite (the queue stays empty) if it cannot be
+        made. The target is made when the queue first asks."""
+
+        def h(v: Vertex) -> float:
+            if self.goal_set.ensure(i + 1) <= i:
+                return math.inf
+            return self.criterion.edge(self.goal_set.targets[i] - self.lattice.config(v))
+
+        return h
+
     def queues(self) -> list[Queue[Vertex]]:
         kind = self.options.heuristic
-        if kind in (Heuristic.GOAL_SET, Heuristic.COMBINED) and not len(self.goal_set):
+        if kind in (Heuristic.GOAL_SET, Heuristic.COMBINED) and not self.goal_set.ensure(1):
             kind = Heuristic.OBSTACLE_AWARE  # no free IK solution was found to aim at
         if kind is Heuristic.STRAIGHT_LINE:
             return [Queue(self.straight_line)]
@@ -294,7 +365,11 @@ class _StepSearch:
             return [Queue(self.around_obstacles)]
         if kind is Heuristic.GOAL_SET:
             return [Queue(self.to_goal_set)]
-        return [Queue(self.to_goal_set),
+        # One open list per target: the nearest target in joint space is not always the
+        # easiest to reach, and each list pursues its own while sharing what is found.
+        # Later targets join one by one, so easy problems never pay for them.
+        return [*(Queue(self.to_target(i), start_after=i * self.options.target_stagger)
+                  for i in range(self.options.goal_set_size)),
                 Queue(self.around_obstacles, start_after=self.options.second_queue_after)]
 
     def neighbours(self, v: Vertex) -> list[tuple[Vertex, float]]:
@@ -324,16 +399,19 @@ class _StepSearch:
                                          resolution_m=self.options.motion_resolution_m)
 
     def finish(self, v: Vertex) -> np.ndarray | None:
+        """The rest of the plan from ``v`` as waypoints ``(m, dof)``, or None."""
         x = self.lattice.config(v)
         if len(self.goal_set):
-            costs = self.criterion.edges(self.goal_set - x)
-            best = int(np.argmin(costs))
-            # Try again only after getting markedly closer: a failed connection from nearby
-            # usually fails for the same obstacle.
-            if costs[best] < 0.7 * self._best_set_snap:
-                self._best_set_snap = float(costs[best])
-                if self._connect(x, self.goal_set[best]):
-                    return self.goal_set[best]
+            costs = self.criterion.edges(np.array(self.goal_set.targets) - x)
+            # Per target, try again only after getting markedly closer to it: a failed
+            # connection from nearby usually fails for the same obstacle.
+            for i in np.argsort(costs, kind="stable"):
+                if costs[i] < 0.7 * self._best_set_snap.get(int(i), math.inf):
+                    self._best_set_snap[int(i)] = float(costs[i])
+                    target = self.goal_set.targets[i]
+                    if self._connect(x, target):
+                        return np.vstack([_split(x, target, self.step),
+                                          self.goal_set.approaches[i]])
         d = self.distance(v)
         if d < self._best_r1_snap - 1e-6 and self.options.snap_ik_iterations > 0:
             self._best_r1_snap = d
@@ -342,7 +420,7 @@ class _StepSearch:
                                    max_iterations=self.options.snap_ik_iterations,
                                    data=self.data)
             if ik.error_m <= self.options.tolerance_m and self._connect(x, ik.x):
-                return ik.x
+                return _split(x, ik.x, self.step)
         return None
 
 
@@ -376,12 +454,9 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                       f"first joint, beyond its reach of {reach:.3f} m")
 
     criterion = _criterion(world, options)
-    goal_set = empty
-    if options.heuristic in (Heuristic.GOAL_SET, Heuristic.COMBINED):
-        goal_set = goal_configurations(world, goal, start, tolerance_m=options.tolerance_m,
-                                       count=options.goal_set_size,
-                                       max_seeds=options.goal_set_seeds,
-                                       rng=np.random.default_rng(options.seed))
+    goal_set = GoalSet(world, goal, start, options, np.random.default_rng(options.seed))
+    if options.heuristic is Heuristic.GOAL_SET:
+        goal_set.ensure(options.goal_set_size)
     field_cache: list[tuple[ObstacleAwareDistance, float]] = []
 
     def field() -> tuple[ObstacleAwareDistance, float]:
@@ -396,7 +471,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             scale = criterion.heuristic(1.0)
             if options.heuristic is Heuristic.COMBINED and len(goal_set):
                 d0 = distance(robot.ee_position(start))
-                h0 = float(criterion.edges(goal_set - start).min())
+                h0 = float(criterion.edges(np.array(goal_set.targets) - start).min())
                 if d0 > 1e-3:
                     scale = h0 / d0
             field_cache.append((distance, scale))
@@ -430,8 +505,9 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             nodes = np.array([search.lattice.config(v) for v in outcome.path])
             cost = outcome.cost
             if outcome.finish is not None:
-                cost += criterion.edge(outcome.finish - nodes[-1])
-                nodes = np.vstack([nodes, _split(nodes[-1], outcome.finish, step)])
+                tail = np.vstack([nodes[-1:], outcome.finish])
+                cost += float(np.sum(criterion.edges(np.diff(tail, axis=0))))
+                nodes = np.vstack([nodes, outcome.finish])
             ee = robot.ee_positions(nodes)
             transitions = len(nodes) - 1
             return result(

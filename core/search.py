@@ -111,7 +111,9 @@ def best_first(
 
     def push(i: int, v: V, u: V | None, g: float) -> None:
         h = queues[i].heuristic(v)
-        heapq.heappush(heaps[i], (weight * g + (1 - weight) * h, h, next(counter), v, u, g))
+        if h != math.inf:  # an infinite estimate marks a dead end for this queue
+            heapq.heappush(heaps[i], (weight * g + (1 - weight) * h, h, next(counter), v, u,
+                                      g))
 
     best_g: dict[V, float] = {start: 0.0}
     parent: dict[V, V | None] = {}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import coal
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -144,20 +145,23 @@ class TestPlanarArm:
 
 
 def _geometry_points(world: CollisionWorld, x: np.ndarray) -> np.ndarray:
-    """World positions of every robot geometry's local bounding-box corners at x."""
+    """World positions of points of every robot geometry at x: mesh vertices, box corners."""
     robot = world.robot
     data = robot.model.createData()
     gdata = pin.GeometryData(robot.collision_model)
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, robot.to_q(x))
-    corners = []
+    points = []
     for k, obj in enumerate(robot.collision_model.geometryObjects):
-        lo = np.asarray(obj.geometry.aabb_local.min_)
-        hi = np.asarray(obj.geometry.aabb_local.max_)
-        box = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
-                        for c in (lo[2], hi[2])])
+        g = obj.geometry
+        if isinstance(g, coal.BVHModelBase):
+            local = np.asarray(g.vertices(), dtype=float).reshape(-1, 3)
+        else:
+            h = np.asarray(g.halfSide)  # the Panda's other geometries are boxes
+            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
+                              for c in (-h[2], h[2])])
         M = gdata.oMg[k]
-        corners.append(box @ np.asarray(M.rotation).T + np.asarray(M.translation))
-    return np.vstack(corners)
+        points.append(local @ np.asarray(M.rotation).T + np.asarray(M.translation))
+    return np.vstack(points)
 
 
 @settings(max_examples=25, deadline=None)
@@ -179,3 +183,34 @@ def test_motion_samples_bound_cartesian_displacement(panda: Robot, seed: int,
         for f in fine[1:]:
             p = _geometry_points(world, s0 + f * (s1 - s0))
             assert np.max(np.linalg.norm(p - p0, axis=1)) <= resolution + 1e-9
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), joint=st.integers(0, 6))
+def test_single_joint_radius_bounds_every_point(panda: Robot, seed: int, joint: int) -> None:
+    """Turning one joint alone moves no geometry point faster than the stated radius."""
+    world = CollisionWorld(panda)
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(panda.lower, panda.upper)
+    radii = world.single_joint_radii(x)
+    delta = 0.05
+    y = x.copy()
+    y[joint] += delta
+    p0, p1 = _geometry_points(world, x), _geometry_points(world, y)
+    # A chord is shorter than its arc: |p1 - p0| <= radius * delta.
+    assert np.max(np.linalg.norm(p1 - p0, axis=1)) <= radii[joint] * delta + 1e-9
+    # And the bound is not vacuous: it is at most the configuration-free one.
+    assert radii[joint] <= world.motion_radii[joint] + 1e-9
+
+
+def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
+    # A 1 cm wall on the arm's sweep between two free end postures: only inner samples see it.
+    wall = Box(name="wall", pose=Pose(position=[0.8 * math.cos(0.25), 0.8 * math.sin(0.25),
+                                                0.0],
+                                      orientation=[0, 0, math.sin(0.125), math.cos(0.125)]),
+               size=[0.3, 0.01, 0.1])
+    world = CollisionWorld(arm, [wall])
+    x = np.zeros(3)
+    assert world.is_free(x) and world.is_free(np.array([0.5, 0.0, 0.0]))
+    assert not world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005)
+    assert world.single_joint_motion_is_free(x, 0, -0.5, resolution_m=0.005)
