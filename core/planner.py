@@ -245,9 +245,13 @@ class GoalSet:
         """Make targets until there are ``n`` (at most ``goal_set_size``) or the seeds run
         out; returns how many there are."""
         n = min(n, self.options.goal_set_size)
-        while len(self.targets) < n and self._seeds_used < self.options.goal_set_seeds:
+        # Without any target the search has nothing to aim at: keep looking, ten times longer.
+        limit = self.options.goal_set_seeds * (1 if self.targets else 10)
+        while len(self.targets) < n and self._seeds_used < limit:
             self._from_seed(self._seeds_used)
             self._seeds_used += 1
+            if not self.targets:
+                limit = self.options.goal_set_seeds * 10
         return len(self.targets)
 
     def _ik(self, seed: np.ndarray):
@@ -469,11 +473,19 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             distance = ObstacleAwareDistance(goal, world.obstacles, centre=centre,
                                              radius_m=reach)
             scale = criterion.heuristic(1.0)
-            if options.heuristic is Heuristic.COMBINED and len(goal_set):
+            if options.heuristic is Heuristic.COMBINED:
+                # Cost per metre of hand motion, from the start: to the nearest target if
+                # there is one, else the mean lattice step's cost over its hand motion.
                 d0 = distance(robot.ee_position(start))
-                h0 = float(criterion.edges(np.array(goal_set.targets) - start).min())
-                if d0 > 1e-3:
-                    scale = h0 / d0
+                if len(goal_set) and d0 > 1e-3:
+                    scale = float(criterion.edges(np.array(goal_set.targets) - start).min()) / d0
+                else:
+                    p0 = robot.ee_position(start)
+                    steps = np.eye(robot.dof) * options.step_rad
+                    moved = [np.linalg.norm(robot.ee_position(start + s) - p0) for s in steps]
+                    costs = criterion.edges(steps)
+                    if sum(moved) > 1e-6:
+                        scale = float(np.sum(costs) / np.sum(moved))
             field_cache.append((distance, scale))
         return field_cache[0]
 
