@@ -6,7 +6,10 @@ Both planners use the same Panda model (example-robot-data meshes, fingers at 0.
 pairs) and the same Coal collision world. reachplan plans to the goal *point* (``goal_points[0]``,
 frame ``panda_hand_tcp``, tolerance 1 cm) with its default settings; RRTConnect plans in joint
 space to the MotionBenchMaker goal *configuration* (an easier problem: the configuration is
-given), plan only, no simplification. Problems are run one after the other, each planner on the
+given), plan only, no simplification, twice: with OMPL's default motion-checking resolution
+(1% of the joint-space extent, about 0.09 rad, which lets a Panda point move up to ~19 cm
+between checks) and with the resolution matched to reachplan's (no point moves more than
+1 cm between checks). Problems are run one after the other, each planner on the
 same problem in turn, so machine noise hits both alike; ratios are per problem.
 Needs the benchmark extra: ``pip install -e .[bench]``.
 """
@@ -32,9 +35,19 @@ from core.robot import Robot  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
 
-def ompl_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float
-                    ) -> tuple[bool, float, float]:
-    """(solved, plan-only seconds, joint path length rad) for RRTConnect to the goal config."""
+def matched_resolution(world: CollisionWorld, resolution_m: float) -> float:
+    """OMPL's checking resolution (a fraction of the space's extent) that keeps every robot
+    point's motion between two checks under ``resolution_m``, as reachplan's checks do: a
+    joint-space step d moves no point more than |R|_2 |d|_2 (R: the world's motion radii)."""
+    robot = world.robot
+    extent = float(np.linalg.norm(robot.upper - robot.lower))
+    return resolution_m / float(np.linalg.norm(world.motion_radii)) / extent
+
+
+def ompl_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float,
+                    resolution: float | None = None) -> tuple[bool, float, float]:
+    """(solved, plan-only seconds, joint path length rad) for RRTConnect to the goal config.
+    ``resolution``: OMPL's checking resolution (fraction of the extent); None = OMPL's 1%."""
     from ompl import base as ob
     from ompl import geometric as og
 
@@ -54,6 +67,8 @@ def ompl_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float
         start[i] = float(problem.start[i])
         goal[i] = float(problem.goal[i])
     setup.setStartAndGoalStates(start, goal)
+    if resolution is not None:
+        setup.getSpaceInformation().setStateValidityCheckingResolution(resolution)
     setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
     t0 = time.perf_counter()
     solved = bool(setup.solve(timeout_s)) and setup.haveExactSolutionPath()
@@ -94,16 +109,19 @@ def main() -> None:
         "RRTConnect: goal configuration given, plan only.",
         "",
         "| scene | reachplan solved | median ms | p95 ms | median expansions | median L/P "
-        "| median path rad | RRTConnect solved | median ms | median path rad "
-        "| median time ratio (ours / RRTConnect) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| median path rad | RRTConnect (default) solved | median ms | median path rad "
+        "| ratio ours / default | RRTConnect (matched) solved | median ms "
+        "| ratio ours / matched |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     all_ratios: list[float] = []
+    all_matched: list[float] = []
     failures: list[str] = []
     for scene in args.scenes:
         problems = load_mbm_scene(ROOT / "bench" / "mbm", scene)[: args.problems]
         ours_t, ours_ok, exp, lp, plen = [], 0, [], [], []
         ompl_t, ompl_ok, olen, ratios = [], 0, [], []
+        m_t, m_ok, m_ratios = [], 0, []
         for problem in problems:
             world = CollisionWorld(panda, problem.obstacles)
             result = plan_path(world, problem.goal_point, problem.start, options)
@@ -126,10 +144,20 @@ def main() -> None:
                 olen.append(length)
                 if result.solved:
                     ratios.append(result.planning_time_s / seconds)
+            m_solved, m_seconds, _ = ompl_rrtconnect(
+                world, problem, args.timeout,
+                matched_resolution(world, options.motion_resolution_m))
+            m_t.append(m_seconds)
+            if m_solved:
+                m_ok += 1
+                if result.solved:
+                    m_ratios.append(result.planning_time_s / m_seconds)
             print(f"{scene} #{problem.index}: ours {result.status.value} "
                   f"{result.planning_time_s * 1e3:.0f} ms, RRTConnect "
-                  f"{'ok' if solved else 'fail'} {seconds * 1e3:.0f} ms", flush=True)
+                  f"{'ok' if solved else 'fail'} {seconds * 1e3:.0f} ms, matched "
+                  f"{'ok' if m_solved else 'fail'} {m_seconds * 1e3:.0f} ms", flush=True)
         all_ratios += ratios
+        all_matched += m_ratios
         n_ompl = len(ompl_t)
         lines.append(
             f"| {scene} | {ours_ok}/{len(problems)} | {statistics.median(ours_t) * 1e3:.0f} | "
@@ -139,10 +167,15 @@ def main() -> None:
             f"{ompl_ok}/{n_ompl} | "
             f"{statistics.median(ompl_t) * 1e3 if ompl_t else float('nan'):.0f} | "
             f"{statistics.median(olen) if olen else float('nan'):.2f} | "
-            f"{statistics.median(ratios) if ratios else float('nan'):.2f} |")
-    lines += ["", f"Median per-problem time ratio over all scenes: "
-              f"{statistics.median(all_ratios) if all_ratios else float('nan'):.2f} "
-              f"({len(all_ratios)} problems solved by both).", ""]
+            f"{statistics.median(ratios) if ratios else float('nan'):.2f} | "
+            f"{m_ok}/{len(m_t)} | "
+            f"{statistics.median(m_t) * 1e3 if m_t else float('nan'):.0f} | "
+            f"{statistics.median(m_ratios) if m_ratios else float('nan'):.2f} |")
+    lines += ["", "Median per-problem time ratio over all scenes: "
+              f"{statistics.median(all_ratios) if all_ratios else float('nan'):.2f} against "
+              f"RRTConnect's default resolution ({len(all_ratios)} problems solved by both), "
+              f"{statistics.median(all_matched) if all_matched else float('nan'):.2f} against "
+              f"the matched resolution ({len(all_matched)} problems).", ""]
     if failures:
         lines += ["reachplan failures: " + "; ".join(failures), ""]
     report = "\n".join(lines)

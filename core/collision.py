@@ -243,11 +243,15 @@ class CollisionWorld:
             raise InvalidInputError("joint values must be finite")
         return x
 
-    def is_free(self, x: np.ndarray) -> bool:
-        """True when configuration ``x`` (joint coordinates, ``(dof,)``) touches nothing."""
+    def is_free(self, x: np.ndarray, *, validate: bool = True) -> bool:
+        """True when configuration ``x`` (joint coordinates, ``(dof,)``) touches nothing.
+
+        ``validate=False`` skips the shape and finiteness checks, for callers that made ``x``
+        themselves (the planner's lattice, the motion samples).
+        """
         if self.static_collisions:
             return False
-        q = self.robot.to_q(self._check_dof(x))
+        q = self.robot.to_q(self._check_dof(x) if validate else x)
         return not pin.computeCollisions(self.model, self.data, self._broadphase,
                                          self._callback, q)
 
@@ -293,7 +297,7 @@ class CollisionWorld:
         if len(X) == 0:
             return np.zeros(0, dtype=bool)
         if self.n_threads == 1:
-            return np.array([self.is_free(x) for x in X], dtype=bool)
+            return np.array([self.is_free(x, validate=False) for x in X], dtype=bool)
         if self._pool is None:
             self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
                 self.model, self.geometry_model, self.n_threads)
@@ -341,7 +345,7 @@ class CollisionWorld:
         X[:, joint] += delta * np.asarray(order, dtype=float) / n
         if self.n_threads > 1 and len(X) > 4:
             return bool(np.all(self.are_free(X)))
-        return all(self.is_free(row) for row in X)
+        return all(self.is_free(row, validate=False) for row in X)
 
     def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,
                        resolution_m: float) -> np.ndarray:
@@ -373,4 +377,4 @@ class CollisionWorld:
         order = [len(samples) - 1, 0, *_bisection_order(len(samples) - 1)]
         if self.n_threads > 1 and len(samples) > 8:
             return bool(np.all(self.are_free(samples[order])))
-        return all(self.is_free(samples[k]) for k in order)
+        return all(self.is_free(samples[k], validate=False) for k in order)

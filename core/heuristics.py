@@ -102,7 +102,7 @@ class ObstacleAwareDistance:
     """
 
     def __init__(self, goal: np.ndarray, obstacles: Sequence[Obstacle], *, centre: np.ndarray,
-                 radius_m: float, voxel_m: float = 0.05):
+                 radius_m: float, voxel_m: float = 0.06):
         import skfmm  # fast marching, C implementation
 
         self.goal = np.asarray(goal, dtype=float)

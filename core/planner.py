@@ -322,6 +322,7 @@ class _StepSearch:
         self._best_set_snap: dict[int, float] = {}
         self.snaps_tried = 0
         self._field = field  # builds (once) the obstacle-aware distance and its scale
+        self._target_costs: dict[Vertex, np.ndarray] = {}
         self._geo: dict[Vertex, float] = {}
 
     def _ee(self, v: Vertex) -> np.ndarray:
@@ -355,7 +356,13 @@ class _StepSearch:
         def h(v: Vertex) -> float:
             if self.goal_set.ensure(i + 1) <= i:
                 return math.inf
-            return self.criterion.edge(self.goal_set.targets[i] - self.lattice.config(v))
+            costs = self._target_costs.get(v)
+            if costs is None or len(costs) <= i:
+                # All targets at once: one array operation serves every open list.
+                x = self.lattice.config(v)
+                costs = self._target_costs[v] = self.criterion.edges(
+                    np.array(self.goal_set.targets) - x)
+            return float(costs[i])
 
         return h
 
@@ -381,7 +388,7 @@ class _StepSearch:
 
     # -- lazy checks
     def accept_vertex(self, v: Vertex) -> bool:
-        return self.world.is_free(self.lattice.config(v))
+        return self.world.is_free(self.lattice.config(v), validate=False)
 
     def accept_edge(self, u: Vertex, v: Vertex) -> bool:
         k = next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
