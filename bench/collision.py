@@ -1,6 +1,6 @@
 """Collision-check throughput and the point sweep's agreement and cost, on MotionBenchMaker scenes.
 
-    python bench/collision.py [--problems 5] [--configs 2000] [--sweep-configs 300]
+    python bench/collision.py [--problems 5] [--configs 2000] [--sweep-configs 300] [--out F]
 
 For each scene class: Coal checks per second for the Panda (one at a time, and batched on 2
 threads), then the paper's point sweep on the same configurations (agreement with Coal, time
@@ -12,6 +12,8 @@ Prints Markdown.
 from __future__ import annotations
 
 import argparse
+import os
+import platform
 import statistics
 import sys
 import time
@@ -40,13 +42,29 @@ def main() -> None:
     parser.add_argument("--configs", type=int, default=2000, help="configurations per scene")
     parser.add_argument("--sweep-configs", type=int, default=300)
     parser.add_argument("--spacing", type=float, default=0.01, help="point sweep spacing, m")
+    parser.add_argument("--out", type=Path, default=None, help="also write the report here")
     args = parser.parse_args()
+    lines: list[str] = []
+
+    def emit(text: str = "") -> None:
+        lines.append(text)
+        sys.stdout.write(text + "\n")
+        sys.stdout.flush()
+
+    emit("# Collision checking benchmark")
+    emit()
+    emit(f"Panda (example-robot-data meshes, fingers 0.04 m), first {args.problems} problems "
+          f"of each MotionBenchMaker scene class, {args.configs} random configurations each "
+          f"(uniform in the joint limits, seeded); point sweep on the first "
+          f"{args.sweep_configs} of them at {args.spacing} m spacing. Python "
+          f"{platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores.")
+    emit()
 
     panda = load_builtin("panda")
     rng = np.random.default_rng(7)
-    print("| scene | pairs | free % | single checks/s | batch (2 threads) checks/s | "
+    emit("| scene | pairs | free % | single checks/s | batch (2 threads) checks/s | "
           "sweep agreement | sweep ms/check | Coal ms/check |")
-    print("|---|---|---|---|---|---|---|---|")
+    emit("|---|---|---|---|---|---|---|---|")
     all_single, all_batch = [], []
     for scene in MBM_SCENES:
         problems = load_mbm_scene(ROOT / "bench" / "mbm", scene)[: args.problems]
@@ -74,11 +92,11 @@ def main() -> None:
             total += len(Xs)
         all_single += singles
         all_batch += batches
-        print(f"| {scene} | {pairs} | {100 * statistics.mean(free):.0f} | "
+        emit(f"| {scene} | {pairs} | {100 * statistics.mean(free):.0f} | "
               f"{statistics.median(singles):.0f} | {statistics.median(batches):.0f} | "
               f"{agree}/{total} ({100 * agree / total:.1f}%) | "
               f"{statistics.median(sweep_ms):.1f} | {statistics.median(coal_ms):.2f} |")
-    print(f"\nmedian over all scenes: {statistics.median(all_single):.0f} checks/s single, "
+    emit(f"\nmedian over all scenes: {statistics.median(all_single):.0f} checks/s single, "
           f"{statistics.median(all_batch):.0f} checks/s batch (ratio "
           f"{statistics.median(all_batch) / statistics.median(all_single):.2f})")
 
@@ -86,9 +104,9 @@ def main() -> None:
     # the number of obstacles kept.
     problem = load_mbm_scene(ROOT / "bench" / "mbm", "table_pick")[0]
     X = rng.uniform(panda.lower, panda.upper, size=(20, panda.dof))
-    print("\n| obstacles | spacing m | |K| | |P|max | 9 |K|^2 |P|max | multiplications "
+    emit("\n| obstacles | spacing m | |K| | |P|max | 9 |K|^2 |P|max | multiplications "
           "(median) | ms/check (median) |")
-    print("|---|---|---|---|---|---|---|")
+    emit("|---|---|---|---|---|---|---|")
     rows = []
     for n_obs in (0, 4, 12):
         for spacing in (0.04, 0.02, 0.01):
@@ -101,7 +119,7 @@ def main() -> None:
             mults = statistics.median(s.multiplications for s in full)
             ms = statistics.median(s.seconds for s in full) * 1e3
             rows.append((mults, ms, mults / (9 * k * k * p)))
-            print(f"| {n_obs} | {spacing} | {k} | {p} | {9 * k * k * p} | {mults:.0f} | "
+            emit(f"| {n_obs} | {spacing} | {k} | {p} | {9 * k * k * p} | {mults:.0f} | "
                   f"{ms:.1f} |")
     # The time follows the multiplications actually made (linear fit through 0); those stay
     # under the paper's bound because only the checked pairs are swept and the first component
@@ -110,9 +128,11 @@ def main() -> None:
     y = np.array([r[1] for r in rows])
     slope = float(np.dot(x, y) / np.dot(x, x))
     r2 = 1.0 - float(np.sum((y - slope * x) ** 2) / np.sum((y - y.mean()) ** 2))
-    print(f"\nfit ms = c * multiplications: c = {slope * 1e6:.2f} ns per multiplication, "
+    emit(f"\nfit ms = c * multiplications: c = {slope * 1e6:.2f} ns per multiplication, "
           f"R^2 = {r2:.3f}; multiplications / (9 |K|^2 |P|max) = "
           f"{min(r[2] for r in rows):.3f} to {max(r[2] for r in rows):.3f}")
+    if args.out is not None:
+        args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":

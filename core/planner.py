@@ -87,9 +87,9 @@ class PlannerOptions:
     snap_ik_iterations: int = 60
     heuristic: Heuristic = Heuristic.COMBINED
     second_queue_after: int = 100
-    goal_set_size: int = 8
-    goal_set_seeds: int = 40
-    target_stagger: int = 20
+    goal_set_size: int = 12
+    goal_set_seeds: int = 120
+    target_stagger: int = 10
     approach_m: float = 0.1
     long_moves: tuple[int, ...] = ()
     seed: int = 0
@@ -195,18 +195,21 @@ def _split(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
 def _retreat(world: CollisionWorld, x: np.ndarray, goal: np.ndarray, options: PlannerOptions,
              data: pin.Data) -> np.ndarray | None:
     """A checked straight retreat of the hand from goal configuration ``x``: back along the
-    tool axis, else straight up, ``options.approach_m`` long; the configurations from the
-    retreated one back to ``x``, or None."""
+    tool axis, else straight up, ``options.approach_m`` long (or half that); the
+    configurations from the retreated one back to ``x``, or None."""
     robot = world.robot
     pin.framesForwardKinematics(robot.model, data, robot.to_q(x))
     tool_z = data.oMf[robot.ee_frame_id].rotation[:, 2]
-    for direction in (-tool_z, np.array([0.0, 0.0, 1.0])):
-        line = cartesian_line(robot, x, goal + options.approach_m * direction, data=data)
-        if line is None or not world.is_free(line[-1]):
-            continue
-        if all(world.motion_is_free(a, b, resolution_m=options.motion_resolution_m)
-               for a, b in itertools.pairwise(line)):
-            return line[::-1]
+    # The full length first, then half of it: a grasp between close obstacles may only
+    # allow a short way out.
+    for length in (options.approach_m, 0.5 * options.approach_m):
+        for direction in (-tool_z, np.array([0.0, 0.0, 1.0])):
+            line = cartesian_line(robot, x, goal + length * direction, data=data)
+            if line is None or not world.is_free(line[-1], validate=False):
+                continue
+            if all(world.motion_is_free(a, b, resolution_m=options.motion_resolution_m)
+                   for a, b in itertools.pairwise(line)):
+                return line[::-1]
     return None
 
 
@@ -245,13 +248,13 @@ class GoalSet:
         """Make targets until there are ``n`` (at most ``goal_set_size``) or the seeds run
         out; returns how many there are."""
         n = min(n, self.options.goal_set_size)
-        # Without any target the search has nothing to aim at: keep looking, ten times longer.
-        limit = self.options.goal_set_seeds * (1 if self.targets else 10)
+        # Without any target the search has nothing to aim at: keep looking, four times longer.
+        limit = self.options.goal_set_seeds * (1 if self.targets else 4)
         while len(self.targets) < n and self._seeds_used < limit:
             self._from_seed(self._seeds_used)
             self._seeds_used += 1
             if not self.targets:
-                limit = self.options.goal_set_seeds * 10
+                limit = self.options.goal_set_seeds * 4
         return len(self.targets)
 
     def _ik(self, seed: np.ndarray):
