@@ -52,6 +52,7 @@ class Robot:
         velocity_limit: rad/s or m/s, ``(dof,)``, from the URDF.
         effort_limit: N m or N, ``(dof,)``, from the URDF.
         reference: a collision-free reference posture in joint coordinates, ``(dof,)``.
+        acceleration_limit: rad/s^2 (or m/s^2) per joint, ``(dof,)``, or None.
         locked_joints: joints removed from the model and the values they were locked at.
         geometry_links: for each collision geometry, the name of the link it belongs to.
         self_pairs: the self-collision pairs as (geometry index, geometry index).
@@ -71,6 +72,9 @@ class Robot:
     locked_joints: Mapping[str, float] = field(default_factory=dict)
     geometry_links: tuple[str, ...] = ()
     description: str = ""
+    # URDF carries no acceleration limits: a documented per-robot default, or None (then each
+    # request must give them).
+    acceleration_limit: np.ndarray | None = None
     ee_frame_id: int = field(init=False)
     _q_index: np.ndarray = field(init=False, repr=False)
     _continuous: np.ndarray = field(init=False, repr=False)
@@ -85,6 +89,12 @@ class Robot:
             if value.shape != (dof,):
                 raise InvalidInputError(f"expected shape ({dof},), got {value.shape}", field=name)
             object.__setattr__(self, name, value)
+        if self.acceleration_limit is not None:
+            acc = _frozen(self.acceleration_limit)
+            if acc.shape != (dof,) or not np.all(np.isfinite(acc)) or not np.all(acc > 0):
+                raise InvalidInputError(f"expected {dof} positive values",
+                                        field="acceleration_limit")
+            object.__setattr__(self, "acceleration_limit", acc)
         if not self.model.existFrame(self.ee_frame):
             raise InvalidInputError(f"no frame named {self.ee_frame!r}", field="ee_frame")
         object.__setattr__(self, "ee_frame_id", self.model.getFrameId(self.ee_frame))

@@ -126,7 +126,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                 planning_joints: Sequence[str] | None = None,
                 locked_joints: Mapping[str, float] | None = None,
                 reference: Sequence[float] | Mapping[str, float] | str | None = None,
-                limits: UrdfLimits = DEFAULT_URDF_LIMITS, description: str = "") -> Robot:
+                limits: UrdfLimits = DEFAULT_URDF_LIMITS, description: str = "",
+                acceleration_limit: Sequence[float] | None = None) -> Robot:
     """Validate and build a robot reduced to its planning joints.
 
     Args:
@@ -186,7 +187,9 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
     robot = Robot(name=name, model=model, collision_model=geom, ee_frame=ee_frame,
                   joint_names=tuple(planning), joint_kinds=kinds, lower=lower, upper=upper,
                   velocity_limit=velocity, effort_limit=effort, reference=ref,
-                  locked_joints=used, geometry_links=tuple(links), description=description)
+                  locked_joints=used, geometry_links=tuple(links), description=description,
+                  acceleration_limit=(None if acceleration_limit is None
+                                      else np.asarray(acceleration_limit, dtype=float)))
     _check_reference_free(robot)
     return robot
 

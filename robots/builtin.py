@@ -7,6 +7,7 @@ package and go through the same validation and build as an uploaded robot.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -21,6 +22,9 @@ __all__ = ["BUILTIN_ROBOTS", "BuiltinSpec", "load_builtin"]
 # Home posture of the UR arms (upper arm up, forearm level, tool pointing down). The
 # example-robot-data UR files have no SRDF state, and all-zeros stretches the arm flat.
 _UR_HOME = (0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0)
+# Universal Robots publish no per-joint acceleration limit here; pi rad/s^2 is a conservative
+# setting. Requests can override it.
+_UR_ACCELERATION = (math.pi,) * 6
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -33,6 +37,7 @@ class BuiltinSpec:
     locked_joints: Mapping[str, float] = field(default_factory=dict)
     reference: tuple[float, ...] | str | None = None
     description: str = ""
+    acceleration_limit: tuple[float, ...] | None = None  # rad/s^2; URDFs carry none
 
 
 BUILTIN_ROBOTS: dict[str, BuiltinSpec] = {
@@ -44,22 +49,25 @@ BUILTIN_ROBOTS: dict[str, BuiltinSpec] = {
             # 0.04 m per finger: the real Panda's widest opening.
             locked_joints={"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04},
             reference="default", description="Franka Emika Panda, 7 joints, hand fingers open",
+            # Franka's published joint acceleration limits.
+            acceleration_limit=(15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
         ),
         BuiltinSpec(
             name="ur5", package_dir="ur_description", urdf="urdf/ur5_robot.urdf",
             srdf="srdf/ur5.srdf", ee_frame="tool0", reference=_UR_HOME,
-            description="Universal Robots UR5, 6 joints",
+            description="Universal Robots UR5, 6 joints", acceleration_limit=_UR_ACCELERATION,
         ),
         BuiltinSpec(
             # No SRDF ships for the UR10: self pairs skip adjacent links only.
             name="ur10", package_dir="ur_description", urdf="urdf/ur10_robot.urdf",
             ee_frame="tool0", reference=_UR_HOME,
-            description="Universal Robots UR10, 6 joints",
+            description="Universal Robots UR10, 6 joints", acceleration_limit=_UR_ACCELERATION,
         ),
         BuiltinSpec(
             name="xarm7", package_dir="xarm_description", urdf="urdf/xarm7.urdf",
             srdf="srdf/xarm7.srdf", ee_frame="link_eef", reference="home",
             description="UFACTORY xArm7, 7 joints",
+            acceleration_limit=(5.0,) * 7,  # conservative: no per-joint figure is published
         ),
     )
 }
@@ -103,4 +111,5 @@ def load_builtin(name: str) -> Robot:
     return build_robot(urdf, name=spec.name, ee_frame=spec.ee_frame, srdf=srdf,
                        mesh_resolver=_resolver(share),
                        locked_joints=spec.locked_joints, reference=spec.reference,
-                       description=spec.description)
+                       description=spec.description,
+                       acceleration_limit=spec.acceleration_limit)

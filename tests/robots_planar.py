@@ -79,3 +79,23 @@ def two_link_urdf(*, j1_limit: float = 4.0, length1: float = 0.5, length2: float
     <origin xyz="{length2} 0 0"/></joint>
 </robot>
 """
+
+
+def pendulum_urdf(*, mass: float = 2.0, length: float = 0.5) -> str:
+    """One link turning about the base y axis, its mass at ``length`` along x (tiny inertia)."""
+    return f"""<?xml version="1.0"?>
+<robot name="pendulum">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="{length} 0 0"/><mass value="{mass}"/>
+      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
+    <collision><origin xyz="{length / 2} 0 0"/>
+      <geometry><box size="{length} {THICK} {THICK}"/></geometry></collision>
+  </link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="arm"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" velocity="2.0" effort="30"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="arm"/><child link="tip"/>
+    <origin xyz="{length} 0 0"/></joint>
+</robot>
+"""

@@ -1,0 +1,166 @@
+"""One call from a scene and a goal point to a verified, timed joint table.
+
+``plan_motion`` joins the steps, each its own module: search (``core.planner``), smoothing
+(``core.smoothing``), timing (``core.timing``), dynamics (``core.dynamics``) and verification
+(``core.verification``). A smoothed motion that fails the dense collision check is smoothed
+again with a tighter deviation bound (half the step, up to ``tighten_steps`` times); if it still
+fails, the discrete plan itself is timed, stopping at every node, since each of its straight
+transitions was checked by the planner. A motion is never returned unverified.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core.collision import CollisionWorld
+from core.dynamics import mechanical_energy, torques
+from core.errors import InvalidInputError, ReachplanError
+from core.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
+from core.smoothing import SmoothPath, smooth
+from core.timing import TimedPath, time_path
+from core.verification import Verification, verify
+
+__all__ = ["MotionOptions", "MotionPlan", "plan_motion"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotionOptions:
+    """Settings of the whole pipeline; limits default to the robot's (URDF velocity, per-robot
+    acceleration), a request may lower or set them."""
+
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
+    velocity_limit: tuple[float, ...] | None = None  # rad/s per joint
+    acceleration_limit: tuple[float, ...] | None = None  # rad/s^2 per joint
+    sample_period_s: float = 0.01
+    verify_resolution_m: float = 0.005
+    tighten_steps: int = 3
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.sample_period_s) and 1e-3 <= self.sample_period_s <= 1.0):
+            raise InvalidInputError("must lie in [0.001, 1] s", field="sample_period_s")
+        if not (math.isfinite(self.verify_resolution_m)
+                and 1e-3 <= self.verify_resolution_m <= 0.05):
+            raise InvalidInputError("must lie in [0.001, 0.05] m", field="verify_resolution_m")
+        if not 0 <= self.tighten_steps <= 6:
+            raise InvalidInputError("must lie in [0, 6]", field="tighten_steps")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotionPlan:
+    """The answer: the timed table ``t, q, qd, qdd, tau`` (rows per sample), the discrete plan
+    and every figure of each step. ``table`` is None unless the plan was solved."""
+
+    status: PlanStatus
+    message: str
+    plan: PlanResult
+    timed: TimedPath | None = None
+    tau: np.ndarray | None = None
+    smoothed: SmoothPath | None = None
+    smoothing_bound: float = 0.0
+    tightened: int = 0  # how many times the smoothing bound was halved
+    fallback: bool = False  # the discrete plan was timed instead of a smoothed path
+    energy_j: float = 0.0
+    verification: Verification | None = None
+
+    @property
+    def solved(self) -> bool:
+        return self.status is PlanStatus.SOLVED and self.timed is not None
+
+
+def _limits(given: tuple[float, ...] | None, robot_value: np.ndarray | None, dof: int,
+            field_name: str) -> np.ndarray:
+    if given is None:
+        if robot_value is None:
+            raise InvalidInputError("this robot has no default; give one value per joint",
+                                    field=field_name)
+        return np.asarray(robot_value, dtype=float)
+    value = np.asarray(given, dtype=float)
+    if value.shape != (dof,) or not np.all(np.isfinite(value)) or not np.all(value > 0):
+        raise InvalidInputError(f"expected {dof} positive values", field=field_name)
+    if robot_value is not None and np.any(value > robot_value + 1e-9):
+        raise InvalidInputError("must not exceed the robot's own limits", field=field_name)
+    return value
+
+
+def _stop_at_nodes(nodes: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
+                   period: float) -> TimedPath:
+    """Each straight transition timed rest to rest, one after the other."""
+    parts: list[TimedPath] = []
+    for a, b in itertools.pairwise(nodes):
+        if np.allclose(a, b):
+            continue
+        segment = smooth(np.array([a, b]), 1.0)  # two nodes: the straight line
+        parts.append(time_path(segment, velocity=velocity, acceleration=acceleration,
+                               sample_period_s=period))
+    t, q, qd, qdd = [np.zeros(1)], [nodes[:1]], [np.zeros((1, nodes.shape[1]))], [
+        np.zeros((1, nodes.shape[1]))]
+    offset = 0.0
+    for part in parts:
+        t.append(part.t[1:] + offset)
+        q.append(part.q[1:])
+        qd.append(part.qd[1:])
+        qdd.append(part.qdd[1:])
+        offset += part.duration_s
+    return TimedPath(t=np.concatenate(t), q=np.vstack(q), qd=np.vstack(qd),
+                     qdd=np.vstack(qdd), duration_s=offset)
+
+
+def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+                options: MotionOptions = MotionOptions()) -> MotionPlan:
+    """Search, smooth, time, compute torques and verify; see the module docstring."""
+    robot = world.robot
+    velocity = _limits(options.velocity_limit, robot.velocity_limit, robot.dof,
+                       "velocity_limit")
+    acceleration = _limits(options.acceleration_limit, robot.acceleration_limit, robot.dof,
+                           "acceleration_limit")
+    plan = plan_path(world, goal, start, options.planner)
+    if not plan.solved:
+        return MotionPlan(status=plan.status, message=plan.message, plan=plan)
+    nodes = plan.waypoints
+    step = plan.step_rad
+    tightened = 0
+    path: SmoothPath | None = None
+    timed: TimedPath | None = None
+    ok = False
+    while True:
+        path = smooth(nodes, step * 0.5**tightened)
+        try:
+            timed = time_path(path, velocity=velocity, acceleration=acceleration,
+                              sample_period_s=options.sample_period_s)
+        except ReachplanError as exc:
+            if exc.code != "timing_failed":
+                raise
+            timed = None
+        if timed is not None:
+            tau = torques(robot, timed.q, timed.qd, timed.qdd)
+            check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau,
+                           velocity=velocity, acceleration=acceleration,
+                           effort=robot.effort_limit, resolution_m=options.verify_resolution_m)
+            ok = check.collision_free and check.limits_ok
+        if ok or tightened >= options.tighten_steps:
+            break
+        tightened += 1
+    fallback = not ok
+    smoothed: SmoothPath | None = path
+    if fallback or timed is None:
+        smoothed = None
+        timed = _stop_at_nodes(nodes, velocity, acceleration, options.sample_period_s)
+        tau = torques(robot, timed.q, timed.qd, timed.qdd)
+        check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
+                       acceleration=acceleration, effort=robot.effort_limit,
+                       resolution_m=options.verify_resolution_m)
+        if not check.collision_free:  # cannot happen for a plan the search verified
+            return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
+                              message="no timed motion passed the dense collision check")
+    energy = mechanical_energy(timed.t, timed.qd, tau)
+    message = plan.message + ("; the discrete plan is timed node to node (no smoothed path "
+                              "passed the collision check)" if fallback else "")
+    return MotionPlan(status=PlanStatus.SOLVED, message=message, plan=plan, timed=timed,
+                      tau=tau, smoothed=smoothed,
+                      smoothing_bound=0.5 * math.sqrt(robot.dof) * step * 0.5**tightened,
+                      tightened=tightened, fallback=fallback, energy_j=energy,
+                      verification=check)

@@ -1,0 +1,162 @@
+"""Timing, torques, energy and verification of a smoothed path, and the whole pipeline."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core.benchmarks import MbmProblem
+from core.collision import CollisionWorld
+from core.dynamics import mechanical_energy, torques
+from core.errors import ReachplanError
+from core.pipeline import MotionOptions, plan_motion
+from core.robot import Robot
+from core.scene import Box, Pose
+from core.smoothing import smooth
+from core.timing import time_path
+from core.verification import verify
+from robots.build import build_robot
+from tests.robots_planar import pendulum_urdf, two_link_urdf
+
+
+def check_table(timed, nodes, velocity, acceleration) -> None:
+    assert np.all(np.diff(timed.t) > 0) and timed.t[0] == 0.0
+    np.testing.assert_allclose(timed.q[0], nodes[0])
+    np.testing.assert_allclose(timed.q[-1], nodes[-1])
+    for end in (0, -1):  # rest to rest
+        assert np.all(timed.qd[end] == 0.0) and np.all(timed.qdd[end] == 0.0)
+    assert np.max(np.abs(timed.qd) / velocity) <= 1.0 + 1e-9
+    assert np.max(np.abs(timed.qdd) / acceleration) <= 1.0 + 1e-9
+
+
+def lattice_nodes(rng: np.random.Generator, n: int) -> np.ndarray:
+    """A lattice path like the planner's: single-joint steps, never straight back."""
+    nodes = [np.zeros(2)]
+    last = None
+    while len(nodes) < n:
+        k, s = int(rng.integers(2)), int(rng.choice([-1, 1]))
+        if last == (k, -s):
+            continue
+        step = np.zeros(2)
+        step[k] = 0.1 * s
+        nodes.append(nodes[-1] + step)
+        last = (k, s)
+    return np.array(nodes)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 25))
+def test_timed_tables_keep_their_limits(seed: int, n: int) -> None:
+    nodes = lattice_nodes(np.random.default_rng(seed), n)
+    velocity, acceleration = np.array([1.0, 2.0]), np.array([3.0, 1.5])
+    try:
+        timed = time_path(smooth(nodes, 0.1), velocity=velocity, acceleration=acceleration)
+    except ReachplanError as exc:  # refused (see the next test): never a bad table
+        assert exc.code == "timing_failed"
+        return
+    check_table(timed, nodes, velocity, acceleration)
+
+
+def test_refusals_are_rare_on_lattice_paths() -> None:
+    """The profile stalls on a few paths that slow down sharply (a known weakness of the
+    one-pass reachability bound); the pipeline then times the plan node to node."""
+    refused = 0
+    for seed in range(100):
+        nodes = lattice_nodes(np.random.default_rng(seed), 22)
+        try:
+            time_path(smooth(nodes, 0.1), velocity=np.array([1.0, 2.0]),
+                      acceleration=np.array([3.0, 1.5]))
+        except ReachplanError:
+            refused += 1
+    assert refused <= 10
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(3, 20))
+def test_paths_that_turn_back_are_timed_within_limits_or_refused(seed: int, n: int) -> None:
+    """Node tables that go straight back make cusps where the smooth path stops; the timing
+    either keeps every limit or says it cannot, never a table that breaks them."""
+    rng = np.random.default_rng(seed)
+    nodes = np.vstack([np.zeros(2), np.cumsum(rng.choice([-1, 0, 1], size=(n - 1, 2)) * 0.1,
+                                              axis=0)])
+    if np.allclose(nodes[0], nodes[-1]):
+        nodes[-1] += 0.1
+    velocity, acceleration = np.array([1.0, 2.0]), np.array([3.0, 1.5])
+    try:
+        timed = time_path(smooth(nodes, 0.1), velocity=velocity, acceleration=acceleration)
+    except ReachplanError as exc:
+        assert exc.code == "timing_failed"
+        return
+    check_table(timed, nodes, velocity, acceleration)
+
+
+def test_straight_line_duration_is_near_the_bang_coast_bang_optimum() -> None:
+    nodes = np.array([[0.0], [1.0], [2.0]])  # 2 rad on one joint
+    v, a = 1.0, 2.0
+    timed = time_path(smooth(nodes, 0.1), velocity=np.array([v]), acceleration=np.array([a]))
+    optimum = 2.0 / v + v / a  # accelerate 0.5 s, cruise, brake 0.5 s
+    assert optimum <= timed.duration_s <= 1.2 * optimum
+    assert np.max(np.abs(timed.qd)) == pytest.approx(v, rel=0.03)
+
+
+def test_torques_and_energy_of_a_pendulum() -> None:
+    m, length, g = 2.0, 0.5, 9.81
+    robot = build_robot(pendulum_urdf(mass=m, length=length), name="p", ee_frame="tip")
+    q = np.array([[0.0], [0.4], [-1.0]])
+    qdd = np.array([[0.0], [1.5], [-2.0]])
+    tau = torques(robot, q, np.zeros_like(q), qdd)
+    # Turning about +y takes the mass to z = -L sin(q): holding it needs -m g L cos(q).
+    expected = m * length**2 * qdd[:, 0] - m * g * length * np.cos(q[:, 0])
+    np.testing.assert_allclose(tau[:, 0], expected, rtol=1e-5)
+    t = np.linspace(0.0, 2.0, 21)
+    const_tau, const_qd = np.full((21, 1), 3.0), np.full((21, 1), -0.5)
+    assert mechanical_energy(t, const_qd, const_tau) == pytest.approx(3.0 * 0.5 * 2.0)
+
+
+def test_the_verifier_catches_a_smoothed_corner_cut() -> None:
+    arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
+    # Around a post: j2 bends, then j1 turns, each leg checked free; the smoothed curve of the
+    # same nodes at a coarse bound cuts the corner through the post.
+    nodes = np.array([[0.0, 0.0], [0.0, 0.6], [0.0, 1.2], [0.6, 1.2], [1.2, 1.2]])
+    post = Box(name="post", pose=Pose(position=np.array([0.0, 0.9, 0.0])),
+               size=np.array([0.06, 0.06, 0.3]))
+    world = CollisionWorld(arm, [post])
+    assert all(world.motion_is_free(a, b, resolution_m=0.01)
+               for a, b in itertools.pairwise(nodes))
+    assert not world.motion_is_free(nodes[0], nodes[-1], resolution_m=0.01)
+    curve = smooth(nodes, 2.0)  # a bound so loose that the straight line is accepted
+    assert curve.degrees == (1,)
+    velocity, acceleration = arm.velocity_limit, np.array([4.0, 4.0])
+    timed = time_path(curve, velocity=velocity, acceleration=acceleration)
+    tau = torques(arm, timed.q, timed.qd, timed.qdd)
+    check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
+                   acceleration=acceleration, effort=arm.effort_limit)
+    assert not check.collision_free and check.first_collision_s is not None
+    # The same nodes timed with the fine bound pass.
+    fine = time_path(smooth(nodes, 0.02), velocity=velocity, acceleration=acceleration)
+    tau = torques(arm, fine.q, fine.qd, fine.qdd)
+    assert verify(world, fine.t, fine.q, fine.qd, fine.qdd, tau, velocity=velocity,
+                  acceleration=acceleration, effort=arm.effort_limit).collision_free
+
+
+def test_plan_motion_on_a_panda_problem(panda: Robot, mbm: dict[str, list[MbmProblem]]) -> None:
+    problem = mbm["bookshelf_small"][0]
+    world = CollisionWorld(panda, problem.obstacles)
+    motion = plan_motion(world, problem.goal_point, problem.start, MotionOptions())
+    assert motion.solved, motion.message
+    timed = motion.timed
+    check_table(timed, np.array([problem.start, timed.q[-1]]), panda.velocity_limit,
+                panda.acceleration_limit)
+    assert np.linalg.norm(panda.ee_position(timed.q[-1]) - problem.goal_point) <= 0.01
+    assert motion.verification.collision_free and motion.verification.limits_ok
+    assert motion.smoothed is not None and motion.smoothed.max_deviation < motion.smoothed.bound
+    assert motion.energy_j > 0 and timed.duration_s > 0
+    # Rows every 10 ms, the last on the end.
+    assert np.allclose(np.diff(timed.t)[:-1], 0.01)
+    # An independent re-check of the table, finer than the pipeline's.
+    for a, b in itertools.pairwise(timed.q):
+        assert world.motion_is_free(a, b, resolution_m=0.003)
