@@ -159,6 +159,15 @@ def main() -> None:
         all_ratios += ratios
         all_matched += m_ratios
         n_ompl = len(ompl_t)
+        if args.no_ompl:
+            lines.append(
+                f"| {scene} | {ours_ok}/{len(problems)} | "
+                f"{statistics.median(ours_t) * 1e3:.0f} | {pct(ours_t, 95) * 1e3:.0f} | "
+                f"{statistics.median(exp) if exp else 0:.0f} | "
+                f"{statistics.median(lp) if lp else 0:.3f} | "
+                f"{statistics.median(plen) if plen else float('nan'):.2f} | "
+                "not run | | | | | | |")
+            continue
         lines.append(
             f"| {scene} | {ours_ok}/{len(problems)} | {statistics.median(ours_t) * 1e3:.0f} | "
             f"{pct(ours_t, 95) * 1e3:.0f} | {statistics.median(exp) if exp else 0:.0f} | "
@@ -171,11 +180,14 @@ def main() -> None:
             f"{m_ok}/{len(m_t)} | "
             f"{statistics.median(m_t) * 1e3 if m_t else float('nan'):.0f} | "
             f"{statistics.median(m_ratios) if m_ratios else float('nan'):.2f} |")
-    lines += ["", "Median per-problem time ratio over all scenes: "
-              f"{statistics.median(all_ratios) if all_ratios else float('nan'):.2f} against "
-              f"RRTConnect's default resolution ({len(all_ratios)} problems solved by both), "
-              f"{statistics.median(all_matched) if all_matched else float('nan'):.2f} against "
-              f"the matched resolution ({len(all_matched)} problems).", ""]
+    if not args.no_ompl:
+        lines += ["", "Median per-problem time ratio over all scenes: "
+                  f"{statistics.median(all_ratios) if all_ratios else float('nan'):.2f} "
+                  f"against RRTConnect's default resolution ({len(all_ratios)} problems solved "
+                  "by both), "
+                  f"{statistics.median(all_matched) if all_matched else float('nan'):.2f} "
+                  "against "
+                  f"the matched resolution ({len(all_matched)} problems).", ""]
     if failures:
         lines += ["reachplan failures: " + "; ".join(failures), ""]
     report = "\n".join(lines)

@@ -139,11 +139,24 @@ def _time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarr
     if not (math.isfinite(sample_period_s) and 1e-4 <= sample_period_s <= 1.0):
         raise InvalidInputError("must lie in [0.0001, 1] s", field="sample_period_s")
     U = path.length_u
-    K = max(100, int(grid_per_node * U))
-    u = np.linspace(0.0, U, K + 1)
-    du = U / K
+    K0 = max(100, int(grid_per_node * U))
+    u = np.linspace(0.0, U, K0 + 1)
     d1 = path.evaluate(u, 1)
     d2 = path.evaluate(u, 2)
+    # Where the path bends sharply for how fast it moves (|q''| / |q'| large), one grid step
+    # would change the speed bound by more than it allows (the step map x -> x + 2 du u''
+    # turns decreasing once 2 du |q''/q'| > 1): refine the grid there.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(np.abs(d1) > 1e-12, np.abs(d2) / np.abs(d1), 0.0).max(axis=1)
+    bend = np.maximum(ratio[:-1], ratio[1:]) * 2.0 * (U / K0)
+    parts = np.clip(np.ceil(bend / 0.25), 1, 64).astype(int)
+    if np.any(parts > 1):
+        u = np.concatenate([np.linspace(u[i], u[i + 1], parts[i] + 1)[:-1]
+                            for i in range(K0)] + [u[-1:]])
+        d1 = path.evaluate(u, 1)
+        d2 = path.evaluate(u, 2)
+    K = len(u) - 1
+    du = np.diff(u)
     mvc = _max_speed_curve(d1, d2, v, a)
     # The acceleration limit of each grid interval, ramped at the ends (at the interval's
     # middle, so the first interval still lets the motion start).
@@ -164,15 +177,15 @@ def _time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarr
     reach = np.empty(K + 1)
     reach[K] = 0.0
     for i in range(K, 0, -1):
+        h = du[i - 1]
         alpha = np.where(moving[i - 1], -(a * ramp[i - 1]) / np.abs(safe[i - 1]), -np.inf)
-        slope = 1.0 + 2.0 * du * beta[i - 1]
+        slope = 1.0 + 2.0 * h * beta[i - 1]
         with np.errstate(divide="ignore", invalid="ignore"):
             limit = np.where(moving[i - 1] & (slope > 0),
-                             (reach[i] - 2.0 * du * alpha) / slope, np.inf)
+                             (reach[i] - 2.0 * h * alpha) / slope, np.inf)
             # And the hardest acceleration allowed, A / |q'| + beta x, must not take the
             # square speed below zero within the step (too fast to follow the path there).
-            stall = np.where(moving[i - 1] & (slope < 0),
-                             -2.0 * du * alpha / -slope, np.inf)
+            stall = np.where(moving[i - 1] & (slope < 0), -2.0 * h * alpha / -slope, np.inf)
         reach[i - 1] = min(mvc[i - 1], float(np.min(limit)), float(np.min(stall)))
     reach[0] = 0.0
     # Forward: accelerate as hard as allowed, never leaving the controllable set.
@@ -180,7 +193,7 @@ def _time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarr
     x[0] = 0.0
     for i in range(K):
         _, hi = _acc_bounds(d1[i:i + 1], d2[i:i + 1], x[i:i + 1], a * ramp[i])
-        x[i + 1] = max(0.0, min(reach[i + 1], x[i] + 2.0 * du * float(hi[0])))
+        x[i + 1] = max(0.0, min(reach[i + 1], x[i] + 2.0 * du[i] * float(hi[0])))
     speed = np.sqrt(np.maximum(x, 0.0))
     # Constant u'' between grid points: dt = 2 du / (speed_i + speed_{i+1}).
     dt = 2.0 * du / np.maximum(speed[:-1] + speed[1:], 1e-12)
@@ -196,7 +209,7 @@ def _time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarr
         t = t[:-1]
     seg = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, K - 1)
     tau = t - t_grid[seg]
-    acc = (x[seg + 1] - x[seg]) / (2.0 * du)
+    acc = (x[seg + 1] - x[seg]) / (2.0 * du[seg])
     us = np.clip(u[seg] + speed[seg] * tau + 0.5 * acc * tau**2, 0.0, U)
     ud = np.maximum(speed[seg] + acc * tau, 0.0)
     ud[0] = ud[-1] = 0.0

@@ -62,8 +62,8 @@ def test_timed_tables_keep_their_limits(seed: int, n: int) -> None:
 
 
 def test_refusals_are_rare_on_lattice_paths() -> None:
-    """The profile stalls on a few paths that slow down sharply (a known weakness of the
-    one-pass reachability bound); the pipeline then times the plan node to node."""
+    """The profile may stall where the path bends sharply for its speed; the grid is refined
+    there, so refusals (the pipeline then times the plan node to node) stay rare."""
     refused = 0
     for seed in range(100):
         nodes = lattice_nodes(np.random.default_rng(seed), 22)
@@ -72,7 +72,7 @@ def test_refusals_are_rare_on_lattice_paths() -> None:
                       acceleration=np.array([3.0, 1.5]))
         except ReachplanError:
             refused += 1
-    assert refused <= 10
+    assert refused <= 2
 
 
 @settings(max_examples=30, deadline=None)

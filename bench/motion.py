@@ -1,0 +1,85 @@
+"""The whole pipeline on MotionBenchMaker problems: smoothing, timing, energy, limit ratios.
+
+    python bench/motion.py [--problems 10] [--out docs/motion-benchmark.md]
+
+Each problem goes through ``plan_motion`` with its defaults (Panda limits: URDF velocity,
+Franka's published accelerations, URDF effort). Per scene: plans timed, the smoothing degree
+(largest piece), the node deviation over its bound, the motion's duration and mechanical
+energy, the worst |qd|, |qdd|, |tau| to limit ratios, how often the smoothing bound had to be
+tightened, and how often the node-to-node fallback was used. Prints Markdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
+from core.collision import CollisionWorld  # noqa: E402
+from core.pipeline import plan_motion  # noqa: E402
+from robots.builtin import load_builtin  # noqa: E402
+
+
+def med_max(values: list[float], fmt: str = ".2f") -> str:
+    return f"{statistics.median(values):{fmt}} / {max(values):{fmt}}" if values else "-"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--problems", type=int, default=10)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    panda = load_builtin("panda")
+    lines = ["# Motion benchmark: plan, smooth, time, verify", "",
+             f"First {args.problems} MotionBenchMaker problems per scene class, Panda. "
+             "Cells are median / worst.", "",
+             "| scene | timed | degree | deviation / bound | duration s | energy J "
+             "| qd ratio | qdd ratio | tau ratio | tightened | fallback | total s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for scene in MBM_SCENES:
+        rows: dict[str, list[float]] = {k: [] for k in (
+            "degree", "dev", "dur", "energy", "v", "a", "tau", "total")}
+        timed = tightened = fallback = 0
+        for problem in load_mbm_scene(ROOT / "bench" / "mbm", scene)[: args.problems]:
+            world = CollisionWorld(panda, problem.obstacles)
+            t0 = time.perf_counter()
+            motion = plan_motion(world, problem.goal_point, problem.start)
+            total = time.perf_counter() - t0
+            if not motion.solved:
+                continue
+            timed += 1
+            tightened += motion.tightened > 0
+            fallback += motion.fallback
+            check = motion.verification
+            if motion.smoothed is not None:
+                rows["degree"].append(max(motion.smoothed.degrees))
+                rows["dev"].append(motion.smoothed.max_deviation / motion.smoothed.bound)
+            rows["dur"].append(motion.timed.duration_s)
+            rows["energy"].append(motion.energy_j)
+            rows["v"].append(float(np.max(check.worst_velocity)))
+            rows["a"].append(float(np.max(check.worst_acceleration)))
+            rows["tau"].append(float(np.max(check.worst_torque)))
+            rows["total"].append(total)
+        lines.append(
+            f"| {scene} | {timed}/{args.problems} | {med_max(rows['degree'], '.0f')} | "
+            f"{med_max(rows['dev'])} | {med_max(rows['dur'])} | {med_max(rows['energy'], '.0f')}"
+            f" | {med_max(rows['v'], '.3f')} | {med_max(rows['a'], '.3f')} | "
+            f"{med_max(rows['tau'], '.3f')} | {tightened} | {fallback} | "
+            f"{med_max(rows['total'])} |")
+        print(lines[-1], flush=True)
+    report = "\n".join(lines)
+    print(report)
+    if args.out is not None:
+        args.out.write_text(report + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
