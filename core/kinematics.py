@@ -85,7 +85,9 @@ def solve_position_ik(robot: Robot, target: np.ndarray, seed: np.ndarray, *,
         error = float(np.linalg.norm(err))
         if error <= tolerance_m:
             return IkResult(x, error, it)
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+        J = np.asarray(pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+                       ).reshape(6, -1)[:3]
         # Limit the step so the linearisation holds (at most 0.2 rad per iteration).
         dx = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(3), err)
         step = float(np.max(np.abs(dx)))
@@ -125,7 +127,8 @@ def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: 
             err = np.concatenate([p_i - M.translation, pin.log3(R0 @ M.rotation.T)])
             if np.linalg.norm(err[:3]) < 0.25 * tolerance_m and np.linalg.norm(err[3:]) < 1e-3:
                 break
-            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            J = np.asarray(pin.computeFrameJacobian(model, data, q, fid,
+                                                    pin.LOCAL_WORLD_ALIGNED)).reshape(6, -1)
             dx = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
             x = np.clip(x + dx, lower, upper)
         pin.framesForwardKinematics(model, data, robot.to_q(x))

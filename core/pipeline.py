@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +21,7 @@ from core.collision import CollisionWorld
 from core.dynamics import mechanical_energy, torques
 from core.errors import InvalidInputError, ReachplanError
 from core.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
+from core.robot import Robot
 from core.smoothing import SmoothPath, smooth
 from core.timing import TimedPath, time_path
 from core.verification import Verification, verify
@@ -109,6 +111,22 @@ def _stop_at_nodes(nodes: np.ndarray, velocity: np.ndarray, acceleration: np.nda
                      qdd=np.vstack(qdd), duration_s=offset)
 
 
+def _within_torque(robot: Robot, timer: Callable[[np.ndarray], TimedPath], acceleration: np.ndarray,
+                   tries: int = 4) -> tuple[TimedPath, np.ndarray]:
+    """Time with ``timer(acceleration)``, then lower the acceleration limits while the torques
+    (RNEA) exceed the effort limits. The timing knows velocities and accelerations only; the
+    torque that acceleration causes shrinks with it (gravity's share does not)."""
+    acc = np.asarray(acceleration, dtype=float)
+    for _ in range(tries):
+        timed = timer(acc)
+        tau = torques(robot, timed.q, timed.qd, timed.qdd)
+        worst = float(np.max(np.abs(tau) / robot.effort_limit))
+        if worst <= 1.0:
+            break
+        acc = acc * 0.97 / worst
+    return timed, tau
+
+
 def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 options: MotionOptions = MotionOptions()) -> MotionPlan:
     """Search, smooth, time, compute torques and verify; see the module docstring."""
@@ -128,15 +146,17 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     ok = False
     while True:
         path = smooth(nodes, step * 0.5**tightened)
+        def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
+            return time_path(path, velocity=velocity, acceleration=acc,
+                             sample_period_s=options.sample_period_s)
+
         try:
-            timed = time_path(path, velocity=velocity, acceleration=acceleration,
-                              sample_period_s=options.sample_period_s)
+            timed, tau = _within_torque(robot, timer, acceleration)
         except ReachplanError as exc:
             if exc.code != "timing_failed":
                 raise
             timed = None
         if timed is not None:
-            tau = torques(robot, timed.q, timed.qd, timed.qdd)
             check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau,
                            velocity=velocity, acceleration=acceleration,
                            effort=robot.effort_limit, resolution_m=options.verify_resolution_m)
@@ -148,8 +168,8 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     smoothed: SmoothPath | None = path
     if fallback or timed is None:
         smoothed = None
-        timed = _stop_at_nodes(nodes, velocity, acceleration, options.sample_period_s)
-        tau = torques(robot, timed.q, timed.qd, timed.qdd)
+        timed, tau = _within_torque(robot, lambda acc: _stop_at_nodes(
+            nodes, velocity, acc, options.sample_period_s), acceleration)
         check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
                        acceleration=acceleration, effort=robot.effort_limit,
                        resolution_m=options.verify_resolution_m)

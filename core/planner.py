@@ -275,8 +275,10 @@ class GoalSet:
         if ik.error_m > tol:
             return
         self._keep(ik.x)
-        J = pin.computeFrameJacobian(robot.model, self._data, robot.to_q(ik.x),
-                                     robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+        # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+        J = np.asarray(pin.computeFrameJacobian(robot.model, self._data, robot.to_q(ik.x),
+                                                robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+                       ).reshape(6, -1)[:3]
         null = np.eye(robot.dof) - np.linalg.pinv(J) @ J
         for _ in range(4):
             dx = null @ rng.normal(scale=1.0, size=robot.dof)

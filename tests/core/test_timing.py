@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
 from core.dynamics import mechanical_energy, torques
-from core.errors import ReachplanError
+from core.errors import InvalidInputError, ReachplanError
 from core.pipeline import MotionOptions, plan_motion
 from core.robot import Robot
 from core.scene import Box, Pose
@@ -160,3 +160,25 @@ def test_plan_motion_on_a_panda_problem(panda: Robot, mbm: dict[str, list[MbmPro
     # An independent re-check of the table, finer than the pipeline's.
     for a, b in itertools.pairwise(timed.q):
         assert world.motion_is_free(a, b, resolution_m=0.003)
+
+
+def test_torque_limits_hold_by_lowering_the_acceleration() -> None:
+    # 2 kg at 0.5 m, 30 N m: at 100 rad/s^2 the inertia alone would need 50 N m.
+    robot = build_robot(pendulum_urdf(mass=2.0, length=0.5), name="p", ee_frame="tip")
+    world = CollisionWorld(robot)
+    goal = robot.ee_position(np.array([-1.0]))
+    fast = time_path(smooth(np.array([[0.0], [-0.5], [-1.0]]), 0.1),
+                     velocity=robot.velocity_limit, acceleration=np.array([100.0]))
+    assert np.max(np.abs(torques(robot, fast.q, fast.qd, fast.qdd)) / 30.0) > 1.0  # premise
+    motion = plan_motion(world, goal, np.zeros(1),
+                         MotionOptions(acceleration_limit=(100.0,)))
+    assert motion.solved, motion.message
+    assert motion.verification.limits_ok
+    assert np.max(motion.verification.worst_torque) <= 1.0
+
+
+def test_a_robot_without_acceleration_limits_needs_them_in_the_request() -> None:
+    robot = build_robot(pendulum_urdf(), name="p", ee_frame="tip")
+    with pytest.raises(InvalidInputError) as err:
+        plan_motion(CollisionWorld(robot), robot.ee_position(np.array([-1.0])), np.zeros(1))
+    assert err.value.field == "acceleration_limit"
