@@ -14,11 +14,9 @@ THICK = 0.05
 BASE_GEOMETRY = '<box size="0.1 0.1 0.02"/>'
 
 
-def planar_urdf(*, link2_length: float = 0.1, joint3: str = "revolute", extra: str = "",
-                base_geometry: str = BASE_GEOMETRY) -> str:
-    """The arm's URDF; ``base_geometry`` replaces the base's shape, ``extra`` is appended."""
-    def link(name: str, length: float) -> str:
-        return f"""
+def link(name: str, length: float) -> str:
+    """A 1 kg box link of ``length`` along x from its joint, 0.05 m square section."""
+    return f"""
   <link name="{name}">
     <inertial><origin xyz="{length / 2} 0 0"/><mass value="1.0"/>
       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
@@ -26,6 +24,10 @@ def planar_urdf(*, link2_length: float = 0.1, joint3: str = "revolute", extra: s
       <geometry><box size="{length} {THICK} {THICK}"/></geometry></collision>
   </link>"""
 
+
+def planar_urdf(*, link2_length: float = 0.1, joint3: str = "revolute", extra: str = "",
+                base_geometry: str = BASE_GEOMETRY) -> str:
+    """The arm's URDF; ``base_geometry`` replaces the base's shape, ``extra`` is appended."""
     limit3 = ('<limit velocity="2.0" effort="10"/>' if joint3 == "continuous"
               else '<limit lower="-3.1" upper="3.1" velocity="2.0" effort="10"/>')
     return f"""<?xml version="1.0"?>
@@ -56,18 +58,8 @@ def two_link_urdf(*, j1_limit: float = 4.0, length1: float = 0.5, length2: float
     return f"""<?xml version="1.0"?>
 <robot name="two_link">
   <link name="base"/>
-  <link name="link1">
-    <inertial><origin xyz="{length1 / 2} 0 0"/><mass value="1.0"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <collision><origin xyz="{length1 / 2} 0 0"/>
-      <geometry><box size="{length1} {THICK} {THICK}"/></geometry></collision>
-  </link>
-  <link name="link2">
-    <inertial><origin xyz="{length2 / 2} 0 0"/><mass value="1.0"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <collision><origin xyz="{length2 / 2} 0 0"/>
-      <geometry><box size="{length2} {THICK} {THICK}"/></geometry></collision>
-  </link>
+  {link("link1", length1)}
+  {link("link2", length2)}
   <link name="tip"/>
   <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/>
     <axis xyz="0 0 1"/>
