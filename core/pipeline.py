@@ -4,8 +4,9 @@
 (``core.smoothing``), timing (``core.timing``), dynamics (``core.dynamics``) and verification
 (``core.verification``). A smoothed motion that fails the dense collision check is smoothed
 again with a tighter deviation bound (half the step, up to ``tighten_steps`` times); if it still
-fails, the discrete plan itself is timed, stopping at every node, since each of its straight
-transitions was checked by the planner. A motion is never returned unverified.
+fails, the discrete plan is cut into chunks of a few transitions, each smoothed and timed
+from rest to rest, and a chunk whose curve still collides is timed node to node (each straight
+transition was checked by the planner). A motion is never returned unverified.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ class MotionPlan:
     smoothed: SmoothPath | None = None
     smoothing_bound: float = 0.0
     tightened: int = 0  # how many times the smoothing bound was halved
-    fallback: bool = False  # the discrete plan was timed instead of a smoothed path
+    fallback: bool = False  # timed in chunks (and node to node where needed), not as one curve
     energy_j: float = 0.0
     verification: Verification | None = None
 
@@ -88,18 +89,10 @@ def _limits(given: tuple[float, ...] | None, robot_value: np.ndarray | None, dof
     return value
 
 
-def _stop_at_nodes(nodes: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
-                   period: float) -> TimedPath:
-    """Each straight transition timed rest to rest, one after the other."""
-    parts: list[TimedPath] = []
-    for a, b in itertools.pairwise(nodes):
-        if np.allclose(a, b):
-            continue
-        segment = smooth(np.array([a, b]), 1.0)  # two nodes: the straight line
-        parts.append(time_path(segment, velocity=velocity, acceleration=acceleration,
-                               sample_period_s=period))
-    t, q, qd, qdd = [np.zeros(1)], [nodes[:1]], [np.zeros((1, nodes.shape[1]))], [
-        np.zeros((1, nodes.shape[1]))]
+def _concatenate(parts: list[TimedPath], first: np.ndarray) -> TimedPath:
+    """Timed parts one after the other, each starting where (and when) the last one stopped."""
+    dof = len(first)
+    t, q, qd, qdd = [np.zeros(1)], [first[None, :]], [np.zeros((1, dof))], [np.zeros((1, dof))]
     offset = 0.0
     for part in parts:
         t.append(part.t[1:] + offset)
@@ -109,6 +102,45 @@ def _stop_at_nodes(nodes: np.ndarray, velocity: np.ndarray, acceleration: np.nda
         offset += part.duration_s
     return TimedPath(t=np.concatenate(t), q=np.vstack(q), qd=np.vstack(qd),
                      qdd=np.vstack(qdd), duration_s=offset)
+
+
+def _stop_at_nodes(nodes: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
+                   period: float) -> list[TimedPath]:
+    """Each straight transition timed rest to rest."""
+    return [time_path(smooth(np.array([a, b]), 1.0), velocity=velocity,
+                      acceleration=acceleration, sample_period_s=period)
+            for a, b in itertools.pairwise(nodes) if not np.allclose(a, b)]
+
+
+def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, velocity: np.ndarray,
+             acceleration: np.ndarray, options: MotionOptions, chunk: int = 8
+             ) -> tuple[list[TimedPath], int]:
+    """The fallback: the plan cut into chunks of ``chunk`` transitions, each smoothed and
+    timed rest to rest and kept if it passes the dense check on its own, else timed node to
+    node. Returns the parts and how many chunks went node to node."""
+    parts: list[TimedPath] = []
+    stopped = 0
+    robot = world.robot
+    for a in range(0, len(nodes) - 1, chunk):
+        sub = nodes[a:min(a + chunk, len(nodes) - 1) + 1]
+        try:
+            timed = time_path(smooth(sub, step), velocity=velocity, acceleration=acceleration,
+                              sample_period_s=options.sample_period_s)
+        except ReachplanError as exc:
+            if exc.code != "timing_failed":
+                raise
+            timed = None
+        if timed is not None:
+            tau = torques(robot, timed.q, timed.qd, timed.qdd)
+            check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau,
+                           velocity=velocity, acceleration=acceleration,
+                           effort=robot.effort_limit, resolution_m=options.verify_resolution_m)
+            if check.collision_free:
+                parts.append(timed)
+                continue
+        stopped += 1
+        parts.extend(_stop_at_nodes(sub, velocity, acceleration, options.sample_period_s))
+    return parts, stopped
 
 
 def _within_torque(robot: Robot, timer: Callable[[np.ndarray], TimedPath], acceleration: np.ndarray,
@@ -168,8 +200,12 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     smoothed: SmoothPath | None = path
     if fallback or timed is None:
         smoothed = None
-        timed, tau = _within_torque(robot, lambda acc: _stop_at_nodes(
-            nodes, velocity, acc, options.sample_period_s), acceleration)
+
+        def chunked(acc: np.ndarray) -> TimedPath:
+            parts, _ = _chunked(world, nodes, step, velocity, acc, options)
+            return _concatenate(parts, nodes[0])
+
+        timed, tau = _within_torque(robot, chunked, acceleration)
         check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
                        acceleration=acceleration, effort=robot.effort_limit,
                        resolution_m=options.verify_resolution_m)
@@ -177,8 +213,9 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
                               message="no timed motion passed the dense collision check")
     energy = mechanical_energy(timed.t, timed.qd, tau)
-    message = plan.message + ("; the discrete plan is timed node to node (no smoothed path "
-                              "passed the collision check)" if fallback else "")
+    message = plan.message + ("; no smoothed path passed the collision check: the plan is "
+                              "timed in chunks that stop between them, node to node where "
+                              "a chunk's curve collides" if fallback else "")
     return MotionPlan(status=PlanStatus.SOLVED, message=message, plan=plan, timed=timed,
                       tau=tau, smoothed=smoothed,
                       smoothing_bound=0.5 * math.sqrt(robot.dof) * step * 0.5**tightened,

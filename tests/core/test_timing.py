@@ -182,3 +182,25 @@ def test_a_robot_without_acceleration_limits_needs_them_in_the_request() -> None
     with pytest.raises(InvalidInputError) as err:
         plan_motion(CollisionWorld(robot), robot.ee_position(np.array([-1.0])), np.zeros(1))
     assert err.value.field == "acceleration_limit"
+
+
+def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
+    from core.pipeline import _chunked, _concatenate
+
+    arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
+    nodes = np.array([[0.0, 0.0], [0.0, 0.6], [0.0, 1.2], [0.6, 1.2], [1.2, 1.2]])
+    post = Box(name="post", pose=Pose(position=np.array([0.0, 0.9, 0.0])),
+               size=np.array([0.06, 0.06, 0.3]))
+    world = CollisionWorld(arm, [post])
+    velocity, acceleration = arm.velocity_limit, np.array([4.0, 4.0])
+    # A bound so loose that the chunk's curve is the straight line, which hits the post.
+    parts, stopped = _chunked(world, nodes, 2.0, velocity, acceleration, MotionOptions())
+    assert stopped == 1 and len(parts) == len(nodes) - 1
+    timed = _concatenate(parts, nodes[0])
+    check_table(timed, nodes, velocity, acceleration)
+    for node in nodes:  # it stops at every node
+        k = int(np.argmin(np.linalg.norm(timed.q - node, axis=1)))
+        assert np.allclose(timed.q[k], node) and np.allclose(timed.qd[k], 0.0)
+    tau = torques(arm, timed.q, timed.qd, timed.qdd)
+    assert verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
+                  acceleration=acceleration, effort=arm.effort_limit).collision_free
