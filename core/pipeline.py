@@ -89,6 +89,13 @@ def _limits(given: tuple[float, ...] | None, robot_value: np.ndarray | None, dof
     return value
 
 
+def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, velocity: np.ndarray,
+            acceleration: np.ndarray, options: MotionOptions) -> Verification:
+    return verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
+                  acceleration=acceleration, effort=world.robot.effort_limit,
+                  resolution_m=options.verify_resolution_m)
+
+
 def _concatenate(parts: list[TimedPath], first: np.ndarray) -> TimedPath:
     """Timed parts one after the other, each starting where (and when) the last one stopped."""
     dof = len(first)
@@ -132,10 +139,7 @@ def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, velocity: np
             timed = None
         if timed is not None:
             tau = torques(robot, timed.q, timed.qd, timed.qdd)
-            check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau,
-                           velocity=velocity, acceleration=acceleration,
-                           effort=robot.effort_limit, resolution_m=options.verify_resolution_m)
-            if check.collision_free:
+            if _verify(world, timed, tau, velocity, acceleration, options).collision_free:
                 parts.append(timed)
                 continue
         stopped += 1
@@ -189,9 +193,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 raise
             timed = None
         if timed is not None:
-            check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau,
-                           velocity=velocity, acceleration=acceleration,
-                           effort=robot.effort_limit, resolution_m=options.verify_resolution_m)
+            check = _verify(world, timed, tau, velocity, acceleration, options)
             ok = check.collision_free and check.limits_ok
         if ok or tightened >= options.tighten_steps:
             break
@@ -206,9 +208,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             return _concatenate(parts, nodes[0])
 
         timed, tau = _within_torque(robot, chunked, acceleration)
-        check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
-                       acceleration=acceleration, effort=robot.effort_limit,
-                       resolution_m=options.verify_resolution_m)
+        check = _verify(world, timed, tau, velocity, acceleration, options)
         if not check.collision_free:  # cannot happen for a plan the search verified
             return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
                               message="no timed motion passed the dense collision check")

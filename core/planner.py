@@ -325,7 +325,6 @@ class _StepSearch:
                            for k, s in self.lattice.moves()}
         self._best_r1_snap = math.inf
         self._best_set_snap: dict[int, float] = {}
-        self.snaps_tried = 0
         self._field = field  # builds (once) the obstacle-aware distance and its scale
         self._target_costs: dict[Vertex, np.ndarray] = {}
         self._geo: dict[Vertex, float] = {}
@@ -410,7 +409,6 @@ class _StepSearch:
 
     # -- goal snapping
     def _connect(self, x: np.ndarray, target: np.ndarray) -> bool:
-        self.snaps_tried += 1
         return self.world.motion_is_free(x, target,
                                          resolution_m=self.options.motion_resolution_m)
 

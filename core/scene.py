@@ -117,16 +117,11 @@ class _Shape:
     name: str = ""
     pose: Pose = field(default_factory=Pose)
 
-    def collision_geometry(self) -> coal.CollisionGeometry:
-        raise NotImplementedError
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        """Flags ``(N,)``: which points ``(N, 3)``, in the shape's local frame, lie inside it."""
-        raise NotImplementedError
-
-    def local_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned bounds of the shape in its local frame, ``(3,)`` each, m."""
-        raise NotImplementedError
+    # Every shape provides collision_geometry() (its Coal object) and local_bounds() (its
+    # axis-aligned bounds in its own frame, (3,) each, m); the solids (box, sphere, cylinder,
+    # capsule) and the point cloud also provide contains(points (N, 3) in the local frame)
+    # -> flags (N,), the point sweep's membership test. A mesh is a surface: the point sweep
+    # builds its membership from the triangles.
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -275,11 +270,6 @@ class Mesh(_Shape):
         bvh.addTriangles(np.ascontiguousarray(self.triangles, dtype=np.int64))
         bvh.endModel()
         return bvh
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        # Surface semantics, as Coal: a point is "in" the mesh when it is within the sampling
-        # tolerance of a triangle. See core.pointsweep for how the tolerance is chosen.
-        raise NotImplementedError("use core.pointsweep for mesh membership")
 
     def local_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
