@@ -72,8 +72,7 @@ def solve_position_ik(robot: Robot, target: np.ndarray, seed: np.ndarray, *,
     Continuous joints are kept within pi of the seed.
     """
     data = data if data is not None else robot.model.createData()
-    lower = np.where(np.isfinite(robot.lower), robot.lower, seed - math.pi)
-    upper = np.where(np.isfinite(robot.upper), robot.upper, seed + math.pi)
+    lower, upper = robot.limits_around(seed)
     x = np.clip(np.asarray(seed, dtype=float).copy(), lower, upper)
     model, fid = robot.model, robot.ee_frame_id
     error = math.inf
@@ -109,8 +108,7 @@ def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: 
     """
     data = data if data is not None else robot.model.createData()
     model, fid = robot.model, robot.ee_frame_id
-    lower = np.where(np.isfinite(robot.lower), robot.lower, x0 - math.pi)
-    upper = np.where(np.isfinite(robot.upper), robot.upper, x0 + math.pi)
+    lower, upper = robot.limits_around(x0)
     x = np.asarray(x0, dtype=float).copy()
     pin.framesForwardKinematics(model, data, robot.to_q(x))
     start = data.oMf[fid].copy()

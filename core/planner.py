@@ -234,8 +234,7 @@ class GoalSet:
                                                                      options, rng)
         robot = world.robot
         self._data = robot.model.createData()
-        self._lower = np.where(np.isfinite(robot.lower), robot.lower, start - math.pi)
-        self._upper = np.where(np.isfinite(robot.upper), robot.upper, start + math.pi)
+        self._lower, self._upper = robot.limits_around(start)
         self._seeds_used = 0
         self._solutions: list[np.ndarray] = []  # goal configurations, for de-duplication
         self.targets: list[np.ndarray] = []

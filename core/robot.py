@@ -11,6 +11,7 @@ one place that converts.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -144,6 +145,13 @@ class Robot:
             idx = self._q_index[self._continuous]
             x[self._continuous] = np.arctan2(q[idx + 1], q[idx])
         return x
+
+    def limits_around(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Finite position limits ``(dof,)`` each: the joint limits, and for continuous joints
+        a window of +-pi around ``x``, which holds every angle once."""
+        x = np.asarray(x, dtype=float)
+        return (np.where(np.isfinite(self.lower), self.lower, x - math.pi),
+                np.where(np.isfinite(self.upper), self.upper, x + math.pi))
 
     def within_limits(self, x: np.ndarray, *, tol: float = 1e-9) -> np.ndarray:
         """Per-joint flags: is each coordinate inside its position limits (``tol`` in rad/m)?"""
