@@ -9,8 +9,10 @@ make it finish in clutter:
   before it, a position-only inverse kinematics solution is sought from that vertex and the
   straight joint-space motion to it is checked; if it is free the plan ends there. This is how
   the plan reaches a 1 cm tolerance that a 0.1 rad lattice cannot hit by itself.
-- Coarse-to-fine: when the search at one step runs out of its share of the budget, it starts
-  again at half the step (``refinements``).
+- Restarts (``refinements``): when the search at one step exhausts its lattice, it starts again
+  at half the step; when it runs out of its share of the budget instead, it starts again at
+  1.5 times the step with freshly drawn goal targets (the forbidden states found so far are
+  not reused: the new lattice has other vertices).
 
 Every transition of the plan, lattice steps and the final snap alike, is checked as a motion:
 no robot point moves more than ``motion_resolution_m`` between two checked configurations.
@@ -70,7 +72,8 @@ class PlannerOptions:
         tolerance_m: the plan ends with the end effector within this distance of the goal.
         motion_resolution_m: bound on any robot point's displacement between two checks.
         max_expansions, timeout_s: the budget, over all refinements together.
-        refinements: how many times the step may be halved when a search fails.
+        refinements: how many restarts a failed search may get (finer when the lattice was
+            exhausted, coarser with new goal targets when the budget share ran out).
         snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
         force: F_k per joint for the energy criterion (default: URDF effort limits).
         velocity: V_k per joint for the time criterion (default: URDF velocity limits).
@@ -83,7 +86,7 @@ class PlannerOptions:
     motion_resolution_m: float = 0.01
     max_expansions: int = 20_000
     timeout_s: float = 10.0
-    refinements: int = 1
+    refinements: int = 2
     snap_ik_iterations: int = 60
     heuristic: Heuristic = Heuristic.COMBINED
     second_queue_after: int = 100
@@ -543,7 +546,15 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 lattice_size=lattice_size, goal_set_size=len(goal_set), **totals)
         if clock() >= deadline or expansions_left <= 0:
             break
-        step *= 0.5
+        if outcome.status is SearchStatus.EXHAUSTED:
+            step *= 0.5  # no path on this lattice: a finer one may pass where it could not
+        else:
+            # Out of its share of the budget: the search is stuck in a basin, or aims at
+            # targets it cannot reach. A coarser lattice crosses basins in fewer expansions,
+            # and new goal targets give other ways in.
+            step *= 1.5
+            goal_set = GoalSet(world, goal, start, options,
+                               np.random.default_rng(options.seed + attempt + 1))
     if last_status is SearchStatus.EXHAUSTED:
         return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
                       f"step {step:g} rad", step_rad=step, lattice_size=lattice_size,
