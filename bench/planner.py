@@ -98,6 +98,7 @@ def main() -> None:
     panda = load_builtin("panda")
     options = PlannerOptions(timeout_s=args.timeout)
     lines = [
+        "# Planner success rate (reachplan only)" if args.no_ompl else
         "# Planner benchmark: reachplan against OMPL RRTConnect",
         "",
         f"MotionBenchMaker Panda problems, first {args.problems} of each scene class, "
