@@ -119,23 +119,25 @@ class CollisionWorld:
         self._callback = pin.CollisionCallBackDefault(geom, self.geometry_data, True)
         self._pool: pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager | None = None
         self.static_collisions = self._check_static(fixed, obstacle_ids)
+        # Bounding sphere of every robot geometry, centre in the geometry's own frame (oMg
+        # places it in the world): both displacement bounds are built on them.
+        self._sphere_centres: dict[int, np.ndarray] = {}
+        self._sphere_radius: dict[int, float] = {}
+        for g in range(n_robot):
+            shape = geom.geometryObjects[g].geometry
+            shape.computeLocalAABB()
+            self._sphere_centres[g] = np.asarray(shape.aabb_center, dtype=float).copy()
+            self._sphere_radius[g] = float(shape.aabb_radius)
         self._motion_radii = self._displacement_radii()
-        # Bounding spheres of the moving robot geometries, and which joints carry each.
+        # Which joints carry each moving geometry.
         self._moving = moving
-        self._sphere_centres = {}
-        radii = []
         carried = np.zeros((robot.dof, len(moving)), dtype=bool)
         for col, g in enumerate(moving):
-            obj = geom.geometryObjects[g]
-            obj.geometry.computeLocalAABB()
-            # In the geometry's own frame: oMg places it in the world.
-            self._sphere_centres[g] = np.asarray(obj.geometry.aabb_center, dtype=float).copy()
-            radii.append(float(obj.geometry.aabb_radius))
-            j = obj.parentJoint
+            j = geom.geometryObjects[g].parentJoint
             while j > 0:
                 carried[j - 1, col] = True
                 j = self.model.parents[j]
-        self._sphere_radii = np.array(radii)
+        self._sphere_radii = np.array([self._sphere_radius[g] for g in moving])
         self._carried = carried
 
     # ----------------------------------------------------------------- construction helpers
@@ -195,12 +197,10 @@ class CollisionWorld:
         dof = self.robot.dof
         # Farthest reach of each joint's own geometry from that joint's origin.
         reach = np.zeros(model.njoints)
-        for obj in geom.geometryObjects:
-            g = obj.geometry
-            g.computeLocalAABB()
-            centre = obj.placement.act(np.asarray(g.aabb_center))
+        for g, obj in enumerate(geom.geometryObjects):
+            centre = obj.placement.act(self._sphere_centres[g])
             reach[obj.parentJoint] = max(reach[obj.parentJoint],
-                                         float(np.linalg.norm(centre)) + float(g.aabb_radius))
+                                         float(np.linalg.norm(centre)) + self._sphere_radius[g])
         # Travel of prismatic joints below a joint lengthens the chain.
         travel = np.zeros(model.njoints)
         for j in range(1, model.njoints):
@@ -343,6 +343,12 @@ class CollisionWorld:
         order = _bisection_order(n)
         X = np.repeat(np.asarray(x, dtype=float)[None, :], len(order), axis=0)
         X[:, joint] += delta * np.asarray(order, dtype=float) / n
+        return self._all_free(X)
+
+    def _all_free(self, X: np.ndarray) -> bool:
+        """Are all rows of ``X`` free? In row order (callers put the likely failures first),
+        or as one parallel batch where threads are available and the batch is long enough to
+        pay for it."""
         if self.n_threads > 1 and len(X) > 4:
             return bool(np.all(self.are_free(X)))
         return all(self.is_free(row, validate=False) for row in X)
@@ -375,6 +381,4 @@ class CollisionWorld:
         samples = self.motion_samples(x_from, x_to, resolution_m=resolution_m)
         # Ends first, then by bisection: a collision is found after few checks.
         order = [len(samples) - 1, 0, *_bisection_order(len(samples) - 1)]
-        if self.n_threads > 1 and len(samples) > 8:
-            return bool(np.all(self.are_free(samples[order])))
-        return all(self.is_free(samples[k], validate=False) for k in order)
+        return self._all_free(samples[order])
