@@ -279,15 +279,14 @@ def parse_urdf(text: str, *, limits: UrdfLimits = DEFAULT_URDF_LIMITS,
         if jtype not in _JOINT_TYPES:
             raise InvalidRobotError(f"unsupported joint type {jtype!r}", field=f"{where}.type")
         parent_el, child_el = joint.find("parent"), joint.find("child")
-        parent = parent_el.get("link") if parent_el is not None else None
-        child = child_el.get("link") if child_el is not None else None
+        parent = parent_el.get("link", "") if parent_el is not None else ""
+        child = child_el.get("link", "") if child_el is not None else ""
         if parent not in link_set:
             raise InvalidRobotError("parent link is not defined", field=f"{where}.parent")
         if child not in link_set:
             raise InvalidRobotError("child link is not defined", field=f"{where}.child")
         if child in parent_joint_of_link:
             raise InvalidRobotError("link has two parent joints", field=f"{where}.child")
-        assert parent is not None and child is not None  # checked just above
         parent_joint_of_link[child] = name
         _check_origin(joint, where, limits)
         lower = upper = velocity = effort = None
