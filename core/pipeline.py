@@ -15,6 +15,7 @@ import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -96,6 +97,19 @@ def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, velocity: 
                   resolution_m=options.verify_resolution_m)
 
 
+T = TypeVar("T")
+
+
+def _time_or_none(make: Callable[[], T]) -> T | None:
+    """``make()``, or None where the timing refused the path (``timing_failed``)."""
+    try:
+        return make()
+    except ReachplanError as exc:
+        if exc.code != "timing_failed":
+            raise
+        return None
+
+
 def _concatenate(parts: list[TimedPath], first: np.ndarray) -> TimedPath:
     """Timed parts one after the other, each starting where (and when) the last one stopped."""
     dof = len(first)
@@ -130,13 +144,10 @@ def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, velocity: np
     robot = world.robot
     for a in range(0, len(nodes) - 1, chunk):
         sub = nodes[a:min(a + chunk, len(nodes) - 1) + 1]
-        try:
-            timed = time_path(smooth(sub, step), velocity=velocity, acceleration=acceleration,
-                              sample_period_s=options.sample_period_s)
-        except ReachplanError as exc:
-            if exc.code != "timing_failed":
-                raise
-            timed = None
+        curve = smooth(sub, step)
+        timed = _time_or_none(lambda: time_path(curve, velocity=velocity,  # noqa: B023 - called at once
+                                                acceleration=acceleration,
+                                                sample_period_s=options.sample_period_s))
         if timed is not None:
             tau = torques(robot, timed.q, timed.qd, timed.qdd)
             if _verify(world, timed, tau, velocity, acceleration, options).collision_free:
@@ -182,17 +193,15 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     ok = False
     while True:
         path = smooth(nodes, step * 0.5**tightened)
+
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
             return time_path(path, velocity=velocity, acceleration=acc,
                              sample_period_s=options.sample_period_s)
 
-        try:
-            timed, tau = _within_torque(robot, timer, acceleration)
-        except ReachplanError as exc:
-            if exc.code != "timing_failed":
-                raise
-            timed = None
-        if timed is not None:
+        timed_tau = _time_or_none(lambda: _within_torque(robot, timer, acceleration))
+        timed = None
+        if timed_tau is not None:
+            timed, tau = timed_tau
             check = _verify(world, timed, tau, velocity, acceleration, options)
             ok = check.collision_free and check.limits_ok
         if ok or tightened >= options.tighten_steps:
