@@ -16,8 +16,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from core.errors import InvalidInputError
+from core.pointsweep import surface_points
 from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
 
 __all__ = ["ObstacleAwareDistance", "StraightLine", "occupancy"]
@@ -75,15 +77,11 @@ def _inside_padded(ob: Obstacle, p: np.ndarray, pad: float) -> np.ndarray:
         return np.einsum("ij,ij->i", d, d) <= (ob.radius + pad) ** 2
     if isinstance(ob, PointCloud | Mesh):
         # Cells within a pad of any point (cloud) or vertex/sampled surface point (mesh).
-        from scipy.spatial import cKDTree
-
         if isinstance(ob, PointCloud):
             pts = (ob.occupied_cells() + 0.5) * ob.resolution
             reach = pad + 0.5 * math.sqrt(3.0) * ob.resolution
         else:
-            from core.pointsweep import _surface_points
-
-            pts = _surface_points(ob.vertices, ob.triangles, pad)
+            pts = surface_points(ob.vertices, ob.triangles, pad)
             reach = pad * 1.5
         dist, _ = cKDTree(pts).query(p, distance_upper_bound=reach)
         return np.isfinite(dist)

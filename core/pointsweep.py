@@ -38,7 +38,7 @@ from core.collision import CollisionWorld
 from core.errors import InvalidInputError
 from core.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Sphere
 
-__all__ = ["Component", "PointSweepChecker", "SweepStats"]
+__all__ = ["Component", "PointSweepChecker", "SweepStats", "surface_points"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +81,7 @@ def _solid(lo: np.ndarray, hi: np.ndarray, contains: Callable[[np.ndarray], np.n
     return Component(name, points, contains, radius)
 
 
-def _surface_points(vertices: np.ndarray, triangles: np.ndarray, spacing: float) -> np.ndarray:
+def surface_points(vertices: np.ndarray, triangles: np.ndarray, spacing: float) -> np.ndarray:
     """Points on every triangle, no two neighbours farther apart than ``spacing``."""
     out = [vertices]
     for tri in triangles:
@@ -120,9 +120,9 @@ def _surface(vertices: np.ndarray, triangles: np.ndarray, spacing: float,
              name: str) -> Component:
     # Cells are marked from a sampling twice as fine, so no cell the surface crosses is missed
     # by more than half a cell.
-    fine = _surface_points(vertices, triangles, 0.5 * spacing)
+    fine = surface_points(vertices, triangles, 0.5 * spacing)
     cells = _CellSet(np.floor(fine / spacing).astype(np.int64), spacing)
-    points = _surface_points(vertices, triangles, spacing)
+    points = surface_points(vertices, triangles, spacing)
     # A marked cell reaches up to one cell diagonal beyond the surface.
     radius = float(np.max(np.linalg.norm(vertices, axis=1))) + math.sqrt(3.0) * spacing
     return Component(name, points, cells.contains, radius)
