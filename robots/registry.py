@@ -4,15 +4,19 @@ An uploaded robot is identified by the SHA-256 of its canonical content (URDF, S
 joint selection), so the same upload gives the same id in every process and replica, and it is
 built once per process. Mesh files are written under ``data_dir/meshes/<id>/`` (atomically: a
 temporary folder renamed into place), and every mesh reference in the URDF is resolved inside
-that folder only.
+that folder only. The description itself goes to ``data_dir/robots/<id>.json`` (written to a
+temporary file and renamed), so another process or replica sharing ``data_dir`` finds the robot
+by its id, and a restarted service still knows it.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import posixpath
+import re
 import shutil
 import tempfile
 import threading
@@ -27,7 +31,10 @@ from robots.urdf import DEFAULT_URDF_LIMITS, UrdfLimits, normalise_mesh_name
 
 __all__ = ["CustomRobotSpec", "RobotRegistry"]
 
+logger = logging.getLogger(__name__)
+
 ID_PREFIX = "sha256:"
+_ID_HEX = re.compile(r"^[0-9a-f]{64}$")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,8 +49,8 @@ class CustomRobotSpec:
     locked_joints: Mapping[str, float] = field(default_factory=dict)
     reference: Sequence[float] | None = None
 
-    def content_id(self) -> str:
-        canonical = {
+    def _canonical(self) -> dict:
+        return {
             "urdf": self.urdf,
             "srdf": self.srdf,
             "meshes": {name: hashlib.sha256(data).hexdigest()
@@ -53,8 +60,17 @@ class CustomRobotSpec:
             "locked_joints": {k: float(v) for k, v in sorted(self.locked_joints.items())},
             "reference": [float(v) for v in self.reference] if self.reference else None,
         }
-        blob = json.dumps(canonical, sort_keys=True, separators=(",", ":")).encode()
+
+    def content_id(self) -> str:
+        blob = json.dumps(self._canonical(), sort_keys=True, separators=(",", ":")).encode()
         return ID_PREFIX + hashlib.sha256(blob).hexdigest()
+
+    def to_record(self) -> dict:
+        """The JSON record stored on disk: the canonical content with the mesh names as given
+        (their bytes live in the mesh folder, under the normalised names)."""
+        record = self._canonical()
+        record["meshes"] = sorted(self.meshes)
+        return record
 
 
 def _mesh_table(meshes: Mapping[str, bytes], limits: UrdfLimits) -> dict[str, bytes]:
@@ -97,9 +113,19 @@ class RobotRegistry:
         return sorted(BUILTIN_ROBOTS)
 
     @property
+    def data_dir(self) -> str:
+        return self._data_dir
+
+    @property
     def custom_ids(self) -> list[str]:
+        """Uploaded robots known to this process or stored in ``data_dir``."""
+        stored: set[str] = set()
+        folder = os.path.join(self._data_dir, "robots")
+        if os.path.isdir(folder):
+            stored = {ID_PREFIX + f.removesuffix(".json") for f in os.listdir(folder)
+                      if f.endswith(".json") and _ID_HEX.match(f.removesuffix(".json"))}
         with self._lock:
-            return sorted(self._specs)
+            return sorted(stored | set(self._specs))
 
     def get(self, name: str) -> Robot:
         """The robot registered under ``name`` (built-in name or ``sha256:`` id)."""
@@ -108,6 +134,8 @@ class RobotRegistry:
             if robot is not None:
                 return robot
             spec = self._specs.get(name)
+        if spec is None and name.startswith(ID_PREFIX):
+            spec = self._read_record(name)
         if spec is not None:
             robot = self._build_custom(name, spec)
         elif name in BUILTIN_ROBOTS:
@@ -124,10 +152,59 @@ class RobotRegistry:
             if robot_id in self._robots:
                 return robot_id
         robot = self._build_custom(robot_id, spec)
+        self._write_record(robot_id, spec)
         with self._lock:
             self._specs.setdefault(robot_id, spec)
             self._robots.setdefault(robot_id, robot)
         return robot_id
+
+    def _record_path(self, robot_id: str) -> str | None:
+        hex_id = robot_id.removeprefix(ID_PREFIX)
+        if not _ID_HEX.match(hex_id):
+            return None
+        return os.path.join(self._data_dir, "robots", hex_id + ".json")
+
+    def _write_record(self, robot_id: str, spec: CustomRobotSpec) -> None:
+        path = self._record_path(robot_id)
+        if path is None or os.path.exists(path):
+            return
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd, staging = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".staging-")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                json.dump(spec.to_record(), f, sort_keys=True)
+            os.replace(staging, path)
+        finally:
+            if os.path.exists(staging):
+                os.unlink(staging)
+
+    def _read_record(self, robot_id: str) -> CustomRobotSpec | None:
+        """The stored upload for ``robot_id``, or None when there is none (or it was altered:
+        the content must still hash to its id)."""
+        path = self._record_path(robot_id)
+        if path is None or not os.path.isfile(path):
+            return None
+        try:
+            with open(path, encoding="utf-8") as f:
+                record = json.load(f)
+            folder = os.path.join(self._data_dir, "meshes", robot_id.removeprefix(ID_PREFIX))
+            meshes = {}
+            for name in record["meshes"]:
+                with open(os.path.join(folder, *posixpath.split(normalise_mesh_name(name))),
+                          "rb") as f:
+                    meshes[name] = f.read()
+            spec = CustomRobotSpec(urdf=record["urdf"], srdf=record["srdf"],
+                                   ee_frame=record["ee_frame"], meshes=meshes,
+                                   planning_joints=record["planning_joints"],
+                                   locked_joints=record["locked_joints"],
+                                   reference=record["reference"])
+        except (OSError, ValueError, KeyError, TypeError, InvalidRobotError):
+            logger.warning("stored robot %s is unreadable; ignored", robot_id)
+            return None
+        if spec.content_id() != robot_id:
+            logger.warning("stored robot %s does not match its id; ignored", robot_id)
+            return None
+        return spec
 
     def _build_custom(self, robot_id: str, spec: CustomRobotSpec) -> Robot:
         table = _mesh_table(spec.meshes, self._limits)

@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from core.collision import CollisionWorld
-from core.errors import InvalidRobotError, ResourceLimitError
+from core.errors import InvalidRobotError, ResourceLimitError, UnknownRobotError
 from core.robot import JointKind
 from robots.build import build_robot
 from robots.builtin import _share_dir
@@ -220,3 +220,25 @@ class TestRegistry:
         b = CustomRobotSpec(urdf=planar_urdf(link2_length=0.12), ee_frame="tip")
         assert a.content_id() != b.content_id()
         assert a.content_id() == CustomRobotSpec(urdf=planar_urdf(), ee_frame="tip").content_id()
+
+
+class TestStoredUploads:
+    def test_another_registry_on_the_same_folder_finds_the_upload(self, tmp_path) -> None:
+        spec = CustomRobotSpec(urdf=planar_urdf(), ee_frame="tip")
+        robot_id = RobotRegistry(data_dir=str(tmp_path)).register(spec)
+        other = RobotRegistry(data_dir=str(tmp_path))
+        assert robot_id in other.custom_ids
+        robot = other.get(robot_id)
+        assert robot.name == robot_id and robot.dof == 3
+
+    def test_a_record_that_no_longer_matches_its_id_is_ignored(self, tmp_path) -> None:
+        robot_id = RobotRegistry(data_dir=str(tmp_path)).register(
+            CustomRobotSpec(urdf=planar_urdf(), ee_frame="tip"))
+        record = tmp_path / "robots" / (robot_id.removeprefix("sha256:") + ".json")
+        record.write_text(record.read_text().replace('"tip"', '"link2"'))
+        with pytest.raises(UnknownRobotError):
+            RobotRegistry(data_dir=str(tmp_path)).get(robot_id)
+
+    def test_an_id_that_is_not_hex_is_unknown(self, tmp_path) -> None:
+        with pytest.raises(UnknownRobotError):
+            RobotRegistry(data_dir=str(tmp_path)).get("sha256:../../etc/passwd")
