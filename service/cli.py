@@ -1,12 +1,16 @@
 """The ``reachplan`` command line.
 
-``reachplan demo`` loads a built-in robot, puts it in a small scene and shows the collision
-checks the planner is built on. The HTTP service will be started from here too.
+``reachplan serve`` starts the HTTP service (settings from ``REACHPLAN_*`` environment
+variables, see ``service.settings``; ``--host``, ``--port`` and ``--workers`` override them).
+``reachplan openapi`` prints the OpenAPI document. ``reachplan demo`` loads a built-in robot,
+puts it in a small scene and shows the collision checks the planner is built on.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import sys
 import time
 
@@ -57,14 +61,53 @@ def demo(robot_name: str, n_checks: int) -> int:
     return 0
 
 
+def serve(host: str | None, port: int | None, workers: int | None) -> int:
+    import uvicorn
+
+    from service.app import create_app
+    from service.settings import Settings
+
+    settings = Settings.from_env()
+    if host is not None:
+        settings = dataclasses.replace(settings, host=host)
+    if port is not None:
+        settings = dataclasses.replace(settings, port=port)
+    if workers is not None:
+        settings = dataclasses.replace(settings, workers=workers)
+    print(f"reachplan: serving on http://{settings.host}:{settings.port} "
+          f"({settings.workers} workers; API docs at /docs)", file=sys.stderr)
+    # In-flight requests get up to one job's time to finish after SIGTERM.
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port,
+                log_level=settings.log_level,
+                timeout_graceful_shutdown=int(settings.job_timeout_s) + 5)
+    return 0
+
+
+def openapi() -> int:
+    from service.app import create_app
+    from service.settings import Settings
+
+    print(json.dumps(create_app(Settings()).openapi(), indent=2, sort_keys=True))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="reachplan", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
+    p_serve = sub.add_parser("serve", help="start the HTTP service")
+    p_serve.add_argument("--host")
+    p_serve.add_argument("--port", type=int)
+    p_serve.add_argument("--workers", type=int)
+    sub.add_parser("openapi", help="print the OpenAPI document (JSON)")
     p_demo = sub.add_parser("demo", help="collision checks on a built-in robot")
     p_demo.add_argument("--robot", default="panda")
     p_demo.add_argument("--checks", type=int, default=2000)
     args = parser.parse_args(argv)
     try:
+        if args.command == "serve":
+            return serve(args.host, args.port, args.workers)
+        if args.command == "openapi":
+            return openapi()
         if args.command == "demo":
             return demo(args.robot, max(1, args.checks))
     except ReachplanError as exc:

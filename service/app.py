@@ -1,0 +1,331 @@
+"""The HTTP API: ``service.app:app`` (FastAPI), settings from the environment.
+
+Routes convert request bodies to core values (``service.schemas``), hand the work to the worker
+pool (``service.workers``) and answer JSON (or CSV for a plan's table). Every error answer has
+the body ``{"error": {"code", "message", "field"}}``; the codes are in ``service.errors``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import csv
+import io
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from core.errors import ReachplanError
+from robots.builtin import BUILTIN_ROBOTS
+from robots.registry import RobotRegistry
+from service.errors import CODES, ApiError, from_core
+from service.jobs import DescribeJob
+from service.schemas import (
+    OBSTACLE_TYPES,
+    CollisionRequest,
+    CollisionResponse,
+    ErrorResponse,
+    PlanRequest,
+    PlanResponse,
+    RobotInfo,
+    RobotList,
+    RobotUpload,
+    RobotUploaded,
+    SmoothRequest,
+    SmoothResponse,
+)
+from service.settings import Settings
+from service.workers import WorkerPool
+
+__all__ = ["create_app"]  # and ``app``, built on first access (see the end)
+
+logger = logging.getLogger(__name__)
+
+VERSION = "0.1.0"
+
+
+def _error_response(error: ApiError) -> JSONResponse:
+    return JSONResponse(error.body(), status_code=error.status, headers=error.headers)
+
+
+class RequestGate:
+    """ASGI middleware: a body larger than ``max_body_bytes`` gets 413 before it is parsed
+    (by its Content-Length, or by counting what arrives); a body that is not JSON gets 415."""
+
+    def __init__(self, app: ASGIApp, max_body_bytes: int):
+        self.app = app
+        self.max_body_bytes = max_body_bytes
+
+    async def _refuse(self, send: Send, error: ApiError) -> None:
+        response = _error_response(error)
+        await send({"type": "http.response.start", "status": response.status_code,
+                    "headers": response.raw_headers})
+        await send({"type": "http.response.body", "body": response.body})
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["method"] not in ("POST", "PUT", "PATCH"):
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1")
+                   for k, v in scope["headers"]}
+        too_large = ApiError("body_too_large", f"the body exceeds {self.max_body_bytes} bytes")
+        length = headers.get("content-length", "")
+        if length.isdigit() and int(length) > self.max_body_bytes:
+            await self._refuse(send, too_large)
+            return
+        media = headers.get("content-type", "").split(";")[0].strip().lower()
+        if media != "application/json" and not media.endswith("+json"):
+            await self._refuse(send, ApiError("unsupported_media_type",
+                                              "send the body as application/json",
+                                              field="Content-Type"))
+            return
+        chunks: list[bytes] = []
+        size = 0
+        more = True
+        while more:
+            message = await receive()
+            if message["type"] != "http.request":
+                return  # the client went away
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size > self.max_body_bytes:
+                await self._refuse(send, too_large)
+                return
+            chunks.append(chunk)
+            more = message.get("more_body", False)
+        body = b"".join(chunks)
+        replayed = False
+
+        async def replay() -> Message:
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
+
+
+def _field(loc: tuple[Any, ...]) -> str | None:
+    """A pydantic error location as a request field path: ``obstacles[2].size[0]``."""
+    parts = list(loc)
+    if parts and parts[0] == "body":
+        parts = parts[1:]
+    out = ""
+    previous: Any = None
+    for part in parts:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif isinstance(previous, int) and part in OBSTACLE_TYPES:
+            pass  # the discriminated union's branch name is not part of the field
+        elif part in ("function-after", "list", "str", "float", "int"):
+            pass
+        else:
+            out += f".{part}" if out else str(part)
+        previous = part
+    return out or None
+
+
+def _validation_error(exc: RequestValidationError) -> ApiError:
+    errors = exc.errors()
+    first = errors[0] if errors else {"loc": (), "msg": "invalid request", "type": ""}
+    if first.get("type") == "json_invalid":
+        return ApiError("invalid_input", "the body is not valid JSON", field=None)
+    field = _field(tuple(first.get("loc", ())))
+    message = str(first.get("msg", "invalid value"))
+    if first.get("type") == "missing" and field is None:
+        message = "a JSON body is required"
+    if len(errors) > 1:
+        message += f" (and {len(errors) - 1} more)"
+    return ApiError("invalid_input", message, field=field)
+
+
+def _accepts_csv(request: Request) -> bool:
+    """Content negotiation for a plan: CSV when the client prefers ``text/csv``."""
+    accept = request.headers.get("accept", "")
+    if not accept.strip():
+        return False
+    best: tuple[float, str] | None = None
+    for item in accept.split(","):
+        media, *params = (p.strip() for p in item.split(";"))
+        q = 1.0
+        for param in params:
+            if param.startswith("q="):
+                try:
+                    q = float(param[2:])
+                except ValueError:
+                    q = 0.0
+        kind = {"text/csv": "csv", "application/json": "json", "application/*": "json",
+                "*/*": "json", "text/*": "csv"}.get(media.lower())
+        if kind and q > 0 and (best is None or q > best[0]):
+            best = (q, kind)
+    if best is None:
+        raise ApiError("not_acceptable", "this route answers application/json or text/csv",
+                       field="Accept")
+    return best[1] == "csv"
+
+
+def table_csv(answer: dict[str, Any]) -> str:
+    """The joint table as CSV: ``t`` then ``q.<joint>``, ``qd.<joint>``, ``qdd.<joint>``,
+    ``tau.<joint>`` for each joint; a row per sample."""
+    names = answer["joint_names"]
+    table = answer["table"]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["t"] + [f"{k}.{n}" for k in ("q", "qd", "qdd", "tau") for n in names])
+    for i, t in enumerate(table["t"]):
+        row = [t] + [v for k in ("q", "qd", "qdd", "tau") for v in table[k][i]]
+        writer.writerow([repr(float(v)) for v in row])
+    return out.getvalue()
+
+
+def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI declarations of the error answers a route can give."""
+    out: dict[int | str, dict[str, Any]] = {}
+    for status in sorted(set(statuses) | {413, 415, 500, 503}):
+        codes = sorted(c for c, e in CODES.items() if e.status == status)
+        out[status] = {"model": ErrorResponse,
+                       "description": "error codes: " + ", ".join(codes)}
+    return out
+
+
+def _description() -> str:
+    rows = "\n".join(f"| `{code}` | {e.status} | {e.meaning} |" for code, e in CODES.items())
+    return ("Scene and goal point in, smoothed, timed, verified joint table out.\n\n"
+            "Every error answers `{\"error\": {\"code\", \"message\", \"field\"}}`:\n\n"
+            "| code | status | meaning |\n|---|---|---|\n" + rows)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The application; ``settings`` default to the environment's (``Settings.from_env``)."""
+    settings = settings or Settings.from_env()
+    pool = WorkerPool(settings)
+    registry = RobotRegistry(data_dir=settings.data_dir)  # lists stored ids; builds nothing
+    described: dict[str, dict[str, Any]] = {}
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        logging.basicConfig(level=settings.log_level.upper())
+        # The workers start in the background: /healthz answers at once, /readyz once they
+        # passed their self-test.
+        starting = asyncio.create_task(pool.start())
+        try:
+            yield
+        finally:
+            with contextlib.suppress(asyncio.TimeoutError, asyncio.CancelledError):
+                await asyncio.wait_for(asyncio.shield(starting), 30.0)
+            await pool.close()
+
+    app = FastAPI(title="reachplan", version=VERSION, description=_description(),
+                  lifespan=lifespan)
+    app.state.pool = pool
+    app.state.settings = settings
+    app.add_middleware(RequestGate, max_body_bytes=settings.max_body_bytes)
+
+    @app.exception_handler(ApiError)
+    async def api_error(request: Request, exc: ApiError) -> JSONResponse:
+        return _error_response(exc)
+
+    @app.exception_handler(ReachplanError)
+    async def core_error(request: Request, exc: ReachplanError) -> JSONResponse:
+        return _error_response(from_core(exc))
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        return _error_response(_validation_error(exc))
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        code = {404: "not_found", 405: "method_not_allowed", 413: "body_too_large",
+                415: "unsupported_media_type", 406: "not_acceptable"}.get(exc.status_code,
+                                                                         "invalid_input")
+        return _error_response(ApiError(code, str(exc.detail)))
+
+    @app.exception_handler(Exception)
+    async def unexpected(request: Request, exc: Exception) -> JSONResponse:
+        logger.exception("unexpected error on %s", request.url.path)
+        return _error_response(ApiError("internal_error", "internal error"))
+
+    async def describe(name: str) -> dict[str, Any]:
+        if name in described:
+            return described[name]
+        info = await pool.run(DescribeJob(robot=name))
+        if name in BUILTIN_ROBOTS or name.startswith("sha256:"):  # immutable: cache
+            described[name] = info
+        return info
+
+    @app.get("/healthz", tags=["operations"], summary="the process is alive")
+    async def healthz() -> dict[str, str]:
+        return {"status": "alive"}
+
+    @app.get("/readyz", tags=["operations"], summary="the workers passed their self-test",
+             responses=_errors(503))
+    async def readyz() -> dict[str, Any]:
+        if not pool.ready:
+            raise ApiError("not_ready", "the workers are starting", headers={"Retry-After": "2"})
+        return {"status": "ready", "workers": len(pool.pids)}
+
+    @app.get("/v1/robots", tags=["robots"], response_model=RobotList, responses=_errors(504),
+             summary="built-in robots, with joints, limits and reference posture")
+    async def list_robots() -> dict[str, Any]:
+        robots = [await describe(name) for name in sorted(BUILTIN_ROBOTS)]
+        return {"robots": robots, "uploaded": registry.custom_ids}
+
+    @app.get("/v1/robots/{name}", tags=["robots"], response_model=RobotInfo,
+             responses=_errors(404, 422, 504), summary="one robot, built-in or uploaded")
+    async def get_robot(name: str) -> dict[str, Any]:
+        return await describe(name)
+
+    @app.post("/v1/robots", tags=["robots"], status_code=201, response_model=RobotUploaded,
+              responses=_errors(422, 504),
+              summary="register a robot (URDF, optional SRDF, meshes); answers its id")
+    async def upload_robot(body: RobotUpload) -> dict[str, Any]:
+        answer = await pool.run(body.to_job())
+        described[answer["id"]] = answer["robot"]
+        return answer
+
+    plan_responses = _errors(404, 406, 422, 504)
+    plan_responses[200] = {"model": PlanResponse, "description": "the plan (JSON), or its "
+                           "joint table as CSV with Accept: text/csv",
+                           "content": {"text/csv": {"schema": {"type": "string"}}}}
+
+    @app.post("/v1/plans", tags=["planning"], responses=plan_responses,
+              summary="plan to a goal point: smoothed, timed, verified joint table")
+    async def plan(body: PlanRequest, request: Request) -> Response:
+        csv_wanted = _accepts_csv(request)
+        answer = await pool.run(body.to_job(job_timeout_s=settings.job_timeout_s))
+        if csv_wanted:
+            return Response(table_csv(answer), media_type="text/csv")
+        return JSONResponse(answer)
+
+    @app.post("/v1/collisions", tags=["planning"], response_model=CollisionResponse,
+              responses=_errors(404, 422, 504),
+              summary="check configurations in a scene (Coal or the point sweep)")
+    async def collisions(body: CollisionRequest) -> Response:
+        return JSONResponse(await pool.run(body.to_job()))
+
+    @app.post("/v1/smooth", tags=["planning"], response_model=SmoothResponse,
+              responses=_errors(422, 504),
+              summary="the paper's polynomial smoother on posted nodes")
+    async def smooth(body: SmoothRequest) -> Response:
+        return JSONResponse(await pool.run(body.to_job()))
+
+    return app
+
+
+def __getattr__(name: str) -> Any:
+    # ``service.app:app`` builds the application on first access, so importing this module
+    # (for create_app, in tests) reads no environment.
+    if name == "app":
+        application = create_app()
+        globals()["app"] = application
+        return application
+    raise AttributeError(name)
+

@@ -1,0 +1,279 @@
+"""The work a planning worker does: each job is a frozen dataclass of core values (built and
+range-checked by ``service/schemas`` in the server process) with ``run(registry) -> dict``.
+
+Jobs run in worker processes (``service/workers``), never in the server process: they reach
+Pinocchio and Coal, whose faults must cost one request only. The answer is a JSON-ready dict
+(no NaN or infinity: an unbounded value is None); a failed plan raises ``PlanFailedError`` with its
+figures, a bad input raises a ``ReachplanError`` naming the request field.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from core.collision import CollisionWorld, ContactPair
+from core.errors import InvalidInputError, ReachplanError, ResourceLimitError
+from core.pipeline import MotionOptions, MotionPlan, plan_motion
+from core.planner import PlanResult, PlanStatus
+from core.pointsweep import PointSweepChecker
+from core.robot import Robot
+from core.scene import Obstacle
+from core.smoothing import smooth
+from robots.registry import CustomRobotSpec, RobotRegistry
+
+__all__ = [
+    "CollisionJob",
+    "DescribeJob",
+    "PlanFailedError",
+    "PlanJob",
+    "RegisterJob",
+    "SelfTestJob",
+    "SmoothJob",
+    "robot_info",
+]
+
+
+#: A plan's table is sent whole: a longer one (a slow motion sampled finely) is refused.
+MAX_TABLE_ROWS = 100_000
+
+
+class PlanFailedError(ReachplanError):
+    """A plan that was searched for and not found; ``details`` holds the search's figures."""
+
+    def __init__(self, message: str, *, code: str, field: str | None,
+                 details: dict[str, Any]):
+        super().__init__(message, field=field, code=code)
+        self.details = details
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _rows(a: np.ndarray) -> list[list[float]]:
+    return np.asarray(a, dtype=float).tolist()
+
+
+def robot_info(robot: Robot, *, builtin: bool) -> dict[str, Any]:
+    """What a client needs to build requests for ``robot``."""
+    acc = robot.acceleration_limit
+    return {
+        "name": robot.name,
+        "builtin": builtin,
+        "description": robot.description,
+        "dof": robot.dof,
+        "joint_names": list(robot.joint_names),
+        "joint_kinds": [k.value for k in robot.joint_kinds],
+        "lower": [_finite(v) for v in robot.lower],
+        "upper": [_finite(v) for v in robot.upper],
+        "velocity_limit": robot.velocity_limit.tolist(),
+        "acceleration_limit": None if acc is None else acc.tolist(),
+        "effort_limit": robot.effort_limit.tolist(),
+        "ee_frame": robot.ee_frame,
+        "reference": robot.reference.tolist(),
+        "locked_joints": dict(robot.locked_joints),
+    }
+
+
+def _pair(p: ContactPair) -> dict[str, str]:
+    return {"first": p.first_link, "second": p.second_link, "kind": p.kind.value,
+            "first_geometry": p.first, "second_geometry": p.second}
+
+
+def _search_metrics(plan: PlanResult) -> dict[str, Any]:
+    return {
+        "expanded": plan.expanded,
+        "generated": plan.generated,
+        "forbidden_states": plan.forbidden_states,
+        "forbidden_transitions": plan.forbidden_transitions,
+        "transitions": plan.transitions,
+        "goal_directedness": plan.goal_directedness,
+        "joint_path_length_rad": plan.joint_path_length_rad,
+        "ee_path_length_m": plan.ee_path_length_m,
+        "cost": _finite(plan.cost),
+        "cost_unit": plan.cost_unit,
+        "planning_time_s": plan.planning_time_s,
+        "step_rad": plan.step_rad,
+        "lattice_size": plan.lattice_size,
+        "goal_set_size": plan.goal_set_size,
+        "end_effector_error_m": _finite(plan.ee_error_m),
+    }
+
+
+# Where a failed plan points in the request.
+_FAILED_FIELD = {PlanStatus.START_INVALID: "start", PlanStatus.GOAL_UNREACHABLE: "goal.position"}
+
+
+def _motion_answer(robot: Robot, motion: MotionPlan, elapsed_s: float) -> dict[str, Any]:
+    timed, tau, check = motion.timed, motion.tau, motion.verification
+    assert timed is not None and tau is not None and check is not None  # solved
+    metrics = _search_metrics(motion.plan)
+    metrics.update(energy_j=motion.energy_j, duration_s=timed.duration_s,
+                   total_time_s=elapsed_s)
+    smoothed = motion.smoothed
+    return {
+        "robot": robot.name,
+        "status": motion.status.value,
+        "message": motion.message,
+        "joint_names": list(robot.joint_names),
+        "table": {"t": timed.t.tolist(), "q": _rows(timed.q), "qd": _rows(timed.qd),
+                  "qdd": _rows(timed.qdd), "tau": _rows(tau)},
+        "waypoints": _rows(motion.plan.waypoints),
+        "metrics": metrics,
+        "smoothing": {
+            "degrees": list(smoothed.degrees) if smoothed is not None else [],
+            "max_deviation_rad": smoothed.max_deviation if smoothed is not None else None,
+            "bound_rad": motion.smoothing_bound,
+            "tightened": motion.tightened,
+            "fallback": motion.fallback,
+        },
+        "verification": {
+            "collision_free": check.collision_free,
+            "samples_checked": check.samples_checked,
+            "resolution_m": check.resolution_m,
+            "min_clearance_m": _finite(check.min_clearance_m),
+            "worst_velocity_ratio": check.worst_velocity.tolist(),
+            "worst_acceleration_ratio": check.worst_acceleration.tolist(),
+            "worst_torque_ratio": check.worst_torque.tolist(),
+            "limits_ok": check.limits_ok,
+        },
+    }
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanJob:
+    """``POST /v1/plans``: plan, smooth, time and verify."""
+
+    robot: str
+    obstacles: tuple[Obstacle, ...]
+    goal: np.ndarray
+    start: np.ndarray | None
+    options: MotionOptions
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        robot = registry.get(self.robot)
+        start = robot.reference if self.start is None else self.start
+        world = CollisionWorld(robot, self.obstacles)
+        motion = plan_motion(world, self.goal, start, self.options)
+        if not motion.solved:
+            details = _search_metrics(motion.plan)
+            details["colliding_pairs"] = [_pair(p) for p in motion.plan.collisions]
+            raise PlanFailedError(motion.message, code=motion.status.value,
+                             field=_FAILED_FIELD.get(motion.status), details=details)
+        rows = 0 if motion.timed is None else len(motion.timed.t)
+        if rows > MAX_TABLE_ROWS:
+            raise ResourceLimitError(f"the table would have {rows} rows (at most "
+                                     f"{MAX_TABLE_ROWS}): raise sample_period_s",
+                                     field="sample_period_s")
+        return _motion_answer(robot, motion, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CollisionJob:
+    """``POST /v1/collisions``: each configuration free or not, which pairs touch, clearance."""
+
+    robot: str
+    obstacles: tuple[Obstacle, ...]
+    configurations: np.ndarray  # (N, dof)
+    method: str = "coal"  # or "point_sweep"
+    spacing_m: float = 0.01
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        robot = registry.get(self.robot)
+        X = self.configurations
+        if X.shape[1] != robot.dof:
+            raise InvalidInputError(f"expected {robot.dof} joint values per row",
+                                    field="configurations")
+        world = CollisionWorld(robot, self.obstacles)
+        inside: list[bool] = np.all(robot.within_limits(X), axis=1).tolist()
+        results: list[dict[str, Any]] = []
+        if self.method == "point_sweep":
+            sweep = PointSweepChecker(world, spacing_m=self.spacing_m)
+            for x, ok in zip(X, inside, strict=True):
+                results.append({"free": sweep.is_free(x), "within_limits": bool(ok),
+                                "pairs": None, "clearance_m": None})
+        else:
+            for x, ok in zip(X, inside, strict=True):
+                pairs = world.colliding_pairs(x)
+                results.append({"free": not pairs, "within_limits": bool(ok),
+                                "pairs": [_pair(p) for p in pairs],
+                                "clearance_m": None if pairs else _finite(world.clearance(x))})
+        return {"robot": robot.name, "method": self.method, "results": results,
+                "elapsed_s": time.perf_counter() - t0}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SmoothJob:
+    """``POST /v1/smooth``: the paper's smoother on posted nodes ``(n, d)`` with grid step."""
+
+    points: np.ndarray
+    step: float
+    max_degree: int
+    samples: int
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        path = smooth(self.points, self.step, max_degree=self.max_degree)
+        u = np.linspace(0.0, path.length_u, self.samples)
+        return {
+            "degrees": list(path.degrees),
+            "max_deviation": path.max_deviation,
+            "bound": path.bound,
+            "pieces": [{"u0": p.u0, "u1": p.u1, "degree": p.degree,
+                        "chebyshev": _rows(p.coef)} for p in path.pieces],
+            "u": u.tolist(),
+            "curve": _rows(path.evaluate(u)),
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class DescribeJob:
+    """``GET /v1/robots/{name}``."""
+
+    robot: str
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        robot = registry.get(self.robot)
+        return robot_info(robot, builtin=self.robot in registry.builtin_names)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RegisterJob:
+    """``POST /v1/robots``: validate, build and store an upload; answers its id and info."""
+
+    urdf: str
+    ee_frame: str
+    srdf: str | None = None
+    meshes: Mapping[str, bytes] = field(default_factory=dict)
+    planning_joints: Sequence[str] | None = None
+    locked_joints: Mapping[str, float] = field(default_factory=dict)
+    reference: Sequence[float] | None = None
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        spec = CustomRobotSpec(urdf=self.urdf, ee_frame=self.ee_frame, srdf=self.srdf,
+                               meshes=self.meshes, planning_joints=self.planning_joints,
+                               locked_joints=self.locked_joints, reference=self.reference)
+        robot_id = registry.register(spec)
+        return {"id": robot_id, "robot": robot_info(registry.get(robot_id), builtin=False)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SelfTestJob:
+    """What ``/readyz`` stands for: load a robot, one forward kinematics, one collision check."""
+
+    robot: str = "panda"
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        robot = registry.get(self.robot)
+        ee = robot.ee_position(robot.reference)
+        world = CollisionWorld(robot)
+        if not (np.all(np.isfinite(ee)) and world.is_free(robot.reference)):
+            raise ReachplanError("self-test failed: the reference posture is not free")
+        return {"robot": robot.name, "ee": ee.tolist()}

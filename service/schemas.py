@@ -1,0 +1,399 @@
+"""Request and response bodies of the HTTP API, and their conversion to core values.
+
+Requests forbid unknown fields and non-finite numbers and bound every list, so a body is small
+and well-typed before anything else sees it; ranges and geometry are then checked by the core
+types themselves (``core.scene``, ``core.planner``, ``core.pipeline``), whose errors name the
+field, here prefixed with its place in the request (``obstacles[2].size``). Responses are
+declared for the OpenAPI document; the routes build them as plain dicts in the workers, and the
+tests validate the answers against these models.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from core.costs import Criterion
+from core.errors import InvalidInputError, ReachplanError
+from core.pipeline import MotionOptions
+from core.planner import PlannerOptions
+from core.scene import (
+    SCENE_LIMITS,
+    Box,
+    Capsule,
+    Cylinder,
+    Mesh,
+    Obstacle,
+    PointCloud,
+    Pose,
+    Sphere,
+)
+from service.jobs import CollisionJob, PlanJob, RegisterJob, SmoothJob
+
+__all__ = [
+    "CollisionRequest",
+    "CollisionResponse",
+    "ErrorResponse",
+    "PlanRequest",
+    "PlanResponse",
+    "RobotInfo",
+    "RobotList",
+    "RobotUpload",
+    "RobotUploaded",
+    "SmoothRequest",
+    "SmoothResponse",
+]
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Quaternion = Annotated[list[Finite], Field(min_length=4, max_length=4,
+                                           description="unit quaternion [x, y, z, w]")]
+Joints = Annotated[list[Finite], Field(min_length=1, max_length=64)]
+RobotRef = Annotated[str, Field(min_length=1, max_length=100,
+                                description="a built-in name (GET /v1/robots) or an uploaded "
+                                            "robot's id 'sha256:...'")]
+MAX_CONFIGURATIONS = 2000
+DEFAULT_TIMEOUT_S = 10.0  # the planner's search budget when a request names none
+
+
+class _Request(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _Shape(_Request):
+    name: str = Field("", max_length=128)
+    position: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0],
+                           description="m, in the robot's base frame")
+    orientation: Quaternion = Field(default_factory=lambda: [0.0, 0.0, 0.0, 1.0])
+
+    def _pose(self) -> Pose:
+        return Pose(position=np.array(self.position), orientation=np.array(self.orientation))
+
+
+class BoxIn(_Shape):
+    type: Literal["box"]
+    size: Vec3 = Field(description="full edge lengths [x, y, z], m")
+
+    def to_core(self) -> Obstacle:
+        return Box(name=self.name, pose=self._pose(), size=np.array(self.size))
+
+
+class SphereIn(_Shape):
+    type: Literal["sphere"]
+    radius: Finite = Field(description="m")
+
+    def to_core(self) -> Obstacle:
+        return Sphere(name=self.name, pose=self._pose(), radius=self.radius)
+
+
+class CylinderIn(_Shape):
+    type: Literal["cylinder"]
+    radius: Finite = Field(description="m")
+    length: Finite = Field(description="m, along the local z axis")
+
+    def to_core(self) -> Obstacle:
+        return Cylinder(name=self.name, pose=self._pose(), radius=self.radius,
+                        length=self.length)
+
+
+class CapsuleIn(_Shape):
+    type: Literal["capsule"]
+    radius: Finite = Field(description="m")
+    length: Finite = Field(description="m, of the cylindrical part, along local z")
+
+    def to_core(self) -> Obstacle:
+        return Capsule(name=self.name, pose=self._pose(), radius=self.radius,
+                       length=self.length)
+
+
+class MeshIn(_Shape):
+    type: Literal["mesh"]
+    vertices: list[Vec3] = Field(max_length=SCENE_LIMITS.max_mesh_vertices,
+                                 description="m, in the obstacle's frame")
+    triangles: list[Annotated[list[int], Field(min_length=3, max_length=3)]] = Field(
+        max_length=SCENE_LIMITS.max_mesh_triangles, description="vertex indices, from 0")
+
+    def to_core(self) -> Obstacle:
+        return Mesh(name=self.name, pose=self._pose(), vertices=np.array(self.vertices),
+                    triangles=np.array(self.triangles, dtype=np.int64))
+
+
+class PointsIn(_Shape):
+    type: Literal["points"]
+    points: list[Vec3] = Field(max_length=SCENE_LIMITS.max_points,
+                               description="occupied points, m, in the obstacle's frame")
+    resolution: Finite = Field(description="edge of an occupied cell, m")
+
+    def to_core(self) -> Obstacle:
+        return PointCloud(name=self.name, pose=self._pose(), points=np.array(self.points),
+                          resolution=self.resolution)
+
+
+ObstacleIn = Annotated[BoxIn | SphereIn | CylinderIn | CapsuleIn | MeshIn | PointsIn,
+                       Field(discriminator="type")]
+OBSTACLE_TYPES = ("box", "sphere", "cylinder", "capsule", "mesh", "points")
+Obstacles = Annotated[list[ObstacleIn], Field(max_length=SCENE_LIMITS.max_obstacles)]
+
+
+def _obstacles(items: list[Any]) -> tuple[Obstacle, ...]:
+    out = []
+    for i, item in enumerate(items):
+        try:
+            out.append(item.to_core())
+        except ReachplanError as exc:
+            raise exc.at(f"obstacles[{i}]") from None
+    return tuple(out)
+
+
+def _renamed(exc: ReachplanError, names: dict[str, str]) -> ReachplanError:
+    if exc.field in names:
+        exc.field = names[exc.field]
+    return exc
+
+
+class Goal(_Request):
+    position: Vec3 = Field(description="the goal point of the end-effector frame, m, base frame")
+    tolerance_m: Finite = Field(0.01, description="the plan ends within this distance, m")
+
+
+class PlanRequest(_Request):
+    robot: RobotRef = "panda"
+    start: Joints | None = Field(None, description="joint angles (rad) or positions (m); "
+                                                   "default: the robot's reference posture")
+    goal: Goal
+    obstacles: Obstacles = Field(default_factory=list)
+    criterion: Literal["energy", "time"] = Field(
+        "energy", description="the paper's energy-optimal (1) or time-optimal (2) evaluation")
+    weight: Finite = Field(0.1, description="w of the weighted evaluation (3), in (0, 1)")
+    step_rad: Finite = Field(0.1, description="lattice step r, rad, in [0.001, 1]")
+    velocity_limit: Joints | None = Field(None, description="rad/s per joint; lowers the "
+                                                            "robot's own")
+    acceleration_limit: Joints | None = Field(None, description="rad/s^2 per joint")
+    sample_period_s: Finite = Field(0.01, description="time between table rows, s")
+    timeout_s: Finite | None = Field(None, description="search budget, s; default 10 s or the "
+                                     "service's job limit (REACHPLAN_JOB_TIMEOUT_S) if lower")
+    max_expansions: int = Field(20_000, description="search budget in expanded vertices")
+
+    def to_job(self, *, job_timeout_s: float) -> PlanJob:
+        timeout_s = min(DEFAULT_TIMEOUT_S, job_timeout_s) if self.timeout_s is None \
+            else self.timeout_s
+        if timeout_s > job_timeout_s:
+            raise InvalidInputError(f"must not exceed the service's job limit of "
+                                    f"{job_timeout_s:g} s", field="timeout_s")
+        try:
+            planner = PlannerOptions(criterion=Criterion(self.criterion), weight=self.weight,
+                                     step_rad=self.step_rad, tolerance_m=self.goal.tolerance_m,
+                                     timeout_s=timeout_s,
+                                     max_expansions=self.max_expansions)
+            options = MotionOptions(
+                planner=planner, sample_period_s=self.sample_period_s,
+                velocity_limit=tuple(self.velocity_limit) if self.velocity_limit else None,
+                acceleration_limit=(tuple(self.acceleration_limit)
+                                    if self.acceleration_limit else None))
+        except ReachplanError as exc:
+            raise _renamed(exc, {"tolerance_m": "goal.tolerance_m"}) from None
+        return PlanJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
+                       goal=np.array(self.goal.position),
+                       start=None if self.start is None else np.array(self.start),
+                       options=options)
+
+
+class CollisionRequest(_Request):
+    robot: RobotRef = "panda"
+    obstacles: Obstacles = Field(default_factory=list)
+    configurations: list[Joints] = Field(min_length=1, max_length=MAX_CONFIGURATIONS)
+    method: Literal["coal", "point_sweep"] = Field(
+        "coal", description="Coal's narrow phase, or the paper's point sweep")
+    spacing_m: Finite = Field(0.01, description="point spacing of the point sweep, m")
+
+    def to_job(self) -> CollisionJob:
+        if len({len(c) for c in self.configurations}) != 1:
+            raise InvalidInputError("every configuration needs the same number of values",
+                                    field="configurations")
+        X = np.array(self.configurations, dtype=float)
+        if self.method == "point_sweep" and not 1e-3 <= self.spacing_m <= 0.1:
+            raise InvalidInputError("must lie in [0.001, 0.1] m", field="spacing_m")
+        return CollisionJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
+                            configurations=X, method=self.method, spacing_m=self.spacing_m)
+
+
+class SmoothRequest(_Request):
+    points: list[Joints] = Field(min_length=2, max_length=10_000,
+                                 description="plan nodes as rows (3-D points or joint values)")
+    step: Finite = Field(description="the grid step the nodes were planned on (m or rad)")
+    max_degree: int = Field(12, description="highest polynomial degree of one piece, [3, 30]")
+    samples: int = Field(101, ge=2, le=100_000, description="curve points returned")
+
+    def to_job(self) -> SmoothJob:
+        if len({len(p) for p in self.points}) != 1:
+            raise InvalidInputError("every point needs the same number of coordinates",
+                                    field="points")
+        return SmoothJob(points=np.array(self.points, dtype=float), step=self.step,
+                         max_degree=self.max_degree, samples=self.samples)
+
+
+class RobotUpload(_Request):
+    urdf: str = Field(min_length=1, max_length=8_000_000)
+    srdf: str | None = Field(None, max_length=8_000_000)
+    ee_frame: str = Field(min_length=1, max_length=200)
+    meshes: dict[str, str] = Field(default_factory=dict, description="file name -> base64 "
+                                   "content; the URDF's package:// names resolve among them")
+    planning_joints: list[str] | None = Field(None, max_length=64)
+    locked_joints: dict[str, Finite] = Field(default_factory=dict)
+    reference: Joints | None = None
+
+    def to_job(self) -> RegisterJob:
+        meshes: dict[str, bytes] = {}
+        for name, text in self.meshes.items():
+            try:
+                meshes[name] = base64.b64decode(text, validate=True)
+            except (binascii.Error, ValueError):
+                raise InvalidInputError("not valid base64",
+                                        field=f"meshes[{name[:64]!r}]") from None
+        return RegisterJob(urdf=self.urdf, ee_frame=self.ee_frame, srdf=self.srdf,
+                           meshes=meshes, planning_joints=self.planning_joints,
+                           locked_joints=self.locked_joints, reference=self.reference)
+
+
+# ---- responses ----------------------------------------------------------------------------
+
+class ErrorDetail(BaseModel):
+    code: str = Field(description="stable; the list is in the API description")
+    message: str
+    field: str | None = Field(None, description="the offending field, e.g. obstacles[2].size")
+    details: dict[str, Any] | None = Field(None, description="figures of a failed search")
+
+
+class ErrorResponse(BaseModel):
+    error: ErrorDetail
+
+
+class RobotInfo(BaseModel):
+    name: str
+    builtin: bool
+    description: str
+    dof: int
+    joint_names: list[str]
+    joint_kinds: list[str]
+    lower: list[float | None] = Field(description="null: unbounded (continuous joint)")
+    upper: list[float | None]
+    velocity_limit: list[float]
+    acceleration_limit: list[float] | None
+    effort_limit: list[float]
+    ee_frame: str
+    reference: list[float]
+    locked_joints: dict[str, float]
+
+
+class RobotList(BaseModel):
+    robots: list[RobotInfo]
+    uploaded: list[str] = Field(description="ids of uploaded robots in the data folder")
+
+
+class RobotUploaded(BaseModel):
+    id: str
+    robot: RobotInfo
+
+
+class Table(BaseModel):
+    t: list[float] = Field(description="s, from 0, strictly increasing")
+    q: list[list[float]] = Field(description="rows per sample, rad (m for prismatic joints)")
+    qd: list[list[float]]
+    qdd: list[list[float]]
+    tau: list[list[float]] = Field(description="N m (RNEA, gravity included)")
+
+
+class PlanMetrics(BaseModel):
+    expanded: int
+    generated: int
+    forbidden_states: int
+    forbidden_transitions: int
+    transitions: int
+    goal_directedness: float = Field(description="L/P: transitions over expanded vertices")
+    joint_path_length_rad: float
+    ee_path_length_m: float
+    cost: float | None
+    cost_unit: str
+    planning_time_s: float
+    step_rad: float
+    lattice_size: int
+    goal_set_size: int
+    end_effector_error_m: float | None
+    energy_j: float
+    duration_s: float
+    total_time_s: float
+
+
+class Smoothing(BaseModel):
+    degrees: list[int] = Field(description="per polynomial piece; empty for the fallback")
+    max_deviation_rad: float | None
+    bound_rad: float = Field(description="half the lattice cell's diagonal (after tightening)")
+    tightened: int
+    fallback: bool = Field(description="timed in chunks that stop between them")
+
+
+class PlanVerification(BaseModel):
+    collision_free: bool
+    samples_checked: int
+    resolution_m: float
+    min_clearance_m: float | None
+    worst_velocity_ratio: list[float]
+    worst_acceleration_ratio: list[float]
+    worst_torque_ratio: list[float]
+    limits_ok: bool
+
+
+class PlanResponse(BaseModel):
+    robot: str
+    status: Literal["solved"]
+    message: str
+    joint_names: list[str]
+    table: Table
+    waypoints: list[list[float]] = Field(description="the discrete plan, start first")
+    metrics: PlanMetrics
+    smoothing: Smoothing
+    verification: PlanVerification
+
+
+class Contact(BaseModel):
+    first: str = Field(description="the robot's link")
+    second: str = Field(description="another link or the obstacle's name")
+    kind: Literal["self", "environment"]
+    first_geometry: str
+    second_geometry: str
+
+
+class CollisionResult(BaseModel):
+    free: bool
+    within_limits: bool
+    pairs: list[Contact] | None = Field(description="null for the point sweep")
+    clearance_m: float | None = Field(description="null when colliding, without obstacles or "
+                                                  "for the point sweep")
+
+
+class CollisionResponse(BaseModel):
+    robot: str
+    method: Literal["coal", "point_sweep"]
+    results: list[CollisionResult]
+    elapsed_s: float
+
+
+class PieceOut(BaseModel):
+    u0: float
+    u1: float
+    degree: int
+    chebyshev: list[list[float]] = Field(description="coefficients (degree+1, d) in "
+                                                     "t = 2 (u - u0) / (u1 - u0) - 1")
+
+
+class SmoothResponse(BaseModel):
+    degrees: list[int]
+    max_deviation: float
+    bound: float = Field(description="0.5 sqrt(d) step")
+    pieces: list[PieceOut]
+    u: list[float] = Field(description="node index of each curve point, 0 .. n-1")
+    curve: list[list[float]]

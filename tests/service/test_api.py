@@ -1,0 +1,375 @@
+"""End to end: a real server (``reachplan serve``) on 127.0.0.1, a real HTTP client, every
+endpoint, and the answers checked independently of the service's own verification."""
+
+from __future__ import annotations
+
+import base64
+import csv
+import io
+import json
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.benchmarks import MbmProblem
+from core.collision import CollisionWorld
+from core.robot import Robot
+from core.scene import Pose, Sphere
+from service.schemas import (
+    CollisionResponse,
+    ErrorResponse,
+    PlanResponse,
+    RobotInfo,
+    RobotList,
+    RobotUploaded,
+    SmoothResponse,
+)
+from tests.robots.test_custom import panda_mesh_bytes
+from tests.robots_planar import planar_urdf, two_link_urdf
+from tests.service.server import Server
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    with Server(tmp_path_factory.mktemp("data"), REACHPLAN_WORKERS="2") as s:
+        yield s
+
+
+def obstacle_json(problem: MbmProblem) -> list[dict]:
+    out = []
+    for ob in problem.obstacles:
+        item = {"name": ob.name, "position": ob.pose.position.tolist(),
+                "orientation": ob.pose.orientation.tolist()}
+        if hasattr(ob, "size"):
+            item.update(type="box", size=ob.size.tolist())
+        else:
+            item.update(type="cylinder", radius=ob.radius, length=ob.length)
+        out.append(item)
+    return out
+
+
+def plan_body(problem: MbmProblem, **extra) -> dict:
+    return {"robot": "panda", "start": problem.start.tolist(),
+            "goal": {"position": problem.goal_point.tolist(), "tolerance_m": 0.01},
+            "obstacles": obstacle_json(problem), **extra}
+
+
+def error_of(response, status: int, code: str, field: str | None = "<any>") -> dict:
+    assert response.status_code == status, response.text
+    error = ErrorResponse.model_validate(response.json()).error
+    assert error.code == code, response.text
+    if field != "<any>":
+        assert error.field == field, response.text
+    return response.json()["error"]
+
+
+class TestOperations:
+    def test_health_and_readiness(self, server: Server) -> None:
+        assert server.client.get("/healthz").json() == {"status": "alive"}
+        ready = server.client.get("/readyz")
+        assert ready.status_code == 200 and ready.json()["workers"] == 2
+
+    def test_docs_and_openapi_are_served(self, server: Server) -> None:
+        assert server.client.get("/docs").status_code == 200
+        spec = server.client.get("/openapi.json").json()
+        assert "/v1/plans" in spec["paths"]
+
+    def test_unknown_route_and_method(self, server: Server) -> None:
+        error_of(server.client.get("/v1/nothing"), 404, "not_found")
+        error_of(server.client.delete("/v1/plans"), 405, "method_not_allowed")
+
+
+class TestRobots:
+    def test_list_has_the_builtin_arms(self, server: Server, panda: Robot) -> None:
+        answer = RobotList.model_validate(server.client.get("/v1/robots").json())
+        names = [r.name for r in answer.robots]
+        assert names == ["panda", "ur10", "ur5", "xarm7"]
+        info = answer.robots[0]
+        assert info.joint_names == list(panda.joint_names) and info.ee_frame == "panda_hand_tcp"
+        assert np.allclose(info.reference, panda.reference)
+        assert np.allclose(info.velocity_limit, panda.velocity_limit)
+
+    def test_one_robot_and_an_unknown_one(self, server: Server) -> None:
+        info = RobotInfo.model_validate(server.client.get("/v1/robots/ur5").json())
+        assert info.dof == 6 and info.ee_frame == "tool0"
+        error_of(server.client.get("/v1/robots/r2d2"), 404, "unknown_robot", "robot")
+
+    def test_upload_with_a_mesh_then_plan_and_check_with_it(self, server: Server) -> None:
+        base = '<mesh filename="package://planar/meshes/link.stl"/>'
+        body = {"urdf": planar_urdf(base_geometry=base), "ee_frame": "tip",
+                "meshes": {"meshes/link.stl": base64.b64encode(panda_mesh_bytes()).decode()}}
+        first = server.client.post("/v1/robots", json=body)
+        assert first.status_code == 201, first.text
+        uploaded = RobotUploaded.model_validate(first.json())
+        assert uploaded.id.startswith("sha256:") and uploaded.robot.dof == 3
+        # Content-addressed: the same upload, the same id; listed and described by id.
+        assert server.client.post("/v1/robots", json=body).json()["id"] == uploaded.id
+        assert uploaded.id in server.client.get("/v1/robots").json()["uploaded"]
+        assert server.client.get(f"/v1/robots/{uploaded.id}").json()["joint_names"] == [
+            "j1", "j2", "j3"]
+        # Usable wherever a robot name is (a worker that never saw the upload finds it on
+        # disk): two plans so both workers serve one.
+        for goal in ([0.3, 0.7, 0.0], [0.2, -0.7, 0.0]):
+            plan = server.client.post("/v1/plans", json={
+                "robot": uploaded.id, "goal": {"position": goal},
+                "acceleration_limit": [2.0, 2.0, 2.0]})
+            assert plan.status_code == 200, plan.text
+            answer = PlanResponse.model_validate(plan.json())
+            assert answer.metrics.end_effector_error_m <= 0.01
+        check = server.client.post("/v1/collisions", json={
+            "robot": uploaded.id, "configurations": [[0.0, 0.0, 0.0], [0.0, 3.0, 3.0]]})
+        assert [r["free"] for r in check.json()["results"]] == [True, False]
+
+    def test_an_uploaded_robot_needs_acceleration_limits_to_plan(self, server: Server) -> None:
+        robot_id = server.client.post("/v1/robots", json={
+            "urdf": planar_urdf(), "ee_frame": "tip"}).json()["id"]
+        error_of(server.client.post("/v1/plans", json={
+            "robot": robot_id, "goal": {"position": [0.3, 0.7, 0.0]}}),
+            422, "invalid_input", "acceleration_limit")
+
+    def test_bad_uploads_name_their_field(self, server: Server) -> None:
+        error_of(server.client.post("/v1/robots", json={
+            "urdf": planar_urdf(base_geometry='<sphere radius="nan"/>'), "ee_frame": "tip"}),
+            422, "invalid_robot", "urdf.link[base].collision[0].geometry.sphere.radius")
+        error_of(server.client.post("/v1/robots", json={
+            "urdf": planar_urdf(), "ee_frame": "nowhere"}), 422, "invalid_robot", "ee_frame")
+        error_of(server.client.post("/v1/robots", json={
+            "urdf": planar_urdf(), "ee_frame": "tip", "meshes": {"a.stl": "%%%"}}),
+            422, "invalid_input", "meshes['a.stl']")
+        deep = "".join(f'<link name="l{i}"/>' for i in range(401))
+        deep += "".join(f'<joint name="j{i}" type="fixed"><parent link="l{i}"/>'
+                        f'<child link="l{i + 1}"/></joint>' for i in range(400))
+        error = error_of(server.client.post("/v1/robots", json={
+            "urdf": f'<robot name="deep">{deep}</robot>', "ee_frame": "l400"}),
+            422, "too_large")
+        assert error["field"].startswith("urdf")
+
+
+@pytest.fixture(scope="module")
+def answer(server: Server, mbm: dict[str, list[MbmProblem]]) -> dict:
+    problem = mbm["table_pick"][0]
+    response = server.client.post("/v1/plans", json=plan_body(problem))
+    assert response.status_code == 200, response.text
+    return {"problem": problem, "json": response.json()}
+
+
+class TestPlans:
+    def test_a_motionbenchmaker_problem_gives_a_table_that_holds(
+            self, answer: dict, panda: Robot) -> None:
+        problem: MbmProblem = answer["problem"]
+        plan = PlanResponse.model_validate(answer["json"])
+        t = np.array(plan.table.t)
+        q, qd, qdd = (np.array(getattr(plan.table, k)) for k in ("q", "qd", "qdd"))
+        tau = np.array(plan.table.tau)
+        assert plan.joint_names == list(panda.joint_names)
+        assert q.shape == (len(t), 7) and tau.shape == q.shape
+        assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+        assert np.allclose(q[0], problem.start, atol=1e-9)
+        assert np.allclose(plan.waypoints[0], problem.start, atol=1e-9)
+        assert np.allclose(qd[[0, -1]], 0.0, atol=1e-9)
+        # Ends within tolerance of the goal point, by our own forward kinematics.
+        error = np.linalg.norm(panda.ee_position(q[-1]) - problem.goal_point)
+        assert error <= 0.01 + 1e-9
+        assert abs(error - plan.metrics.end_effector_error_m) < 2e-3
+        # Limits, from the robot's own description.
+        assert np.all(q >= panda.lower - 1e-9) and np.all(q <= panda.upper + 1e-9)
+        assert np.all(np.abs(qd) <= panda.velocity_limit * (1 + 1e-6))
+        assert np.all(np.abs(qdd) <= panda.acceleration_limit * (1 + 1e-6))
+        assert np.all(np.abs(tau) <= panda.effort_limit * (1 + 1e-6))
+        assert plan.metrics.duration_s == pytest.approx(t[-1])
+        assert plan.metrics.energy_j > 0 and plan.metrics.expanded > 0
+        assert plan.smoothing.bound_rad > 0 and plan.verification.collision_free
+
+    def test_the_table_is_collision_free_by_an_independent_check(
+            self, answer: dict, panda: Robot) -> None:
+        """Coal's distance query on every row (not the collision query the service used),
+        and the self pairs on rows and midpoints."""
+        problem: MbmProblem = answer["problem"]
+        q = np.array(answer["json"]["table"]["q"])
+        world = CollisionWorld(panda, problem.obstacles)
+        self_only = CollisionWorld(panda)
+        mid = 0.5 * (q[1:] + q[:-1])
+        assert min(world.clearance(x) for x in q) > 0.0
+        assert all(self_only.is_free(x) for x in np.vstack([q, mid]))
+
+    def test_csv_is_the_same_table(self, server: Server, answer: dict) -> None:
+        problem = answer["problem"]
+        response = server.client.post("/v1/plans", json=plan_body(problem),
+                                      headers={"Accept": "text/csv"})
+        assert response.status_code == 200
+        assert response.headers["content-type"].startswith("text/csv")
+        rows = list(csv.reader(io.StringIO(response.text)))
+        names = answer["json"]["joint_names"]
+        assert rows[0] == ["t"] + [f"{k}.{n}" for k in ("q", "qd", "qdd", "tau")
+                                   for n in names]
+        data = np.array(rows[1:], dtype=float)
+        table = answer["json"]["table"]
+        assert np.array_equal(data[:, 0], table["t"])  # deterministic and lossless
+        assert np.array_equal(data[:, 1:8], table["q"])
+        assert np.array_equal(data[:, 22:29], table["tau"])
+
+    def test_time_criterion_and_defaults(self, server: Server) -> None:
+        """No start (the reference posture), no obstacles, the time criterion."""
+        response = server.client.post("/v1/plans", json={
+            "goal": {"position": [0.4, 0.2, 0.5]}, "criterion": "time", "weight": 0.3})
+        plan = PlanResponse.model_validate(response.json())
+        assert plan.metrics.cost_unit == "s"
+        assert plan.verification.min_clearance_m is None  # no obstacles
+
+    def test_failed_plans_are_clear_outcomes(self, server: Server,
+                                              mbm: dict[str, list[MbmProblem]]) -> None:
+        problem = mbm["bookshelf_small"][3]
+        error = error_of(server.client.post("/v1/plans", json=plan_body(
+            problem, max_expansions=1)), 422, "budget_exhausted", None)
+        assert error["details"]["expanded"] >= 1
+        error_of(server.client.post("/v1/plans", json={"goal": {"position": [3.0, 0, 0]}}),
+                 422, "goal_unreachable", "goal.position")
+        start = problem.start.copy()
+        start[3] = 0.0  # outside [-3.07, -0.07]
+        error_of(server.client.post("/v1/plans", json=plan_body(problem) | {
+            "start": start.tolist()}), 422, "start_invalid", "start")
+        # A start in contact: the details name the pair.
+        error = error_of(server.client.post("/v1/plans", json={
+            "goal": {"position": [0.4, 0.0, 0.4]},
+            "obstacles": [{"type": "sphere", "radius": 0.1, "position": [0.3, 0.0, 0.5]}]}),
+            422, "start_invalid", "start")
+        assert {p["kind"] for p in error["details"]["colliding_pairs"]} == {"environment"}
+
+    def test_no_path_when_the_arm_is_caged(self, server: Server) -> None:
+        """A two-link arm between two walls 2 mm from its sides: no move of any joint is
+        free at any step tried, so the lattice is exhausted."""
+        robot_id = server.client.post("/v1/robots", json={
+            "urdf": two_link_urdf(), "ee_frame": "tip"}).json()["id"]
+        walls = [{"type": "box", "size": [0.9, 0.01, 0.2], "position": [0.55, y, 0.0]}
+                 for y in (0.032, -0.032)]
+        error_of(server.client.post("/v1/plans", json={
+            "robot": robot_id, "goal": {"position": [0.0, 0.9, 0.0]}, "obstacles": walls,
+            "acceleration_limit": [2.0, 2.0]}), 422, "no_path", None)
+
+
+class TestBadInput:
+    @pytest.mark.parametrize("body, field", [
+        ({"goal": {"position": [0.4, 0, 0.4]}, "obstacles": [
+            {"type": "box", "size": [0.1, -1, 0.1]}]}, "obstacles[0].size[1]"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "obstacles": [
+            {"type": "sphere", "radius": 0.1}, {"type": "cone", "radius": 1}]}, "obstacles[1]"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "obstacles": [
+            {"type": "box", "size": [1, 1, 1], "orientation": [0, 0, 0, 2]}]},
+         "obstacles[0].orientation"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "obstacles": [
+            {"type": "mesh", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+             "triangles": [[0, 1, 3]]}]}, "obstacles[0].triangles"),
+        ({"goal": {"position": [0.4, 0]}}, "goal.position"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "start": [0, 0, 0]}, "start"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "weight": 1.0}, "weight"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "step_rad": 0.0}, "step_rad"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "timeout_s": 1e6}, "timeout_s"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "sample_period_s": 5}, "sample_period_s"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "velocity_limit": [100.0] * 7},
+         "velocity_limit"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "criterion": "fastest"}, "criterion"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "colour": "red"}, "colour"),
+        ({}, "goal"),
+    ])
+    def test_each_error_names_its_field(self, server: Server, body: dict, field: str) -> None:
+        error_of(server.client.post("/v1/plans", json=body), 422, "invalid_input", field)
+
+    def test_non_finite_numbers_are_refused(self, server: Server) -> None:
+        text = '{"goal": {"position": [0.4, NaN, 0.4]}}'
+        error_of(server.client.post("/v1/plans", content=text,
+                                    headers={"Content-Type": "application/json"}),
+                 422, "invalid_input", "goal.position[1]")
+
+    def test_too_large_within_a_valid_body(self, server: Server) -> None:
+        cloud = {"type": "points", "points": [[0, 0, 0], [90, 0, 0]], "resolution": 0.001}
+        error_of(server.client.post("/v1/plans", json={
+            "goal": {"position": [0.4, 0, 0.4]}, "obstacles": [cloud]}),
+            422, "too_large", "obstacles[0].resolution")
+
+    def test_body_media_type_and_accept(self, server: Server) -> None:
+        error_of(server.client.post("/v1/plans", content="{}",
+                                    headers={"Content-Type": "text/plain"}),
+                 415, "unsupported_media_type", "Content-Type")
+        error_of(server.client.post("/v1/plans", content='{"goal": ',
+                                    headers={"Content-Type": "application/json"}),
+                 422, "invalid_input", None)
+        error_of(server.client.post("/v1/plans", json={"goal": {"position": [0.4, 0, 0.4]}},
+                                    headers={"Accept": "image/png"}),
+                 406, "not_acceptable", "Accept")
+
+
+class TestCollisionsAndSmoothing:
+    def test_coal_and_point_sweep_agree_on_clear_cases(
+            self, server: Server, mbm: dict[str, list[MbmProblem]], panda: Robot) -> None:
+        problem = mbm["table_pick"][0]
+        ball = {"type": "sphere", "name": "ball", "radius": 0.05,
+                "position": panda.ee_position(problem.goal).tolist()}
+        body = {"obstacles": [ball],
+                "configurations": [problem.start.tolist(), problem.goal.tolist()]}
+        coal = CollisionResponse.model_validate(
+            server.client.post("/v1/collisions", json=body).json())
+        sweep = CollisionResponse.model_validate(server.client.post(
+            "/v1/collisions", json=body | {"method": "point_sweep"}).json())
+        assert [r.free for r in coal.results] == [True, False]
+        assert [r.free for r in sweep.results] == [True, False]
+        assert coal.results[0].clearance_m > 0 and coal.results[1].clearance_m is None
+        assert {(p.second, p.kind) for p in coal.results[1].pairs} == {("ball", "environment")}
+        sphere = Sphere(name="ball", pose=Pose(position=np.array(ball["position"])), radius=0.05)
+        expected = CollisionWorld(panda, [sphere]).colliding_pairs(problem.goal)
+        assert [(p.first, p.second) for p in coal.results[1].pairs] == [
+            (p.first_link, p.second_link) for p in expected]
+
+    def test_collision_request_errors(self, server: Server) -> None:
+        error_of(server.client.post("/v1/collisions", json={
+            "configurations": [[0.0] * 6]}), 422, "invalid_input", "configurations")
+        error_of(server.client.post("/v1/collisions", json={
+            "configurations": [[0.0] * 7, [0.0] * 6]}), 422, "invalid_input", "configurations")
+        error_of(server.client.post("/v1/collisions", json={
+            "configurations": [[0.0] * 7], "method": "point_sweep", "spacing_m": 1.0}),
+            422, "invalid_input", "spacing_m")
+
+    def test_smooth_a_3d_grid_path(self, server: Server) -> None:
+        r = 0.05
+        nodes = np.array([[i * r, (i // 3) * r, 0.0] for i in range(10)])
+        answer = SmoothResponse.model_validate(server.client.post("/v1/smooth", json={
+            "points": nodes.tolist(), "step": r, "samples": 50}).json())
+        curve = np.array(answer.curve)
+        assert answer.bound == pytest.approx(0.5 * np.sqrt(3) * r)
+        assert answer.max_deviation <= answer.bound
+        assert np.allclose(curve[[0, -1]], nodes[[0, -1]], atol=1e-9)
+        assert len(curve) == 50 and answer.u[-1] == pytest.approx(9.0)
+        error_of(server.client.post("/v1/smooth", json={
+            "points": [[0.0, 0.0], [1.0]], "step": 0.1}), 422, "invalid_input", "points")
+        error_of(server.client.post("/v1/smooth", json={
+            "points": [[0.0], [1.0]], "step": -1}), 422, "invalid_input", "step")
+
+
+def test_the_committed_example_scene_plans(server: Server) -> None:
+    body = json.loads((EXAMPLES / "table_pick.json").read_text())
+    assert server.client.post("/v1/plans", json=body).status_code == 200
+
+
+def test_the_example_client_writes_the_table_as_csv(server: Server, tmp_path: Path) -> None:
+    """As a new user would: the script, a scene file, a running server."""
+    out = tmp_path / "table.csv"
+    done = subprocess.run([sys.executable, str(EXAMPLES / "plan_to_csv.py"),
+                           str(EXAMPLES / "table_pick.json"), "--url", server.url,
+                           "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    rows = list(csv.reader(out.open()))
+    assert rows[0][:2] == ["t", "q.panda_joint1"] and len(rows) > 10
+    scene = json.loads((EXAMPLES / "table_pick.json").read_text())
+    assert np.allclose(np.array(rows[1][1:8], dtype=float), scene["start"])
+    # An error answer is printed with its code and field, and the status is 1.
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(scene | {"weight": 2.0}))
+    done = subprocess.run([sys.executable, str(EXAMPLES / "plan_to_csv.py"), str(bad),
+                           "--url", server.url, "--out", str(tmp_path / "x.csv")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "invalid_input (field weight)" in done.stderr
