@@ -1,5 +1,5 @@
 # Shared by scripts/demo and scripts/test: make .venv with the pinned dependencies, once.
-# Re-installs when pyproject.toml changes. Needs only python3 (3.11+) and the package index.
+# Re-installs when pyproject.toml or constraints.txt changes. Needs only python3 (3.11+) and the package index.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -10,12 +10,12 @@ if ! "$PYTHON" -c 'import sys; sys.exit(sys.version_info < (3, 11))'; then
     exit 1
 fi
 stamp="$VENV/.reachplan-installed"
-want="$(sha256sum pyproject.toml | cut -d' ' -f1)"
+want="$(cat pyproject.toml constraints.txt | sha256sum | cut -d' ' -f1)"
 if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
     echo "setting up $VENV (pinned dependencies from pyproject.toml)..." >&2
     "$PYTHON" -m venv "$VENV"
     "$VENV/bin/python" -m pip install --quiet --upgrade pip
-    "$VENV/bin/python" -m pip install --quiet -e ".[test]"
+    "$VENV/bin/python" -m pip install --quiet --constraint constraints.txt -e ".[test]"
     echo "$want" > "$stamp"
 fi
 export PATH="$VENV/bin:$PATH"
