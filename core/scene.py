@@ -31,6 +31,7 @@ __all__ = [
     "Pose",
     "SceneLimits",
     "Sphere",
+    "obstacle_to_dict",
 ]
 
 #: A quaternion whose norm differs from 1 by more than this is refused rather than normalised:
@@ -327,3 +328,27 @@ class PointCloud(_Shape):
 
 
 Obstacle = Box | Sphere | Cylinder | Capsule | Mesh | PointCloud
+
+# The JSON form of each obstacle (the HTTP API's ``obstacles`` items): its ``type`` and the
+# fields it is built from.
+_KINDS: dict[type, tuple[str, tuple[str, ...]]] = {
+    Box: ("box", ("size",)),
+    Sphere: ("sphere", ("radius",)),
+    Cylinder: ("cylinder", ("radius", "length")),
+    Capsule: ("capsule", ("radius", "length")),
+    Mesh: ("mesh", ("vertices", "triangles")),
+    PointCloud: ("points", ("points", "resolution")),
+}
+
+
+def obstacle_to_dict(obstacle: Obstacle) -> dict:
+    """The obstacle as JSON-ready values: ``type``, ``name``, ``position``, ``orientation``
+    ``[x, y, z, w]`` and its shape's fields."""
+    kind, fields = _KINDS[type(obstacle)]
+    out: dict = {"type": kind, "name": obstacle.name,
+                 "position": obstacle.pose.position.tolist(),
+                 "orientation": obstacle.pose.orientation.tolist()}
+    for name in fields:
+        value = getattr(obstacle, name)
+        out[name] = value.tolist() if isinstance(value, np.ndarray) else value
+    return out

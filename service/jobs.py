@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -248,19 +247,10 @@ class DescribeJob:
 class RegisterJob:
     """``POST /v1/robots``: validate, build and store an upload; answers its id and info."""
 
-    urdf: str
-    ee_frame: str
-    srdf: str | None = None
-    meshes: Mapping[str, bytes] = field(default_factory=dict)
-    planning_joints: Sequence[str] | None = None
-    locked_joints: Mapping[str, float] = field(default_factory=dict)
-    reference: Sequence[float] | None = None
+    spec: CustomRobotSpec
 
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
-        spec = CustomRobotSpec(urdf=self.urdf, ee_frame=self.ee_frame, srdf=self.srdf,
-                               meshes=self.meshes, planning_joints=self.planning_joints,
-                               locked_joints=self.locked_joints, reference=self.reference)
-        robot_id = registry.register(spec)
+        robot_id = registry.register(self.spec)
         return {"id": robot_id, "robot": robot_info(registry.get(robot_id), builtin=False)}
 
 

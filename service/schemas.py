@@ -32,6 +32,7 @@ from core.scene import (
     Pose,
     Sphere,
 )
+from robots.registry import CustomRobotSpec
 from service.jobs import CollisionJob, PlanJob, RegisterJob, SmoothJob
 
 __all__ = [
@@ -90,20 +91,22 @@ class SphereIn(_Shape):
         return Sphere(name=self.name, pose=self._pose(), radius=self.radius)
 
 
-class CylinderIn(_Shape):
-    type: Literal["cylinder"]
+class _RoundIn(_Shape):
     radius: Finite = Field(description="m")
-    length: Finite = Field(description="m, along the local z axis")
+    length: Finite = Field(description="m, along the local z axis (a capsule's: of its "
+                                        "cylindrical part)")
+
+
+class CylinderIn(_RoundIn):
+    type: Literal["cylinder"]
 
     def to_core(self) -> Obstacle:
         return Cylinder(name=self.name, pose=self._pose(), radius=self.radius,
                         length=self.length)
 
 
-class CapsuleIn(_Shape):
+class CapsuleIn(_RoundIn):
     type: Literal["capsule"]
-    radius: Finite = Field(description="m")
-    length: Finite = Field(description="m, of the cylindrical part, along local z")
 
     def to_core(self) -> Obstacle:
         return Capsule(name=self.name, pose=self._pose(), radius=self.radius,
@@ -254,9 +257,10 @@ class RobotUpload(_Request):
             except (binascii.Error, ValueError):
                 raise InvalidInputError("not valid base64",
                                         field=f"meshes[{name[:64]!r}]") from None
-        return RegisterJob(urdf=self.urdf, ee_frame=self.ee_frame, srdf=self.srdf,
-                           meshes=meshes, planning_joints=self.planning_joints,
-                           locked_joints=self.locked_joints, reference=self.reference)
+        return RegisterJob(spec=CustomRobotSpec(
+            urdf=self.urdf, ee_frame=self.ee_frame, srdf=self.srdf, meshes=meshes,
+            planning_joints=self.planning_joints, locked_joints=self.locked_joints,
+            reference=self.reference))
 
 
 # ---- responses ----------------------------------------------------------------------------

@@ -33,30 +33,23 @@ def _default_data_dir(env: Mapping[str, str]) -> str:
     return os.path.join(base, "reachplan")
 
 
+def _number(env: Mapping[str, str], name: str, default: float, lo: float, hi: float,
+            kind: type = float) -> float:
+    raw = env.get(name)
+    if raw is None or raw == "":
+        return default
+    try:
+        value = kind(raw)
+    except ValueError:
+        raise InvalidInputError(f"expected {'an integer' if kind is int else 'a number'}, got "
+                                f"{raw[:40]!r}", field=name) from None
+    if not lo <= value <= hi:
+        raise InvalidInputError(f"must lie in [{lo}, {hi}]", field=name)
+    return value
+
+
 def _int(env: Mapping[str, str], name: str, default: int, lo: int, hi: int) -> int:
-    raw = env.get(name)
-    if raw is None or raw == "":
-        return default
-    try:
-        value = int(raw)
-    except ValueError:
-        raise InvalidInputError(f"expected an integer, got {raw[:40]!r}", field=name) from None
-    if not lo <= value <= hi:
-        raise InvalidInputError(f"must lie in [{lo}, {hi}]", field=name)
-    return value
-
-
-def _float(env: Mapping[str, str], name: str, default: float, lo: float, hi: float) -> float:
-    raw = env.get(name)
-    if raw is None or raw == "":
-        return default
-    try:
-        value = float(raw)
-    except ValueError:
-        raise InvalidInputError(f"expected a number, got {raw[:40]!r}", field=name) from None
-    if not lo <= value <= hi:
-        raise InvalidInputError(f"must lie in [{lo}, {hi}]", field=name)
-    return value
+    return int(_number(env, name, default, lo, hi, int))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -87,7 +80,7 @@ class Settings:
             port=_int(env, "REACHPLAN_PORT", 8000, 1, 65535),
             workers=_int(env, "REACHPLAN_WORKERS", workers_default, 1, 64),
             queue_size=_int(env, "REACHPLAN_QUEUE_SIZE", 16, 0, 10_000),
-            job_timeout_s=_float(env, "REACHPLAN_JOB_TIMEOUT_S", 60.0, 0.1, 3600.0),
+            job_timeout_s=_number(env, "REACHPLAN_JOB_TIMEOUT_S", 60.0, 0.1, 3600.0),
             max_body_bytes=_int(env, "REACHPLAN_MAX_BODY_BYTES", 32 * 1024 * 1024, 1024,
                                 1024**3),
             worker_memory_mb=_int(env, "REACHPLAN_WORKER_MEMORY_MB", 4096, 0, 1024**2),

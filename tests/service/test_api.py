@@ -18,7 +18,7 @@ import pytest
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
 from core.robot import Robot
-from core.scene import Pose, Sphere
+from core.scene import Pose, Sphere, obstacle_to_dict
 from service.schemas import (
     CollisionResponse,
     ErrorResponse,
@@ -42,16 +42,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
 
 
 def obstacle_json(problem: MbmProblem) -> list[dict]:
-    out = []
-    for ob in problem.obstacles:
-        item = {"name": ob.name, "position": ob.pose.position.tolist(),
-                "orientation": ob.pose.orientation.tolist()}
-        if hasattr(ob, "size"):
-            item.update(type="box", size=ob.size.tolist())
-        else:
-            item.update(type="cylinder", radius=ob.radius, length=ob.length)
-        out.append(item)
-    return out
+    return [obstacle_to_dict(ob) for ob in problem.obstacles]
 
 
 def plan_body(problem: MbmProblem, **extra) -> dict:
