@@ -35,10 +35,10 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld
-from core.errors import InvalidInputError
+from core.errors import InvalidInputError, ResourceLimitError
 from core.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Sphere
 
-__all__ = ["Component", "PointSweepChecker", "SweepStats", "surface_points"]
+__all__ = ["MAX_COMPONENT_POINTS", "Component", "PointSweepChecker", "SweepStats", "surface_points"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,11 +61,24 @@ class SweepStats:
     seconds: float
 
 
+#: Sample points one component may have. A 2 m box at 1 mm would need 8e9 (a memory
+#: exhaustion, not a check); the bound is checked with integers before anything is allocated.
+MAX_COMPONENT_POINTS = 4_000_000
+
+
+def _budget(count: int) -> None:
+    if count > MAX_COMPONENT_POINTS:
+        raise ResourceLimitError(f"the point sweep would need {count} points for one component "
+                                 f"(at most {MAX_COMPONENT_POINTS}): use a coarser spacing",
+                                 field="spacing_m")
+
+
 def _grid(lo: np.ndarray, hi: np.ndarray, spacing: float) -> np.ndarray:
     """Points of a grid covering the box [lo, hi], centred in it, at most ``spacing`` apart."""
+    counts = [max(1, math.ceil((b - a) / spacing)) for a, b in zip(lo, hi, strict=True)]
+    _budget(math.prod(counts))
     axes = []
-    for a, b in zip(lo, hi, strict=True):
-        n = max(1, math.ceil((b - a) / spacing))
+    for a, b, n in zip(lo, hi, counts, strict=True):
         axes.append(a + (np.arange(n) + 0.5) * (b - a) / n)
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.column_stack([m.ravel() for m in mesh])
@@ -83,6 +96,10 @@ def _solid(lo: np.ndarray, hi: np.ndarray, contains: Callable[[np.ndarray], np.n
 
 def surface_points(vertices: np.ndarray, triangles: np.ndarray, spacing: float) -> np.ndarray:
     """Points on every triangle, no two neighbours farther apart than ``spacing``."""
+    t = vertices[triangles]  # (T, 3 corners, 3)
+    longest = np.max(np.linalg.norm(t - np.roll(t, 1, axis=1), axis=2), axis=1)
+    per = np.maximum(1, np.ceil(longest / spacing)).astype(np.int64)
+    _budget(len(vertices) + int(np.sum((per + 1) * (per + 2) // 2)))
     out = [vertices]
     for tri in triangles:
         a, b, c = vertices[tri]
@@ -163,6 +180,7 @@ def _from_shape(shape: Box | Sphere | Cylinder | Capsule | Mesh | PointCloud, sp
         centres = (cells + 0.5) * res
         # A cell wider than the spacing is filled with points, so its volume is swept.
         if res > spacing:
+            _budget(len(cells) * max(1, math.ceil(res / spacing)) ** 3)
             offsets = _grid(np.zeros(3), np.full(3, res), spacing)
             centres = (cells[:, None, :] * res + offsets[None, :, :]).reshape(-1, 3)
         radius = float(np.max(np.linalg.norm(np.abs(centres) + res, axis=1)))

@@ -10,6 +10,7 @@ import pytest
 
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
+from core.errors import ResourceLimitError
 from core.pointsweep import PointSweepChecker
 from core.robot import Robot
 from core.scene import Box, Mesh, PointCloud, Pose
@@ -91,3 +92,18 @@ def test_agreement_with_coal_on_random_panda_configurations(
         for x in X[coal_free & ~sweep_free]:
             assert _min_pair_distance(world, x) <= 2 * math.sqrt(3) * SPACING, scene
     assert agree / total >= 0.98, f"agreement {agree}/{total}"
+
+
+@pytest.mark.parametrize("obstacle", [
+    Box(size=np.array([2.0, 2.0, 2.0])),
+    PointCloud(points=np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]), resolution=0.5),
+    Mesh(vertices=np.array([[0, 0, 0], [5.0, 0, 0], [0, 5.0, 0]]), triangles=np.array([[0, 1, 2]])),
+], ids=["box", "points", "mesh"])
+def test_samplings_beyond_the_point_budget_are_refused_before_allocation(
+        arm: Robot, obstacle) -> None:
+    """At 1 mm a 2 m box needs 8e9 points: refused by counting, in well under a second."""
+    world = CollisionWorld(arm, [obstacle])
+    with pytest.raises(ResourceLimitError) as err:
+        PointSweepChecker(world, spacing_m=0.001)
+    assert err.value.field == "spacing_m"
+    PointSweepChecker(world, spacing_m=0.05)  # the same scene at a coarse spacing is fine
