@@ -12,6 +12,7 @@ import contextlib
 import csv
 import io
 import logging
+import re
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -19,6 +20,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
+from fastapi.routing import APIRoute
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -49,6 +51,7 @@ __all__ = ["create_app"]  # and ``app``, built on first access (see the end)
 logger = logging.getLogger(__name__)
 
 VERSION = "0.1.0"
+ROBOT_ID = re.compile(r"^sha256:[0-9a-f]{64}$")
 
 
 def _error_response(error: ApiError) -> JSONResponse:
@@ -59,9 +62,10 @@ class RequestGate:
     """ASGI middleware: a body larger than ``max_body_bytes`` gets 413 before it is parsed
     (by its Content-Length, or by counting what arrives); a body that is not JSON gets 415."""
 
-    def __init__(self, app: ASGIApp, max_body_bytes: int):
+    def __init__(self, app: ASGIApp, max_body_bytes: int, json_paths: frozenset[str]):
         self.app = app
         self.max_body_bytes = max_body_bytes
+        self.json_paths = json_paths  # the POST routes; other POSTs go on to 404/405
 
     async def _refuse(self, send: Send, error: ApiError) -> None:
         response = _error_response(error)
@@ -70,7 +74,9 @@ class RequestGate:
         await send({"type": "http.response.body", "body": response.body})
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or scope["method"] not in ("POST", "PUT", "PATCH"):
+        # Every route with a body is a POST; other methods go on to the router (405 there).
+        if (scope["type"] != "http" or scope["method"] != "POST"
+                or scope["path"] not in self.json_paths):
             await self.app(scope, receive, send)
             return
         headers = {k.decode("latin-1").lower(): v.decode("latin-1")
@@ -227,7 +233,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                   lifespan=lifespan)
     app.state.pool = pool
     app.state.settings = settings
-    app.add_middleware(RequestGate, max_body_bytes=settings.max_body_bytes)
 
     @app.exception_handler(ApiError)
     async def api_error(request: Request, exc: ApiError) -> JSONResponse:
@@ -246,14 +251,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         code = {404: "not_found", 405: "method_not_allowed", 413: "body_too_large",
                 415: "unsupported_media_type", 406: "not_acceptable"}.get(exc.status_code,
                                                                          "invalid_input")
-        return _error_response(ApiError(code, str(exc.detail)))
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:  # RFC 9110: Allow lists every method the path takes
+            headers["Allow"] = ", ".join(_allowed_methods(app, request.url.path))
+        return _error_response(ApiError(code, str(exc.detail), headers=headers))
 
     @app.exception_handler(Exception)
     async def unexpected(request: Request, exc: Exception) -> JSONResponse:
         logger.exception("unexpected error on %s", request.url.path)
         return _error_response(ApiError("internal_error", "internal error"))
 
+    def known(name: str) -> str:
+        """A name that can be a robot: answered at once when it cannot, without a worker."""
+        if name not in BUILTIN_ROBOTS and not ROBOT_ID.match(name):
+            raise ApiError("unknown_robot", f"no robot named {name[:80]!r}", field="robot")
+        return name
+
     async def describe(name: str) -> dict[str, Any]:
+        known(name)
         if name in described:
             return described[name]
         info = await pool.run(DescribeJob(robot=name))
@@ -270,7 +285,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def readyz() -> dict[str, Any]:
         if not pool.ready:
             raise ApiError("not_ready", "the workers are starting", headers={"Retry-After": "2"})
-        return {"status": "ready", "workers": len(pool.pids)}
+        return {"status": "ready", "workers": len(pool.pids), "worker_pids": pool.pids,
+                "jobs": pool.stats.as_dict()}
 
     @app.get("/v1/robots", tags=["robots"], response_model=RobotList, responses=_errors(504),
              summary="built-in robots, with joints, limits and reference posture")
@@ -300,7 +316,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
               summary="plan to a goal point: smoothed, timed, verified joint table")
     async def plan(body: PlanRequest, request: Request) -> Response:
         csv_wanted = _accepts_csv(request)
-        answer = await pool.run(body.to_job(job_timeout_s=settings.job_timeout_s))
+        job = body.to_job(job_timeout_s=settings.job_timeout_s)
+        known(job.robot)
+        answer = await pool.run(job, timeout_s=job.deadline_s)
         if csv_wanted:
             return Response(table_csv(answer), media_type="text/csv")
         return JSONResponse(answer)
@@ -309,7 +327,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
               responses=_errors(404, 422, 504),
               summary="check configurations in a scene (Coal or the point sweep)")
     async def collisions(body: CollisionRequest) -> Response:
-        return JSONResponse(await pool.run(body.to_job()))
+        job = body.to_job()
+        known(job.robot)
+        return JSONResponse(await pool.run(job))
 
     @app.post("/v1/smooth", tags=["planning"], response_model=SmoothResponse,
               responses=_errors(422, 504),
@@ -317,7 +337,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def smooth(body: SmoothRequest) -> Response:
         return JSONResponse(await pool.run(body.to_job()))
 
+    post_paths = frozenset(r.path for r in app.routes
+                           if isinstance(r, APIRoute) and "POST" in (r.methods or ()))
+    app.add_middleware(RequestGate, max_body_bytes=settings.max_body_bytes,
+                       json_paths=post_paths)
     return app
+
+
+def _allowed_methods(app: FastAPI, path: str) -> list[str]:
+    methods: set[str] = set()
+    for route in app.routes:
+        if isinstance(route, APIRoute) and route.path_regex.match(path):
+            methods |= route.methods or set()
+    return sorted(methods)
 
 
 def __getattr__(name: str) -> Any:

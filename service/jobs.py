@@ -154,6 +154,7 @@ class PlanJob:
     goal: np.ndarray
     start: np.ndarray | None
     options: MotionOptions
+    deadline_s: float  # the whole job's, s; the pool stops the worker past it
 
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
         t0 = time.perf_counter()

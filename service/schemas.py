@@ -54,15 +54,21 @@ Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 Quaternion = Annotated[list[Finite], Field(min_length=4, max_length=4,
                                            description="unit quaternion [x, y, z, w]")]
 Joints = Annotated[list[Finite], Field(min_length=1, max_length=64)]
+Positive = Annotated[float, Field(allow_inf_nan=False, gt=0.0)]
+Size = Annotated[float, Field(allow_inf_nan=False, ge=SCENE_LIMITS.min_size_m,
+                               le=SCENE_LIMITS.max_size_m)]
+Limits = Annotated[list[Positive], Field(min_length=1, max_length=64)]
 RobotRef = Annotated[str, Field(min_length=1, max_length=100,
                                 description="a built-in name (GET /v1/robots) or an uploaded "
                                             "robot's id 'sha256:...'")]
 MAX_CONFIGURATIONS = 2000
-DEFAULT_TIMEOUT_S = 10.0  # the planner's search budget when a request names none
+DEFAULT_TIMEOUT_S = 30.0  # a plan's whole deadline when a request names none
+DEFAULT_SEARCH_S = 10.0  # the search's budget by default (the benchmarks' setting)
 
 
 class _Request(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    # Strict: JSON true is not the number 1, "3" is not 3 (an integer is still a number).
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class _Shape(_Request):
@@ -77,7 +83,8 @@ class _Shape(_Request):
 
 class BoxIn(_Shape):
     type: Literal["box"]
-    size: Vec3 = Field(description="full edge lengths [x, y, z], m")
+    size: Annotated[list[Size], Field(min_length=3, max_length=3)] = Field(
+        description="full edge lengths [x, y, z], m")
 
     def to_core(self) -> Obstacle:
         return Box(name=self.name, pose=self._pose(), size=np.array(self.size))
@@ -85,15 +92,15 @@ class BoxIn(_Shape):
 
 class SphereIn(_Shape):
     type: Literal["sphere"]
-    radius: Finite = Field(description="m")
+    radius: Size = Field(description="m")
 
     def to_core(self) -> Obstacle:
         return Sphere(name=self.name, pose=self._pose(), radius=self.radius)
 
 
 class _RoundIn(_Shape):
-    radius: Finite = Field(description="m")
-    length: Finite = Field(description="m, along the local z axis (a capsule's: of its "
+    radius: Size = Field(description="m")
+    length: Size = Field(description="m, along the local z axis (a capsule's: of its "
                                         "cylindrical part)")
 
 
@@ -129,7 +136,8 @@ class PointsIn(_Shape):
     type: Literal["points"]
     points: list[Vec3] = Field(max_length=SCENE_LIMITS.max_points,
                                description="occupied points, m, in the obstacle's frame")
-    resolution: Finite = Field(description="edge of an occupied cell, m")
+    resolution: Finite = Field(ge=SCENE_LIMITS.min_resolution_m, le=SCENE_LIMITS.max_size_m,
+                               description="edge of an occupied cell, m")
 
     def to_core(self) -> Obstacle:
         return PointCloud(name=self.name, pose=self._pose(), points=np.array(self.points),
@@ -160,7 +168,8 @@ def _renamed(exc: ReachplanError, names: dict[str, str]) -> ReachplanError:
 
 class Goal(_Request):
     position: Vec3 = Field(description="the goal point of the end-effector frame, m, base frame")
-    tolerance_m: Finite = Field(0.01, description="the plan ends within this distance, m")
+    tolerance_m: Finite = Field(0.01, ge=1e-4, le=0.5,
+                                description="the plan ends within this distance, m")
 
 
 class PlanRequest(_Request):
@@ -171,15 +180,22 @@ class PlanRequest(_Request):
     obstacles: Obstacles = Field(default_factory=list)
     criterion: Literal["energy", "time"] = Field(
         "energy", description="the paper's energy-optimal (1) or time-optimal (2) evaluation")
-    weight: Finite = Field(0.1, description="w of the weighted evaluation (3), in (0, 1)")
-    step_rad: Finite = Field(0.1, description="lattice step r, rad, in [0.001, 1]")
-    velocity_limit: Joints | None = Field(None, description="rad/s per joint; lowers the "
+    weight: Finite = Field(0.1, gt=0.0, lt=1.0,
+                           description="w of the weighted evaluation (3)")
+    step_rad: Finite = Field(0.1, ge=1e-3, le=1.0, description="lattice step r, rad")
+    velocity_limit: Limits | None = Field(None, description="rad/s per joint, at most the "
                                                             "robot's own")
-    acceleration_limit: Joints | None = Field(None, description="rad/s^2 per joint")
-    sample_period_s: Finite = Field(0.01, description="time between table rows, s")
-    timeout_s: Finite | None = Field(None, description="search budget, s; default 10 s or the "
-                                     "service's job limit (REACHPLAN_JOB_TIMEOUT_S) if lower")
-    max_expansions: int = Field(20_000, description="search budget in expanded vertices")
+    acceleration_limit: Limits | None = Field(None, description="rad/s^2 per joint")
+    sample_period_s: Finite = Field(0.01, ge=1e-3, le=1.0, description="time between rows, s")
+    timeout_s: Positive | None = Field(
+        None, description="deadline of the whole job, s: past it the job is stopped (504). "
+        f"Default {DEFAULT_TIMEOUT_S:g} s or the service's job limit "
+        "(REACHPLAN_JOB_TIMEOUT_S) if lower; at most that limit")
+    search_timeout_s: Positive | None = Field(
+        None, description="the search's budget, s: past it the answer is 422 "
+        f"budget_exhausted. Default half of timeout_s, at most {DEFAULT_SEARCH_S:g} s")
+    max_expansions: int = Field(20_000, ge=1, le=2_000_000,
+                                description="search budget in expanded vertices")
 
     def to_job(self, *, job_timeout_s: float) -> PlanJob:
         timeout_s = min(DEFAULT_TIMEOUT_S, job_timeout_s) if self.timeout_s is None \
@@ -187,10 +203,15 @@ class PlanRequest(_Request):
         if timeout_s > job_timeout_s:
             raise InvalidInputError(f"must not exceed the service's job limit of "
                                     f"{job_timeout_s:g} s", field="timeout_s")
+        search_s = min(DEFAULT_SEARCH_S, 0.5 * timeout_s) if self.search_timeout_s is None \
+            else self.search_timeout_s
+        if search_s > timeout_s:
+            raise InvalidInputError(f"must not exceed timeout_s ({timeout_s:g} s)",
+                                    field="search_timeout_s")
         try:
             planner = PlannerOptions(criterion=Criterion(self.criterion), weight=self.weight,
                                      step_rad=self.step_rad, tolerance_m=self.goal.tolerance_m,
-                                     timeout_s=timeout_s,
+                                     timeout_s=search_s,
                                      max_expansions=self.max_expansions)
             options = MotionOptions(
                 planner=planner, sample_period_s=self.sample_period_s,
@@ -202,7 +223,7 @@ class PlanRequest(_Request):
         return PlanJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
                        goal=np.array(self.goal.position),
                        start=None if self.start is None else np.array(self.start),
-                       options=options)
+                       options=options, deadline_s=timeout_s)
 
 
 class CollisionRequest(_Request):
@@ -211,24 +232,26 @@ class CollisionRequest(_Request):
     configurations: list[Joints] = Field(min_length=1, max_length=MAX_CONFIGURATIONS)
     method: Literal["coal", "point_sweep"] = Field(
         "coal", description="Coal's narrow phase, or the paper's point sweep")
-    spacing_m: Finite = Field(0.01, description="point spacing of the point sweep, m")
+    spacing_m: Finite = Field(0.01, ge=1e-3, le=0.1,
+                              description="point spacing of the point sweep, m")
 
     def to_job(self) -> CollisionJob:
         if len({len(c) for c in self.configurations}) != 1:
             raise InvalidInputError("every configuration needs the same number of values",
                                     field="configurations")
         X = np.array(self.configurations, dtype=float)
-        if self.method == "point_sweep" and not 1e-3 <= self.spacing_m <= 0.1:
-            raise InvalidInputError("must lie in [0.001, 0.1] m", field="spacing_m")
         return CollisionJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
                             configurations=X, method=self.method, spacing_m=self.spacing_m)
 
 
 class SmoothRequest(_Request):
-    points: list[Joints] = Field(min_length=2, max_length=10_000,
+    # Fitting costs about 4 ms a node on a random walk: 2000 nodes stay within seconds.
+    points: list[Joints] = Field(min_length=2, max_length=2000,
                                  description="plan nodes as rows (3-D points or joint values)")
-    step: Finite = Field(description="the grid step the nodes were planned on (m or rad)")
-    max_degree: int = Field(12, description="highest polynomial degree of one piece, [3, 30]")
+    step: Finite = Field(ge=1e-6, le=100.0,
+                         description="the grid step the nodes were planned on (m or rad)")
+    max_degree: int = Field(12, ge=3, le=30,
+                            description="highest polynomial degree of one piece")
     samples: int = Field(101, ge=2, le=100_000, description="curve points returned")
 
     def to_job(self) -> SmoothJob:

@@ -163,11 +163,32 @@ class _Worker:
 
 @dataclass
 class PoolStats:
-    completed: int = 0
+    """Counts since start-up, for /readyz and the load test."""
+
+    completed: int = 0  # jobs answered by a worker (errors the job raised included)
     timeouts: int = 0
     crashes: int = 0
-    rejected: int = 0
+    rejected: int = 0  # 503 overloaded
+    restarts: int = 0  # workers replaced
     busy_s: float = 0.0
+    peak_worker_rss_mb: float = 0.0  # the largest resident set a worker has reached
+
+    def as_dict(self) -> dict[str, float]:
+        return {"completed": self.completed, "timeouts": self.timeouts,
+                "crashes": self.crashes, "rejected": self.rejected, "restarts": self.restarts,
+                "peak_worker_rss_mb": round(self.peak_worker_rss_mb, 1)}
+
+
+def _peak_rss_mb(pid: int | None) -> float:
+    """The process's high-water resident set (Linux /proc); 0 where it cannot be read."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError):
+        pass
+    return 0.0
 
 
 class WorkerPool:
@@ -193,7 +214,7 @@ class WorkerPool:
 
     @property
     def pids(self) -> list[int]:
-        return sorted(w.pid for w in self._all if w.pid is not None)
+        return sorted(w.pid for w in self._all if w.pid is not None and w.process.is_alive())
 
     def _spawn(self) -> _Worker:
         worker = _Worker(self._ctx, self.settings)
@@ -249,6 +270,7 @@ class WorkerPool:
         if self._closing:
             fresh.stop(1.0)
             return
+        self.stats.restarts += 1
         self._all.add(fresh)
         self._idle.put_nowait(fresh)
 
@@ -277,6 +299,12 @@ class WorkerPool:
         self._waiting += 1
         try:
             worker = await self._idle.get()
+            while not worker.process.is_alive():
+                # It died while idle (killed from outside, out of memory): replace it rather
+                # than fail the request that happened to draw it.
+                self.stats.crashes += 1
+                self._background(self._replace(worker))
+                worker = await self._idle.get()
         finally:
             self._waiting -= 1
         limit = self.settings.job_timeout_s if timeout_s is None else timeout_s
@@ -302,6 +330,8 @@ class WorkerPool:
         self._idle.put_nowait(worker)
         self.stats.completed += 1
         self.stats.busy_s += time.perf_counter() - t0
+        self.stats.peak_worker_rss_mb = max(self.stats.peak_worker_rss_mb,
+                                            _peak_rss_mb(worker.pid))
         if answer[0] == "ok":
             return answer[1]
         _, code, message, field, details = answer

@@ -31,8 +31,10 @@ def in_thread(call) -> tuple[threading.Thread, list]:
 
 
 def worker_pids(server: Server) -> list[int]:
-    """The planning workers: the fork server's children, below the server process."""
-    return sorted(pid for pid, depth in server.descendants().items() if depth == 2)
+    """The planning workers, as /readyz names them; each is a process below the server's."""
+    pids = server.client.get("/readyz").json()["worker_pids"]
+    assert set(pids) <= set(server.descendants())
+    return pids
 
 
 def cpu_ticks(pid: int) -> int:
@@ -65,6 +67,22 @@ def test_a_full_queue_answers_503_with_retry_after(small: Server) -> None:
     thread.join()
     # The slow job itself ran past the 2 s limit: its worker was killed and replaced.
     error_of(out[0], 504, "planning_timeout")
+    small.wait_until_ready()
+    deadline = time.monotonic() + 30
+    while (response := small.client.post("/v1/plans", json=PLAN)).status_code == 503:
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    assert response.status_code == 200
+
+
+def test_a_plan_past_its_timeout_is_stopped_with_504(small: Server) -> None:
+    """The search ends at once, but timing and checking a motion this slow (5 mrad/s), sampled
+    every millisecond, takes seconds: the worker is killed at the request's timeout_s."""
+    small.wait_until_ready()
+    slow = PLAN | {"velocity_limit": [0.005] * 7, "sample_period_s": 0.001, "timeout_s": 1.0}
+    t0 = time.monotonic()
+    error_of(small.client.post("/v1/plans", json=slow), 504, "planning_timeout")
+    assert time.monotonic() - t0 < 1.9  # stopped at its own 1 s, not the 2 s job limit
     small.wait_until_ready()
     deadline = time.monotonic() + 30
     while (response := small.client.post("/v1/plans", json=PLAN)).status_code == 503:

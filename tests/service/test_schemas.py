@@ -33,23 +33,28 @@ def test_every_obstacle_type_round_trips(obstacle) -> None:
 
 
 def test_core_errors_are_placed_in_the_request() -> None:
-    bad = obstacle_to_dict(OBSTACLES[0]) | {"size": [0.1, 0.1, 0.0]}
+    bad = obstacle_to_dict(OBSTACLES[0]) | {"orientation": [0.0, 0.0, 0.0, 2.0]}
     body = {"goal": {"position": [0.4, 0.0, 0.4]},
             "obstacles": [obstacle_to_dict(OBSTACLES[1]), bad]}
     with pytest.raises(InvalidInputError) as err:
         PlanRequest.model_validate(body).to_job(job_timeout_s=60.0)
-    assert err.value.field == "obstacles[1].size[2]"
+    assert err.value.field == "obstacles[1].orientation"
 
 
-def test_default_search_budget_stays_within_the_job_limit() -> None:
+def test_deadline_and_search_budget_defaults() -> None:
     body = {"goal": {"position": [0.4, 0.0, 0.4]}}
     job = PlanRequest.model_validate(body).to_job(job_timeout_s=3.0)
-    assert job.options.planner.timeout_s == 3.0
+    assert (job.deadline_s, job.options.planner.timeout_s) == (3.0, 1.5)
     job = PlanRequest.model_validate(body).to_job(job_timeout_s=60.0)
-    assert job.options.planner.timeout_s == 10.0
-    with pytest.raises(InvalidInputError) as err:
-        PlanRequest.model_validate(body | {"timeout_s": 5.0}).to_job(job_timeout_s=3.0)
-    assert err.value.field == "timeout_s"
+    assert (job.deadline_s, job.options.planner.timeout_s) == (30.0, 10.0)
+    job = PlanRequest.model_validate(body | {"timeout_s": 4.0, "search_timeout_s": 4.0}).to_job(
+        job_timeout_s=60.0)
+    assert (job.deadline_s, job.options.planner.timeout_s) == (4.0, 4.0)
+    for extra, field in (({"timeout_s": 5.0}, "timeout_s"),
+                         ({"timeout_s": 2.0, "search_timeout_s": 2.5}, "search_timeout_s")):
+        with pytest.raises(InvalidInputError) as err:
+            PlanRequest.model_validate(body | extra).to_job(job_timeout_s=3.0)
+        assert err.value.field == field
 
 
 def test_bounds_hold_before_any_conversion() -> None:
