@@ -53,12 +53,12 @@ def body(problem: MbmProblem) -> dict:
 class Service:
     """``reachplan serve`` with ``workers`` workers on a free loopback port."""
 
-    def __init__(self, workers: int, data_dir: str):
+    def __init__(self, workers: int, data_dir: str, *, queue_size: int = 64):
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             self.port = s.getsockname()[1]
         env = {**os.environ, "REACHPLAN_WORKERS": str(workers), "REACHPLAN_DATA_DIR": data_dir,
-               "REACHPLAN_LOG_LEVEL": "warning", "REACHPLAN_QUEUE_SIZE": "64"}
+               "REACHPLAN_LOG_LEVEL": "warning", "REACHPLAN_QUEUE_SIZE": str(queue_size)}
         self.process = subprocess.Popen(
             [sys.executable, "-m", "service.cli", "serve", "--port", str(self.port)], cwd=ROOT,
             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -72,6 +72,10 @@ class Service:
                 pass
             time.sleep(0.1)
         raise RuntimeError("the service did not start")
+
+    def worker_pids(self) -> list[int]:
+        answer = httpx.get(self.url + "/readyz", timeout=30)
+        return answer.json().get("worker_pids", []) if answer.status_code == 200 else []
 
     def close(self) -> None:
         self.process.send_signal(signal.SIGTERM)
