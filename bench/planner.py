@@ -44,10 +44,11 @@ def matched_resolution(world: CollisionWorld, resolution_m: float) -> float:
     return resolution_m / float(np.linalg.norm(world.motion_radii)) / extent
 
 
-def ompl_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float,
-                    resolution: float | None = None) -> tuple[bool, float, float]:
-    """(solved, plan-only seconds, joint path length rad) for RRTConnect to the goal config.
-    ``resolution``: OMPL's checking resolution (fraction of the extent); None = OMPL's 1%."""
+def rrtconnect_setup(world: CollisionWorld, problem: MbmProblem,
+                     resolution: float | None = None):
+    """OMPL's SimpleSetup with RRTConnect from the problem's start to its goal configuration,
+    states checked by ``world``. ``resolution``: OMPL's checking resolution (fraction of the
+    space's extent); None = OMPL's 1%."""
     from ompl import base as ob
     from ompl import geometric as og
 
@@ -70,6 +71,13 @@ def ompl_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float
     if resolution is not None:
         setup.getSpaceInformation().setStateValidityCheckingResolution(resolution)
     setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
+    return setup
+
+
+def ompl_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float,
+                    resolution: float | None = None) -> tuple[bool, float, float]:
+    """(solved, plan-only seconds, joint path length rad) for RRTConnect to the goal config."""
+    setup = rrtconnect_setup(world, problem, resolution)
     t0 = time.perf_counter()
     solved = bool(setup.solve(timeout_s)) and setup.haveExactSolutionPath()
     seconds = time.perf_counter() - t0
