@@ -13,6 +13,7 @@ import pytest
 
 from service.schemas import ErrorResponse
 from service.workers import _context
+from tests.robots.test_custom import deep_chain
 from tests.robots_planar import planar_urdf
 from tests.service.server import REPO, Server
 
@@ -42,15 +43,6 @@ def refused(server: Server, path: str, body: object, status: int, code: str,
     for leak in (*LEAKS, str(server.data_dir)):  # type: ignore[attr-defined]
         assert leak not in response.text, (leak, response.text)
     return response.json()["error"]
-
-
-def deep_chain(n: int) -> str:
-    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
-    joints = "".join(
-        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
-        f'<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint>'
-        for i in range(n))
-    return f'<robot name="deep">{links}{joints}</robot>'
 
 
 def mesh_robot(filename: str) -> dict:

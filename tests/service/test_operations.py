@@ -42,6 +42,15 @@ def cpu_ticks(pid: int) -> int:
     return int(fields[11]) + int(fields[12])  # utime + stime
 
 
+def plan_once_served(server: Server) -> httpx.Response:
+    """A plan, retried while the server answers 503 (its worker is being replaced)."""
+    deadline = time.monotonic() + 30
+    while (response := server.client.post("/v1/plans", json=PLAN)).status_code == 503:
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    return response
+
+
 @pytest.fixture(scope="module")
 def small(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """One worker, no queue, a 2 s job limit, 200 kB bodies; it preloads every built-in arm,
@@ -68,11 +77,7 @@ def test_a_full_queue_answers_503_with_retry_after(small: Server) -> None:
     # The slow job itself ran past the 2 s limit: its worker was killed and replaced.
     error_of(out[0], 504, "planning_timeout")
     small.wait_until_ready()
-    deadline = time.monotonic() + 30
-    while (response := small.client.post("/v1/plans", json=PLAN)).status_code == 503:
-        assert time.monotonic() < deadline
-        time.sleep(0.2)
-    assert response.status_code == 200
+    assert plan_once_served(small).status_code == 200
 
 
 def test_a_plan_past_its_timeout_is_stopped_with_504(small: Server) -> None:
@@ -84,11 +89,7 @@ def test_a_plan_past_its_timeout_is_stopped_with_504(small: Server) -> None:
     error_of(small.client.post("/v1/plans", json=slow), 504, "planning_timeout")
     assert time.monotonic() - t0 < 1.9  # stopped at its own 1 s, not the 2 s job limit
     small.wait_until_ready()
-    deadline = time.monotonic() + 30
-    while (response := small.client.post("/v1/plans", json=PLAN)).status_code == 503:
-        assert time.monotonic() < deadline
-        time.sleep(0.2)
-    assert response.status_code == 200
+    assert plan_once_served(small).status_code == 200
 
 
 def test_a_worker_that_dies_costs_its_request_only(small: Server) -> None:
@@ -99,11 +100,7 @@ def test_a_worker_that_dies_costs_its_request_only(small: Server) -> None:
     os.kill(pid, signal.SIGSEGV)  # as a native crash would
     thread.join()
     error_of(out[0], 500, "worker_crashed")
-    deadline = time.monotonic() + 30
-    while (response := small.client.post("/v1/plans", json=PLAN)).status_code == 503:
-        assert time.monotonic() < deadline
-        time.sleep(0.2)
-    assert response.status_code == 200
+    assert plan_once_served(small).status_code == 200
     assert worker_pids(small) != [pid]
 
 
