@@ -38,7 +38,8 @@ from core.collision import CollisionWorld
 from core.errors import InvalidInputError, ResourceLimitError
 from core.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Sphere
 
-__all__ = ["MAX_COMPONENT_POINTS", "Component", "PointSweepChecker", "SweepStats", "surface_points"]
+__all__ = ["MAX_COMPONENT_POINTS", "Component", "PointSweepChecker", "SweepStats",
+           "bvh_triangles", "surface_points"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,6 +146,15 @@ def _surface(vertices: np.ndarray, triangles: np.ndarray, spacing: float,
     return Component(name, points, cells.contains, radius)
 
 
+def bvh_triangles(geometry: coal.BVHModelBase) -> tuple[np.ndarray, np.ndarray]:
+    """A Coal mesh's vertices ``(V, 3)`` (its own frame, m) and triangles ``(T, 3)``."""
+    vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
+    triangles = np.array([[t[0], t[1], t[2]] for t in
+                          (geometry.tri_indices(i) for i in range(geometry.num_tris))],
+                         dtype=np.int64).reshape(-1, 3)
+    return vertices, triangles
+
+
 def _from_coal(geometry: coal.CollisionGeometry, spacing: float, name: str) -> Component:
     """A component for a robot geometry, by its Coal type."""
     if isinstance(geometry, coal.Box):
@@ -159,11 +169,7 @@ def _from_coal(geometry: coal.CollisionGeometry, spacing: float, name: str) -> C
         shape = shape_type(radius=float(geometry.radius), length=2 * float(geometry.halfLength))
         return _from_shape(shape, spacing, name)
     if isinstance(geometry, coal.BVHModelBase):
-        vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
-        triangles = np.array([[t[0], t[1], t[2]] for t in
-                              (geometry.tri_indices(i) for i in range(geometry.num_tris))],
-                             dtype=np.int64)
-        return _surface(vertices, triangles, spacing, name)
+        return _surface(*bvh_triangles(geometry), spacing, name)
     raise InvalidInputError(f"the point sweep has no sampler for {type(geometry).__name__}",
                             field=name)
 

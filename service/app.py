@@ -15,6 +15,7 @@ import logging
 import re
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from importlib import resources
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -34,6 +35,8 @@ from service.schemas import (
     CollisionRequest,
     CollisionResponse,
     ErrorResponse,
+    KinematicsRequest,
+    KinematicsResponse,
     PlanRequest,
     PlanResponse,
     RobotInfo,
@@ -331,6 +334,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         known(job.robot)
         return JSONResponse(await pool.run(job))
 
+    @app.post("/v1/kinematics", tags=["planning"], response_model=KinematicsResponse,
+              responses=_errors(404, 422, 504),
+              summary="placements of the robot's geometries and end effector; meshes to draw")
+    async def kinematics(body: KinematicsRequest) -> Response:
+        job = body.to_job()
+        known(job.robot)
+        return JSONResponse(await pool.run(job))
+
+    @app.get("/viewer", include_in_schema=False)
+    async def viewer() -> Response:
+        return Response(_static("viewer.html"), media_type="text/html")
+
+    @app.get("/viewer/{name}", include_in_schema=False)
+    async def viewer_file(name: str) -> Response:
+        if name not in VIEWER_FILES:
+            raise ApiError("not_found", "no such file")
+        return Response(_static(name), media_type=VIEWER_FILES[name])
+
     @app.post("/v1/smooth", tags=["planning"], response_model=SmoothResponse,
               responses=_errors(422, 504),
               summary="the paper's polynomial smoother on posted nodes")
@@ -342,6 +363,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestGate, max_body_bytes=settings.max_body_bytes,
                        json_paths=post_paths)
     return app
+
+
+# The viewer's files, served from the installed package: nothing comes from elsewhere.
+VIEWER_FILES = {"viewer.html": "text/html", "viewer.js": "text/javascript",
+                "scenes.json": "application/json"}
+
+
+def _static(name: str) -> bytes:
+    return (resources.files("service") / "static" / name).read_bytes()
 
 
 def _allowed_methods(app: FastAPI, path: str) -> list[str]:

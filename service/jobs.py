@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from core.collision import CollisionWorld, ContactPair
 from core.errors import InvalidInputError, ReachplanError, ResourceLimitError
@@ -25,10 +26,12 @@ from core.robot import Robot
 from core.scene import Obstacle
 from core.smoothing import smooth
 from robots.registry import CustomRobotSpec, RobotRegistry
+from service.drawing import coal_mesh, obstacle_mesh
 
 __all__ = [
     "CollisionJob",
     "DescribeJob",
+    "KinematicsJob",
     "PlanFailedError",
     "PlanJob",
     "RegisterJob",
@@ -208,6 +211,47 @@ class CollisionJob:
                                 "clearance_m": None if pairs else _finite(world.clearance(x))})
         return {"robot": robot.name, "method": self.method, "results": results,
                 "elapsed_s": time.perf_counter() - t0}
+
+
+@dataclass(frozen=True, kw_only=True)
+class KinematicsJob:
+    """``POST /v1/kinematics``: where each robot geometry and the end effector are at each
+    configuration; with ``geometry`` also every mesh to draw (robot: own frame; obstacles:
+    base frame)."""
+
+    robot: str
+    obstacles: tuple[Obstacle, ...]
+    configurations: np.ndarray  # (N, dof)
+    geometry: bool = False
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        robot = registry.get(self.robot)
+        X = self.configurations
+        if X.shape[1] != robot.dof:
+            raise InvalidInputError(f"expected {robot.dof} joint values per row",
+                                    field="configurations")
+        gm = robot.collision_model
+        model, data, gdata = robot.model, robot.model.createData(), pin.GeometryData(gm)
+        placements = []
+        for q in robot.to_q(X):
+            pin.updateGeometryPlacements(model, data, gm, gdata, q)
+            placements.append([[*m.translation.tolist(), *pin.Quaternion(m.rotation).coeffs()
+                                .tolist()] for m in gdata.oMg])
+        answer: dict[str, Any] = {
+            "robot": robot.name,
+            "geometries": [g.name for g in gm.geometryObjects],
+            "links": list(robot.geometry_links),
+            "placements": placements,
+            "ee": _rows(robot.ee_positions(X)),
+        }
+        if self.geometry:
+            meshes = [coal_mesh(g.geometry) for g in gm.geometryObjects]
+            answer["robot_meshes"] = [{"vertices": _rows(v), "triangles": t.tolist()}
+                                      for v, t in meshes]
+            answer["obstacle_meshes"] = [
+                {"name": ob.name, "vertices": _rows(v), "triangles": t.tolist()}
+                for ob, (v, t) in ((ob, obstacle_mesh(ob)) for ob in self.obstacles)]
+        return answer
 
 
 @dataclass(frozen=True, kw_only=True)

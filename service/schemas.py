@@ -33,12 +33,14 @@ from core.scene import (
     Sphere,
 )
 from robots.registry import CustomRobotSpec
-from service.jobs import CollisionJob, PlanJob, RegisterJob, SmoothJob
+from service.jobs import CollisionJob, KinematicsJob, PlanJob, RegisterJob, SmoothJob
 
 __all__ = [
     "CollisionRequest",
     "CollisionResponse",
     "ErrorResponse",
+    "KinematicsRequest",
+    "KinematicsResponse",
     "PlanRequest",
     "PlanResponse",
     "RobotInfo",
@@ -244,6 +246,22 @@ class CollisionRequest(_Request):
                             configurations=X, method=self.method, spacing_m=self.spacing_m)
 
 
+class KinematicsRequest(_Request):
+    robot: RobotRef = "panda"
+    obstacles: Obstacles = Field(default_factory=list)
+    configurations: list[Joints] = Field(min_length=1, max_length=MAX_CONFIGURATIONS)
+    geometry: bool = Field(False, description="also the triangle meshes of the robot's "
+                                              "geometries and of the obstacles, to draw them")
+
+    def to_job(self) -> KinematicsJob:
+        if len({len(c) for c in self.configurations}) != 1:
+            raise InvalidInputError("every configuration needs the same number of values",
+                                    field="configurations")
+        return KinematicsJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
+                             configurations=np.array(self.configurations, dtype=float),
+                             geometry=self.geometry)
+
+
 class SmoothRequest(_Request):
     # Fitting costs about 4 ms a node on a random walk: 2000 nodes stay within seconds.
     points: list[Joints] = Field(min_length=2, max_length=2000,
@@ -407,6 +425,25 @@ class CollisionResponse(BaseModel):
     method: Literal["coal", "point_sweep"]
     results: list[CollisionResult]
     elapsed_s: float
+
+
+class MeshOut(BaseModel):
+    name: str = ""
+    vertices: list[list[float]]
+    triangles: list[list[int]]
+
+
+class KinematicsResponse(BaseModel):
+    robot: str
+    geometries: list[str] = Field(description="the robot's collision geometries, in order")
+    links: list[str] = Field(description="the link each geometry belongs to")
+    placements: list[list[list[float]]] = Field(
+        description="per configuration, per geometry: [x, y, z, qx, qy, qz, qw] in the base "
+                    "frame")
+    ee: list[list[float]] = Field(description="end-effector position per configuration, m")
+    robot_meshes: list[MeshOut] | None = Field(None, description="each geometry in its own "
+                                                                 "frame (with geometry: true)")
+    obstacle_meshes: list[MeshOut] | None = Field(None, description="in the base frame")
 
 
 class PieceOut(BaseModel):

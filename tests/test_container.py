@@ -115,6 +115,8 @@ def test_install_steps_give_a_working_service(installed: dict[str, Path]) -> Non
         assert done.returncode == 0
         plan = server.client.post("/v1/plans", json={"goal": {"position": [0.4, 0.2, 0.5]}})
         assert plan.status_code == 200, plan.text
+        # The viewer's files are package data: installed, not read from a checkout.
+        assert server.client.get("/viewer/viewer.js").status_code == 200
         # The image has no source tree: the package answers from the environment.
         assert (server.client.get("/readyz").json()["workers"]
                 == int(env["REACHPLAN_WORKERS"]))

@@ -1,0 +1,109 @@
+"""The web viewer: served offline by the service, and driven in a real headless browser.
+
+The browser test needs Chromium (Debian's ``chromium`` package) and Playwright's Python package;
+where either is missing it is skipped, and says so. ``REACHPLAN_VIEWER_SCREENSHOT=path`` keeps
+its screenshot there (the README's is ``docs/viewer.png``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.robot import Robot
+from service.schemas import KinematicsResponse
+from tests.service.server import REPO, Server
+
+STATIC = REPO / "service" / "static"
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    with Server(tmp_path_factory.mktemp("viewer"), REACHPLAN_WORKERS="2") as s:
+        yield s
+
+
+def test_the_page_and_its_files_come_from_the_service(server: Server) -> None:
+    page = server.client.get("/viewer")
+    assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+    for name in ("viewer.js", "scenes.json"):
+        assert server.client.get(f"/viewer/{name}").status_code == 200
+    assert server.client.get("/viewer/../app.py").status_code == 404
+    # Offline: nothing is fetched from another host.
+    for path in STATIC.iterdir():
+        assert not re.search(r"(src|href)\s*=\s*[\"']?(https?:)?//", path.read_text()), path
+        assert "cdn" not in path.read_text().lower(), path
+
+
+def test_kinematics_places_every_geometry(server: Server, panda: Robot) -> None:
+    X = np.array([panda.reference, panda.reference + 0.2])
+    answer = KinematicsResponse.model_validate(server.client.post("/v1/kinematics", json={
+        "configurations": X.tolist(), "geometry": True,
+        "obstacles": [{"type": "box", "size": [0.1, 0.2, 0.3], "position": [0.5, 0, 0.2]}],
+    }).json())
+    n = panda.collision_model.ngeoms
+    assert len(answer.geometries) == n and len(answer.placements[0]) == n
+    assert np.allclose(answer.ee, panda.ee_positions(X), atol=1e-9)
+    assert answer.robot_meshes is not None and len(answer.robot_meshes) == n
+    assert all(len(m.triangles) > 0 for m in answer.robot_meshes)
+    (box,) = answer.obstacle_meshes or []
+    v = np.array(box.vertices)
+    assert np.allclose(v.min(axis=0), [0.45, -0.1, 0.05]) and len(box.triangles) == 12
+    # A placement is a position and a unit quaternion.
+    p = np.array(answer.placements[1])
+    assert np.allclose(np.linalg.norm(p[:, 3:], axis=1), 1.0)
+
+
+def chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def test_the_page_plans_and_animates_in_a_browser(server: Server, tmp_path: Path) -> None:
+    playwright = pytest.importorskip("playwright.sync_api", reason="Playwright is not installed")
+    executable = chromium()
+    if executable is None:
+        pytest.skip("no Chromium on this machine (Debian package chromium)")
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable,
+                                    args=["--no-sandbox", "--disable-gpu"])
+        page = browser.new_page(viewport={"width": 1400, "height": 1050})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(server.url + "/viewer")
+        page.wait_for_function("document.getElementById('status').textContent"
+                               ".startsWith('ready')", timeout=60_000)
+        page.click("#plan")
+        page.wait_for_function("document.getElementById('status').textContent"
+                               ".startsWith('planned')", timeout=120_000)
+        page.wait_for_timeout(1500)  # let the animation run
+        frame = page.evaluate("document.getElementById('slider').value")
+        shot = Path(os.environ.get("REACHPLAN_VIEWER_SCREENSHOT", tmp_path / "viewer.png"))
+        page.screenshot(path=str(shot), full_page=True)
+        fractions = page.evaluate("""() => {
+            const out = {};
+            for (const id of ['view', 'plot-q', 'plot-qd', 'plot-qdd', 'plot-tau']) {
+                const c = document.getElementById(id);
+                const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                let ink = 0, robot = 0;
+                for (let i = 0; i < d.length; i += 4) {
+                    if (d[i] < 235 || d[i + 1] < 235 || d[i + 2] < 235) ink++;
+                    if (d[i] > 150 && d[i + 1] > 60 && d[i + 1] < 160 && d[i + 2] < 90) robot++;
+                }
+                out[id] = [ink / (d.length / 4), robot / (d.length / 4)];
+            }
+            return out;
+        }""")
+        browser.close()
+    assert not errors, errors
+    assert int(frame) > 0  # the animation advanced
+    ink, robot = fractions["view"]
+    assert ink > 0.05 and robot > 0.005, fractions  # scene drawn, the orange robot among it
+    for plot in ("plot-q", "plot-qd", "plot-qdd", "plot-tau"):
+        assert fractions[plot][0] > 0.02, (plot, fractions)
+    assert shot.stat().st_size > 10_000
