@@ -187,7 +187,9 @@ function draw() {
   }
   if (state.kin) {
     const nFrames = state.frames.length;
-    polyline(ctx, state.kin.ee.slice(nFrames).map(project), "#1565c0", [6, 4]);  // raw plan
+    const raw = state.kin.ee.slice(nFrames).map(project);  // the discrete plan's nodes
+    polyline(ctx, raw, "#1565c0", [6, 4]);
+    raw.forEach((p) => dotAt(ctx, p, "#1565c0", 2.5));
     polyline(ctx, state.kin.ee.slice(0, nFrames).map(project), "#2e7d32", []);  // smoothed
     dotAt(ctx, project(state.kin.ee[state.frame]), "#2e7d32", 4);
   }

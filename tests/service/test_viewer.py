@@ -1,8 +1,9 @@
 """The web viewer: served offline by the service, and driven in a real headless browser.
 
-The browser test needs Chromium (Debian's ``chromium`` package) and Playwright's Python package;
-where either is missing it is skipped, and says so. ``REACHPLAN_VIEWER_SCREENSHOT=path`` keeps
-its screenshot there (the README's is ``docs/viewer.png``).
+The browser test needs Chromium (Debian's ``chromium`` package; Playwright comes with the test
+dependencies); where there is none it is skipped, and says so.
+``REACHPLAN_VIEWER_SCREENSHOT=path`` keeps its screenshot there (the README's is
+``docs/viewer.png``).
 """
 
 from __future__ import annotations
