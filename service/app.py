@@ -29,7 +29,7 @@ from core.errors import ReachplanError
 from robots.builtin import BUILTIN_ROBOTS
 from robots.registry import RobotRegistry
 from service.errors import CODES, ApiError, from_core
-from service.jobs import DescribeJob
+from service.jobs import CollisionJob, DescribeJob, KinematicsJob
 from service.schemas import (
     OBSTACLE_TYPES,
     CollisionRequest,
@@ -270,6 +270,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             raise ApiError("unknown_robot", f"no robot named {name[:80]!r}", field="robot")
         return name
 
+    async def robot_job(job: CollisionJob | KinematicsJob) -> Response:
+        known(job.robot)
+        return JSONResponse(await pool.run(job))
+
     async def describe(name: str) -> dict[str, Any]:
         known(name)
         if name in described:
@@ -330,17 +334,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
               responses=_errors(404, 422, 504),
               summary="check configurations in a scene (Coal or the point sweep)")
     async def collisions(body: CollisionRequest) -> Response:
-        job = body.to_job()
-        known(job.robot)
-        return JSONResponse(await pool.run(job))
+        return await robot_job(body.to_job())
 
     @app.post("/v1/kinematics", tags=["planning"], response_model=KinematicsResponse,
               responses=_errors(404, 422, 504),
               summary="placements of the robot's geometries and end effector; meshes to draw")
     async def kinematics(body: KinematicsRequest) -> Response:
-        job = body.to_job()
-        known(job.robot)
-        return JSONResponse(await pool.run(job))
+        return await robot_job(body.to_job())
 
     @app.get("/viewer", include_in_schema=False)
     async def viewer() -> Response:
