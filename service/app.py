@@ -22,6 +22,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
+from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -232,8 +233,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 await asyncio.wait_for(asyncio.shield(starting), 30.0)
             await pool.close()
 
-    app = FastAPI(title="reachplan", version=VERSION, description=_description(),
-                  lifespan=lifespan)
+    # /docs and /redoc with their scripts served by the service: they work without internet.
+    app = FastAPIOffline(title="reachplan", version=VERSION, description=_description(),
+                         lifespan=lifespan)
     app.state.pool = pool
     app.state.settings = settings
 

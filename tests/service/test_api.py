@@ -7,6 +7,7 @@ import base64
 import csv
 import io
 import json
+import re
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -66,8 +67,13 @@ class TestOperations:
         ready = server.client.get("/readyz")
         assert ready.status_code == 200 and ready.json()["workers"] == 2
 
-    def test_docs_and_openapi_are_served(self, server: Server) -> None:
-        assert server.client.get("/docs").status_code == 200
+    def test_docs_and_openapi_are_served_without_internet(self, server: Server) -> None:
+        for page in ("/docs", "/redoc"):
+            html = server.client.get(page)
+            assert html.status_code == 200
+            assert "cdn" not in html.text.lower() and "https://" not in html.text
+        for asset in re.findall(r'(?:src|href)="(/[^"]+)"', server.client.get("/docs").text):
+            assert server.client.get(asset).status_code == 200, asset
         spec = server.client.get("/openapi.json").json()
         assert "/v1/plans" in spec["paths"]
 
