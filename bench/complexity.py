@@ -28,6 +28,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.report import emit  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.pointsweep import PointSweepChecker  # noqa: E402
 from core.scene import Box, Pose  # noqa: E402
@@ -132,8 +133,7 @@ def main() -> None:
         name = "complexity.png"
         draw(by_k, by_p, ns, t_n, ms, t_m, args.out.parent / name)
         lines += [f"![{name}]({name})", ""]
-        args.out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
+    emit(lines, args.out)
 
 
 def draw(by_k, by_p, ns, t_n, ms, t_m, path: Path) -> None:

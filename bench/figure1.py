@@ -30,6 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.report import emit  # noqa: E402
 from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.costs import Criterion  # noqa: E402
@@ -118,8 +119,7 @@ def main() -> None:
         name = "figure1.png"
         draw(rows, args.out.parent / name)
         lines += [f"![{name}]({name})", ""]
-        args.out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
+    emit(lines, args.out)
 
 
 def draw(rows, path: Path) -> None:

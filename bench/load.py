@@ -32,6 +32,7 @@ import httpx
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.report import emit, nearest_rank  # noqa: E402
 from bench.service import Service, body  # noqa: E402
 from core.benchmarks import load_mbm_scene  # noqa: E402
 
@@ -152,14 +153,9 @@ def main() -> int:
         "| requests | answers | p50 ms | p99 ms | max ms |", "|---|---|---|---|---|",
     ]
     for kind, values in sorted(latencies.items()):
-        values.sort()
-        p99 = values[min(len(values) - 1, int(0.99 * len(values)))]
         lines.append(f"| {kind} | {len(values)} | {1000 * statistics.median(values):.0f} "
-                     f"| {1000 * p99:.0f} | {1000 * values[-1]:.0f} |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        args.out.write_text(text)
+                     f"| {1000 * nearest_rank(values, 0.99):.0f} | {1000 * max(values):.0f} |")
+    emit(lines, args.out)
     return 1 if faults else 0
 
 

@@ -22,6 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.report import emit  # noqa: E402
 from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
@@ -75,10 +76,7 @@ def main() -> None:
             f"{med_max(rows['tau'], '.3f')} | {tightened} | {fallback} | "
             f"{med_max(rows['total'])} |")
         print(lines[-1], flush=True)
-    report = "\n".join(lines)
-    print(report)
-    if args.out is not None:
-        args.out.write_text(report + "\n", encoding="utf-8")
+    emit(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench.planner import matched_resolution, rrtconnect_setup  # noqa: E402
+from bench.report import emit, nearest_rank  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.dynamics import mechanical_energy, torques  # noqa: E402
@@ -135,8 +136,8 @@ def med(values: list[float], fmt: str = ".2f") -> str:
 
 
 def p95(values: list[float], fmt: str = ".2f") -> str:
-    values = sorted(v for v in values if not math.isnan(v))
-    return f"{values[min(len(values) - 1, int(0.95 * len(values)))]:{fmt}}" if values else "-"
+    value = nearest_rank(values, 0.95)
+    return "-" if math.isnan(value) else f"{value:{fmt}}"
 
 
 def plot(results: dict[str, dict[str, list[Outcome]]], out_dir: Path) -> list[str]:
@@ -254,8 +255,7 @@ def main() -> None:
     if args.out is not None:
         for name in plot(results, args.out.parent):
             lines += [f"![{name}]({name})", ""]
-        args.out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
+    emit(lines, args.out)
 
 
 if __name__ == "__main__":

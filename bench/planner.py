@@ -28,6 +28,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.report import emit  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.planner import PlannerOptions, plan_path  # noqa: E402
@@ -199,10 +200,7 @@ def main() -> None:
                   f"the matched resolution ({len(all_matched)} problems).", ""]
     if failures:
         lines += ["reachplan failures: " + "; ".join(failures), ""]
-    report = "\n".join(lines)
-    print(report)
-    if args.out is not None:
-        args.out.write_text(report + "\n", encoding="utf-8")
+    emit(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ import httpx
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.report import emit, nearest_rank  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
@@ -130,25 +131,20 @@ def main() -> None:
         f"Panda, default options; {cores} CPU cores. Command: `python bench/service.py "
         f"--problems {args.problems} --rounds {args.rounds}`.", "",
         "| measure | median | 95th percentile |", "|---|---|---|",
-        f"| direct `plan_motion`, s | {statistics.median(direct):.3f} | {p95(direct):.3f} |",
+        f"| direct `plan_motion`, s | {statistics.median(direct):.3f} "
+        f"| {nearest_rank(direct, 0.95):.3f} |",
         f"| `POST /v1/plans`, 1 worker, s | {statistics.median(served):.3f} "
-        f"| {p95(served):.3f} |",
+        f"| {nearest_rank(served, 0.95):.3f} |",
         f"| overhead (client wall - worker job time), ms | {1000 * statistics.median(added):.1f} "
-        f"| {1000 * p95(added):.1f} |",
-        f"| ratio service / direct | {statistics.median(ratio):.3f} | {p95(ratio):.3f} |", "",
+        f"| {1000 * nearest_rank(added, 0.95):.1f} |",
+        f"| ratio service / direct | {statistics.median(ratio):.3f} "
+        f"| {nearest_rank(ratio, 0.95):.3f} |", "",
         "| workers | requests | wall s | requests/s | speed-up |", "|---|---|---|---|---|",
     ]
     for workers, (n, wall) in throughput.items():
         lines.append(f"| {workers} | {n} | {wall:.1f} | {n / wall:.2f} "
                      f"| {(n / wall) / (throughput[1][0] / throughput[1][1]):.2f} |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        args.out.write_text(text)
-
-
-def p95(values: list[float]) -> float:
-    return sorted(values)[min(len(values) - 1, int(0.95 * len(values)))]
+    emit(lines, args.out)
 
 
 def batch(url: str, problems: list[MbmProblem], rounds: int) -> tuple[int, float]:
