@@ -280,10 +280,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         known(name)
         if name in described:
             return described[name]
-        info = await pool.run(DescribeJob(robot=name))
-        if name in BUILTIN_ROBOTS or name.startswith("sha256:"):  # immutable: cache
-            described[name] = info
-        return info
+        # known() let only built-in names and content ids through: both are immutable.
+        described[name] = await pool.run(DescribeJob(robot=name))
+        return described[name]
 
     @app.get("/healthz", tags=["operations"], summary="the process is alive")
     async def healthz() -> dict[str, str]:

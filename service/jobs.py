@@ -62,6 +62,14 @@ def _rows(a: np.ndarray) -> list[list[float]]:
     return np.asarray(a, dtype=float).tolist()
 
 
+def _configurations(robot: Robot, X: np.ndarray) -> np.ndarray:
+    """``X`` ``(N, dof)`` if its rows fit ``robot``; else the error names the field."""
+    if X.shape[1] != robot.dof:
+        raise InvalidInputError(f"expected {robot.dof} joint values per row",
+                                field="configurations")
+    return X
+
+
 def robot_info(robot: Robot, *, builtin: bool) -> dict[str, Any]:
     """What a client needs to build requests for ``robot``."""
     acc = robot.acceleration_limit
@@ -191,10 +199,7 @@ class CollisionJob:
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
         t0 = time.perf_counter()
         robot = registry.get(self.robot)
-        X = self.configurations
-        if X.shape[1] != robot.dof:
-            raise InvalidInputError(f"expected {robot.dof} joint values per row",
-                                    field="configurations")
+        X = _configurations(robot, self.configurations)
         world = CollisionWorld(robot, self.obstacles)
         inside: list[bool] = np.all(robot.within_limits(X), axis=1).tolist()
         results: list[dict[str, Any]] = []
@@ -226,10 +231,7 @@ class KinematicsJob:
 
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
         robot = registry.get(self.robot)
-        X = self.configurations
-        if X.shape[1] != robot.dof:
-            raise InvalidInputError(f"expected {robot.dof} joint values per row",
-                                    field="configurations")
+        X = _configurations(robot, self.configurations)
         gm = robot.collision_model
         model, data, gdata = robot.model, robot.model.createData(), pin.GeometryData(gm)
         placements = []

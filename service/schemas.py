@@ -64,6 +64,7 @@ RobotRef = Annotated[str, Field(min_length=1, max_length=100,
                                 description="a built-in name (GET /v1/robots) or an uploaded "
                                             "robot's id 'sha256:...'")]
 MAX_CONFIGURATIONS = 2000
+SAME_LENGTH = "every configuration needs the same number of values"  # a ragged list
 DEFAULT_TIMEOUT_S = 30.0  # a plan's whole deadline when a request names none
 DEFAULT_SEARCH_S = 10.0  # the search's budget by default (the benchmarks' setting)
 
@@ -162,6 +163,13 @@ def _obstacles(items: list[Any]) -> tuple[Obstacle, ...]:
     return tuple(out)
 
 
+def _matrix(rows: list[list[float]], field: str, ragged: str) -> np.ndarray:
+    """Rows of one length as an ``(N, d)`` array; a ragged list is refused with ``ragged``."""
+    if len({len(r) for r in rows}) != 1:
+        raise InvalidInputError(ragged, field=field)
+    return np.array(rows, dtype=float)
+
+
 def _renamed(exc: ReachplanError, names: dict[str, str]) -> ReachplanError:
     if exc.field in names:
         exc.field = names[exc.field]
@@ -238,12 +246,10 @@ class CollisionRequest(_Request):
                               description="point spacing of the point sweep, m")
 
     def to_job(self) -> CollisionJob:
-        if len({len(c) for c in self.configurations}) != 1:
-            raise InvalidInputError("every configuration needs the same number of values",
-                                    field="configurations")
-        X = np.array(self.configurations, dtype=float)
         return CollisionJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
-                            configurations=X, method=self.method, spacing_m=self.spacing_m)
+                            configurations=_matrix(self.configurations, "configurations",
+                                                   SAME_LENGTH),
+                            method=self.method, spacing_m=self.spacing_m)
 
 
 class KinematicsRequest(_Request):
@@ -254,11 +260,9 @@ class KinematicsRequest(_Request):
                                               "geometries and of the obstacles, to draw them")
 
     def to_job(self) -> KinematicsJob:
-        if len({len(c) for c in self.configurations}) != 1:
-            raise InvalidInputError("every configuration needs the same number of values",
-                                    field="configurations")
         return KinematicsJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
-                             configurations=np.array(self.configurations, dtype=float),
+                             configurations=_matrix(self.configurations, "configurations",
+                                                    SAME_LENGTH),
                              geometry=self.geometry)
 
 
@@ -273,11 +277,10 @@ class SmoothRequest(_Request):
     samples: int = Field(101, ge=2, le=100_000, description="curve points returned")
 
     def to_job(self) -> SmoothJob:
-        if len({len(p) for p in self.points}) != 1:
-            raise InvalidInputError("every point needs the same number of coordinates",
-                                    field="points")
-        return SmoothJob(points=np.array(self.points, dtype=float), step=self.step,
-                         max_degree=self.max_degree, samples=self.samples)
+        points = _matrix(self.points, "points",
+                         "every point needs the same number of coordinates")
+        return SmoothJob(points=points, step=self.step, max_degree=self.max_degree,
+                         samples=self.samples)
 
 
 class RobotUpload(_Request):

@@ -319,8 +319,8 @@ class WorkerPool:
         except _JobTimeoutError:
             self.stats.timeouts += 1
             self._background(self._replace(worker))
-            raise ApiError("planning_timeout", f"the job ran past the service's limit of "
-                           f"{limit:g} s; it was stopped") from None
+            raise ApiError("planning_timeout", f"the job ran past its limit of {limit:g} s; "
+                           "it was stopped") from None
         except _WorkerDiedError:
             self.stats.crashes += 1
             self._background(self._replace(worker))
