@@ -12,6 +12,7 @@ The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request
 
 from __future__ import annotations
 
+import collections
 import enum
 import math
 import warnings
@@ -73,7 +74,12 @@ class CollisionWorld:
             colliding. Self pairs are checked without margin, since an arm's adjacent meshes sit
             millimetres apart by design.
         n_threads: threads for batch checks (Pinocchio's OpenMP pool).
+
+    ``checks`` counts the configurations checked so far (plain and with a margin).
     """
+
+    #: Margins (m) of the certified motion checks, largest first: each halves the one before.
+    CERTIFY_MARGINS_M: tuple[float, ...] = (0.16, 0.08, 0.04, 0.02, 0.01, 0.005, 0.0025)
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), *,
                  margin_m: float = 0.0, n_threads: int = 1):
@@ -139,6 +145,10 @@ class CollisionWorld:
                 j = self.model.parents[j]
         self._sphere_radii = np.array([self._sphere_radius[g] for g in moving])
         self._carried = carried
+        self.checks = 0
+        self._levels: dict[float, tuple[pin.BroadPhaseManager_DynamicAABBTreeCollisionManager,
+                                        pin.CollisionCallBackDefault]] = {}
+        self._self_factor = self._self_margin_factor()
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -154,11 +164,19 @@ class CollisionWorld:
                 request.enable_cached_gjk_guess = False
             for request in gdata.distanceRequests:
                 request.enable_cached_gjk_guess = False
-        if self.margin_m <= 0.0:
-            return
-        for k in range(self._n_self, self._n_self + self._n_env):
-            gdata.collisionRequests[k].security_margin = self.margin_m
-            gdata.collisionRequests[k].distance_upper_bound = self.margin_m
+        if self.margin_m > 0.0:
+            gdata.setSecurityMargins(self.geometry_model, self._margin_map(0.0, 0.0), True, True)
+
+    def _margin_map(self, extra_env: float, extra_self: float) -> np.ndarray:
+        """Security margins by geometry pair (upper triangle): robot-obstacle pairs
+        ``margin_m + extra_env``, self pairs ``extra_self``."""
+        n = self.geometry_model.ngeoms
+        n_robot = self.robot.collision_model.ngeoms
+        out = np.zeros((n, n))
+        out[:n_robot, n_robot:] = self.margin_m + extra_env
+        robot = np.triu(np.ones((n_robot, n_robot), dtype=bool), 1)
+        out[:n_robot, :n_robot][robot] = extra_self
+        return out
 
     def _make_geometry_data(self) -> pin.GeometryData:
         gdata = pin.GeometryData(self.geometry_model)
@@ -183,6 +201,29 @@ class CollisionWorld:
                                 coal.Transform3s(go.placement), request, result):
                     hits.append(self._contact(i, o))
         return tuple(hits)
+
+    def _self_margin_factor(self) -> float:
+        """How much margin a self pair needs per unit of certified displacement.
+
+        When one geometry of every self pair is carried by all the joints that carry the other
+        (a serial chain: the joints between the two move only the farther one), the farther
+        one's motion relative to the nearer is bounded like any point's motion: factor 1.
+        Otherwise both may move towards each other: factor 2.
+        """
+        geom = self.geometry_model
+
+        def joints(g: int) -> set[int]:
+            out, j = set(), geom.geometryObjects[g].parentJoint
+            while j > 0:
+                out.add(j)
+                j = self.model.parents[j]
+            return out
+
+        for pair in list(geom.collisionPairs)[: self._n_self]:
+            a, b = joints(pair.first), joints(pair.second)
+            if not (a <= b or b <= a):
+                return 2.0
+        return 1.0
 
     def _displacement_radii(self) -> np.ndarray:
         """Per joint, a bound on how far any robot point is from that joint's axis (m/rad).
@@ -252,6 +293,7 @@ class CollisionWorld:
         if self.static_collisions:
             return False
         q = self.robot.to_q(self._check_dof(x) if validate else x)
+        self.checks += 1
         return not pin.computeCollisions(self.model, self.data, self._broadphase,
                                          self._callback, q)
 
@@ -334,16 +376,15 @@ class CollisionWorld:
                                     resolution_m: float, radii: np.ndarray | None = None
                                     ) -> bool:
         """Is the motion of ``joint`` alone by ``delta`` from the free configuration ``x`` free?
-        The end configuration is assumed checked; the inner samples are spaced so that no robot
-        point moves more than ``resolution_m`` between two checks (exact per-axis bound)."""
+        The end configuration is assumed checked; the motion is certified by
+        :meth:`path_is_free` with the exact per-axis bound (``single_joint_radii``)."""
         radius = (radii if radii is not None else self.single_joint_radii(x))[joint]
-        n = max(1, math.ceil(radius * abs(delta) / resolution_m))
-        if n == 1:
-            return True
-        order = _bisection_order(n)
-        X = np.repeat(np.asarray(x, dtype=float)[None, :], len(order), axis=0)
-        X[:, joint] += delta * np.asarray(order, dtype=float) / n
-        return self._all_free(X)
+        y = np.asarray(x, dtype=float).copy()
+        y[joint] += delta
+        weights = np.zeros(self.robot.dof)
+        weights[joint] = radius
+        return self.path_is_free(np.array([x, y]), resolution_m=resolution_m,
+                                 weights=weights, ends_free=True)
 
     def _all_free(self, X: np.ndarray) -> bool:
         """Are all rows of ``X`` free? In row order (callers put the likely failures first),
@@ -352,6 +393,104 @@ class CollisionWorld:
         if self.n_threads > 1 and len(X) > 4:
             return bool(np.all(self.are_free(X)))
         return all(self.is_free(row, validate=False) for row in X)
+
+    # ------------------------------------------------------------ certified motion checks
+    def _free_with_margin(self, x: np.ndarray, margin: float) -> bool:
+        """Is ``x`` free with every pair held ``margin`` apart (on top of ``margin_m``)?"""
+        checker = self._levels.get(margin)
+        if checker is None:
+            gdata = self.geometry_data.copy()  # the plain settings (no cached guess), then:
+            gdata.setSecurityMargins(self.geometry_model,
+                                     self._margin_map(margin, margin * self._self_factor),
+                                     True, True)
+            checker = self._levels[margin] = (
+                pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+                    self.model, self.geometry_model, gdata),
+                pin.CollisionCallBackDefault(self.geometry_model, gdata, True))
+        self.checks += 1
+        return not pin.computeCollisions(self.model, self.data, checker[0], checker[1],
+                                         self.robot.to_q(x))
+
+    def path_is_free(self, X: np.ndarray, *, resolution_m: float,
+                     weights: np.ndarray | None = None, ends_free: bool = False,
+                     max_margin_m: float = 0.01) -> bool:
+        """Is the joint-space polyline through the rows of ``X`` ``(K, dof)`` free?
+        See :meth:`path_collision`."""
+        return self.path_collision(X, resolution_m=resolution_m, weights=weights,
+                                   ends_free=ends_free, max_margin_m=max_margin_m) is None
+
+    def path_collision(self, X: np.ndarray, *, resolution_m: float,
+                       weights: np.ndarray | None = None, ends_free: bool = False,
+                       max_margin_m: float = 0.01) -> float | None:
+        """Where the joint-space polyline through the rows of ``X`` ``(K, dof)`` collides, as
+        a fractional row index (``2.5``: halfway between rows 2 and 3), or None when free.
+        The collision returned is the first one the check met, not necessarily the earliest.
+
+        The path is measured by a bound on robot-point displacement, ``s = sum_k w_k |dx_k|``
+        along it (``weights`` default: :attr:`motion_radii`, valid for any motion; a
+        single-joint move may pass that joint's exact radius). A configuration that is free
+        with every pair held ``m`` apart certifies the whole stretch within ``m`` of it in
+        ``s``: no point there has moved by more than ``m`` (for a self pair, relative to the
+        other geometry: the joints between the two carry the moved one). So the check covers
+        the path with such balls, coarse to fine (a midpoint with the margin that would cover
+        its whole interval, else the largest one of :attr:`CERTIFY_MARGINS_M` up to
+        ``max_margin_m``, and the rest recursively). Where a margin check fails, the same
+        point is checked without margin (a collision ends the check) and the interval is
+        halved. An interval no longer than ``resolution_m`` between free configurations counts
+        as free, as in :meth:`motion_is_free`: every point of the motion is then within
+        ``resolution_m / 2`` of where it was at a free configuration, and elsewhere the motion
+        keeps clear of everything. ``ends_free``: the first and last rows are known free (not
+        re-checked).
+
+        Large margins pay in open space, where they hold, and cost a wasted check near
+        obstacles, where they fail: the planner's motions run close to the goal's clutter
+        (default 0.01 m), a timed table's rows mostly through open space (0.04 m there).
+        """
+        if not (math.isfinite(resolution_m) and resolution_m > 0.0):
+            raise InvalidInputError("must be a positive length in m", field="resolution_m")
+        X = np.asarray(X, dtype=float)
+        if self.static_collisions:
+            return 0.0
+        if not ends_free:
+            for k in (len(X) - 1, 0):
+                if not self.is_free(X[k], validate=False):
+                    return float(k)
+        w = self._motion_radii if weights is None else np.asarray(weights, dtype=float)
+        s = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(X, axis=0)) @ w)])
+        if len(X) < 2 or s[-1] <= resolution_m:
+            return None
+
+        def at(u: float) -> tuple[float, np.ndarray]:
+            i = min(int(np.searchsorted(s, u, side="right")) - 1, len(s) - 2)
+            span = s[i + 1] - s[i]
+            f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (u - s[i]) / span))
+            return i + f, X[i] + f * (X[i + 1] - X[i])
+
+        margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
+        margins = margins or self.CERTIFY_MARGINS_M[-1:]
+        pending = collections.deque([(0.0, float(s[-1]))])
+        while pending:  # breadth first: the whole path coarse to fine, so a hit comes early
+            a, b = pending.popleft()
+            if b - a <= resolution_m:
+                continue
+            c = 0.5 * (a + b)
+            row, x = at(c)
+            need = 0.5 * (b - a) - 0.5 * resolution_m  # leftovers this short count as free
+            if need > 0.5 * resolution_m:
+                # The smallest margin that covers the interval, else the largest there is.
+                m = next((v for v in reversed(margins) if v >= need), margins[0])
+                if self._free_with_margin(x, m):
+                    cover = m * (1.0 - 1e-9)
+                    if c - cover > a:
+                        pending.append((a, c - cover))
+                    if c + cover < b:
+                        pending.append((c + cover, b))
+                    continue
+            if not self.is_free(x, validate=False):
+                return row
+            pending.append((a, c))
+            pending.append((c, b))
+        return None
 
     def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,
                        resolution_m: float) -> np.ndarray:
@@ -371,14 +510,13 @@ class CollisionWorld:
 
     def motion_is_free(self, x_from: np.ndarray, x_to: np.ndarray, *,
                        resolution_m: float) -> bool:
-        """True when every sample of :meth:`motion_samples` is free.
+        """True when the straight joint-space motion from ``x_from`` to ``x_to`` (both ends
+        included) is certified free by :meth:`path_is_free`.
 
-        Between two samples no robot point moves farther than ``resolution_m``, so at any
-        instant every point is within ``resolution_m / 2`` of where it was at a free sample: a
+        Every robot point stays within ``resolution_m / 2`` of where it was at a free
+        configuration (and where margin checks certified the motion, clear of everything): a
         motion reported free comes no deeper than ``resolution_m / 2`` into anything, and with
         ``margin_m`` at least ``resolution_m / 2`` it touches no obstacle at all.
         """
-        samples = self.motion_samples(x_from, x_to, resolution_m=resolution_m)
-        # Ends first, then by bisection: a collision is found after few checks.
-        order = [len(samples) - 1, 0, *_bisection_order(len(samples) - 1)]
-        return self._all_free(samples[order])
+        a, b = self._check_dof(x_from), self._check_dof(x_to)
+        return self.path_is_free(np.array([a, b]), resolution_m=resolution_m)

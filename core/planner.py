@@ -21,7 +21,6 @@ no robot point moves more than ``motion_resolution_m`` between two checked confi
 from __future__ import annotations
 
 import enum
-import itertools
 import math
 import time
 from collections.abc import Callable
@@ -210,8 +209,9 @@ def _retreat(world: CollisionWorld, x: np.ndarray, goal: np.ndarray, options: Pl
             line = cartesian_line(robot, x, goal + length * direction, data=data)
             if line is None or not world.is_free(line[-1], validate=False):
                 continue
-            if all(world.motion_is_free(a, b, resolution_m=options.motion_resolution_m)
-                   for a, b in itertools.pairwise(line)):
+            # Both ends are known free: the goal configuration and the end just checked.
+            if world.path_is_free(line, resolution_m=options.motion_resolution_m,
+                                  ends_free=True):
                 return line[::-1]
     return None
 
@@ -291,7 +291,8 @@ class GoalSet:
     def _keep(self, x: np.ndarray) -> None:
         if len(self.targets) >= self.options.goal_set_size:
             return
-        if any(np.max(np.abs(x - y)) <= 0.1 for y in self._solutions):
+        if len(self._solutions) and np.min(np.max(np.abs(np.array(self._solutions) - x),
+                                                   axis=1)) <= 0.1:
             return
         self._solutions.append(x)
         if not self.world.is_free(x):
@@ -360,7 +361,7 @@ class _StepSearch:
         made. The target is made when the queue first asks."""
 
         def h(v: Vertex) -> float:
-            if self.goal_set.ensure(i + 1) <= i:
+            if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
                 return math.inf
             costs = self._target_costs.get(v)
             if costs is None or len(costs) <= i:

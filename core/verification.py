@@ -9,15 +9,18 @@ import numpy as np
 
 from core.collision import CollisionWorld
 
-__all__ = ["Verification", "verify"]
+__all__ = ["Verification", "table_jerk", "verify"]
 
 
 @dataclass(frozen=True)
 class Verification:
-    """``collision_free``: every motion between consecutive samples passed the dense check.
+    """``collision_free``: the motion through the table's rows passed the dense check.
     ``samples_checked``: configurations checked. ``min_clearance_m``: smallest distance to an
     obstacle over the table's samples (inf without obstacles). ``worst_*``: largest ratio of
-    |qd|, |qdd|, |tau| to its limit, per joint ``(dof,)``; each must be <= 1."""
+    |qd|, |qdd|, |tau| and, where a jerk limit is given, the jerk (the change of qdd from one
+    row to the next over their time step) to its limit, per joint ``(dof,)``; each must be
+    <= 1. ``collision_at_s``: the time of a colliding configuration the check met (not
+    necessarily the earliest)."""
 
     collision_free: bool
     samples_checked: int
@@ -26,37 +29,47 @@ class Verification:
     worst_velocity: np.ndarray
     worst_acceleration: np.ndarray
     worst_torque: np.ndarray
-    first_collision_s: float | None = None
+    worst_jerk: np.ndarray | None = None
+    collision_at_s: float | None = None
 
     @property
     def limits_ok(self) -> bool:
-        return bool(max(self.worst_velocity.max(), self.worst_acceleration.max(),
-                        self.worst_torque.max()) <= 1.0 + 1e-9)
+        ratios = [self.worst_velocity, self.worst_acceleration, self.worst_torque]
+        if self.worst_jerk is not None:
+            ratios.append(self.worst_jerk)
+        return bool(max(float(r.max()) for r in ratios) <= 1.0 + 1e-9)
+
+
+def table_jerk(t: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """The jerk a controller following the table meets: the change of qdd from one row to the
+    next over their time step, ``(N - 1, dof)``."""
+    return np.diff(qdd, axis=0) / np.diff(t)[:, None]
 
 
 def verify(world: CollisionWorld, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
            qdd: np.ndarray, tau: np.ndarray, *, velocity: np.ndarray,
-           acceleration: np.ndarray, effort: np.ndarray, resolution_m: float = 0.005,
-           clearance_every: int = 10) -> Verification:
-    """Check the table: between consecutive rows no robot point moves more than
-    ``resolution_m`` between two collision checks (``CollisionWorld.motion_samples``)."""
-    checked = 0
-    first: float | None = None
-    for i in range(len(q) - 1):
-        samples = world.motion_samples(q[i], q[i + 1], resolution_m=resolution_m)
-        body = samples if i == 0 else samples[1:]
-        checked += len(body)
-        if not np.all(world.are_free(body)):
-            first = float(t[i])
-            break
+           acceleration: np.ndarray, effort: np.ndarray, jerk: np.ndarray | None = None,
+           resolution_m: float = 0.005, clearance_every: int = 10) -> Verification:
+    """Check the table: the motion through its rows (straight in joint space between them)
+    by :meth:`CollisionWorld.path_collision`, so that no robot point is ever farther than
+    ``resolution_m / 2`` from where it was at a free configuration; and every limit."""
+    before = world.checks
+    hit = world.path_collision(q, resolution_m=resolution_m, max_margin_m=0.04)
+    at: float | None = None
+    if hit is not None:
+        at = float(np.interp(hit, np.arange(len(t)), t))
     clearance = math.inf
     if world.obstacles:
         rows = [*range(0, len(q), max(1, clearance_every)), len(q) - 1]
         clearance = min(world.clearance(q[i]) for i in rows)
+    worst_jerk = None
+    if jerk is not None:
+        worst_jerk = (np.max(np.abs(table_jerk(t, qdd)), axis=0) / jerk if len(t) > 1
+                      else np.zeros(len(jerk)))
     return Verification(
-        collision_free=first is None, samples_checked=checked, resolution_m=resolution_m,
-        min_clearance_m=clearance,
+        collision_free=hit is None, samples_checked=world.checks - before,
+        resolution_m=resolution_m, min_clearance_m=clearance,
         worst_velocity=np.max(np.abs(qd), axis=0) / velocity,
         worst_acceleration=np.max(np.abs(qdd), axis=0) / acceleration,
         worst_torque=np.max(np.abs(tau), axis=0) / effort,
-        first_collision_s=first)
+        worst_jerk=worst_jerk, collision_at_s=at)

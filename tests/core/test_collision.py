@@ -214,3 +214,69 @@ def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
     assert world.is_free(x) and world.is_free(np.array([0.5, 0.0, 0.0]))
     assert not world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005)
     assert world.single_joint_motion_is_free(x, 0, -0.5, resolution_m=0.005)
+
+
+def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.ndarray:
+    return np.vstack([world.motion_samples(a, b, resolution_m=spacing_m)
+                      for a, b in itertools.pairwise(X)])
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), resolution=st.sampled_from([0.01, 0.04]),
+       rows=st.integers(2, 5))
+def test_certified_path_keeps_clear_with_half_the_resolution(arm: Robot, seed: int,
+                                                            resolution: float,
+                                                            rows: int) -> None:
+    """With a margin of half the resolution, a polyline the certified check passes touches
+    nothing anywhere along it (checked at a twentieth of the resolution without margin);
+    and one it refuses really comes within that margin of an obstacle at the place it names."""
+    rng = np.random.default_rng(seed)
+    boxes = [box_at(*rng.uniform(-1.0, 1.0, size=2), side=0.1, name=f"b{i}")
+             for i in range(2)]
+    strict = CollisionWorld(arm, boxes, margin_m=0.5 * resolution)
+    plain = CollisionWorld(arm, boxes)
+    # Rows around one posture: about a third of such paths are free.
+    centre = rng.uniform(arm.lower, arm.upper)
+    X = np.clip(centre + rng.uniform(-0.6, 0.6, size=(rows, arm.dof)), arm.lower, arm.upper)
+    where = strict.path_collision(X, resolution_m=resolution, max_margin_m=0.08)
+    if where is None:
+        assert np.all(plain.are_free(_fine_samples(plain, X, resolution / 20)))
+    else:
+        i = min(int(where), rows - 2)
+        x = X[i] + (where - i) * (X[i + 1] - X[i])
+        assert not strict.is_free(x)
+
+
+def test_certified_path_checks_open_space_sparsely(panda: Robot) -> None:
+    """Far from everything, margins cover long stretches: far fewer checks than samples at
+    the resolution, and the same verdict."""
+    world = CollisionWorld(panda)
+    a = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    b = a + np.array([1.0, 0.3, 0.0, 0.3, 0.0, 0.0, 0.0])
+    samples = len(world.motion_samples(a, b, resolution_m=0.005))
+    before = world.checks
+    assert world.path_is_free(np.array([a, b]), resolution_m=0.005, max_margin_m=0.04)
+    assert world.checks - before < samples / 3
+    assert world.motion_is_free(a, b, resolution_m=0.005)
+
+
+@pytest.mark.parametrize("angle", [0.07, 0.13, 0.31, 0.42])
+@pytest.mark.parametrize("max_margin", [0.01, 0.08])
+def test_certified_motion_finds_a_thin_wall_anywhere(arm: Robot, angle: float,
+                                                     max_margin: float) -> None:
+    """A 1 cm wall across the tip's arc, wherever it stands along the turn: the margins'
+    balls never reach past what they certified."""
+    wall = Box(name="wall", pose=Pose(position=[0.8 * math.cos(angle), 0.8 * math.sin(angle),
+                                                0.0],
+                                      orientation=[0, 0, math.sin(angle / 2),
+                                                   math.cos(angle / 2)]),
+               size=[0.3, 0.01, 0.1])
+    world = CollisionWorld(arm, [wall])
+    x, y = np.zeros(3), np.array([0.5, 0.0, 0.0])
+    assert world.is_free(x) and world.is_free(y)
+    weights = np.zeros(3)
+    weights[0] = world.single_joint_radii(x)[0]
+    assert world.path_collision(np.array([x, y]), resolution_m=0.005, weights=weights,
+                                ends_free=True, max_margin_m=max_margin) is not None
+    assert world.path_collision(np.array([x, y]), resolution_m=0.005,
+                                max_margin_m=max_margin) is not None

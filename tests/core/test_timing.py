@@ -135,7 +135,7 @@ def test_the_verifier_catches_a_smoothed_corner_cut() -> None:
     tau = torques(arm, timed.q, timed.qd, timed.qdd)
     check = verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
                    acceleration=acceleration, effort=arm.effort_limit)
-    assert not check.collision_free and check.first_collision_s is not None
+    assert not check.collision_free and check.collision_at_s is not None
     # The same nodes timed with the fine bound pass.
     fine = time_path(smooth(nodes, 0.02), velocity=velocity, acceleration=acceleration)
     tau = torques(arm, fine.q, fine.qd, fine.qdd)
