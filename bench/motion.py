@@ -43,11 +43,11 @@ def main() -> None:
              f"First {args.problems} MotionBenchMaker problems per scene class, Panda. "
              "Cells are median / worst.", "",
              "| scene | timed | degree | deviation / bound | duration s | energy J "
-             "| qd ratio | qdd ratio | tau ratio | tightened | fallback | total s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| qd ratio | qdd ratio | tau ratio | jerk ratio | tightened | fallback | total s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scene in MBM_SCENES:
         rows: dict[str, list[float]] = {k: [] for k in (
-            "degree", "dev", "dur", "energy", "v", "a", "tau", "total")}
+            "degree", "dev", "dur", "energy", "v", "a", "tau", "jerk", "total")}
         timed = tightened = fallback = 0
         for problem in load_mbm_scene(ROOT / "bench" / "mbm", scene)[: args.problems]:
             world = CollisionWorld(panda, problem.obstacles)
@@ -68,12 +68,15 @@ def main() -> None:
             rows["v"].append(float(np.max(check.worst_velocity)))
             rows["a"].append(float(np.max(check.worst_acceleration)))
             rows["tau"].append(float(np.max(check.worst_torque)))
+            if check.worst_jerk is not None:
+                rows["jerk"].append(float(np.max(check.worst_jerk)))
             rows["total"].append(total)
         lines.append(
             f"| {scene} | {timed}/{args.problems} | {med_max(rows['degree'], '.0f')} | "
             f"{med_max(rows['dev'])} | {med_max(rows['dur'])} | {med_max(rows['energy'], '.0f')}"
             f" | {med_max(rows['v'], '.3f')} | {med_max(rows['a'], '.3f')} | "
-            f"{med_max(rows['tau'], '.3f')} | {tightened} | {fallback} | "
+            f"{med_max(rows['tau'], '.3f')} | {med_max(rows['jerk'], '.3f')} | "
+            f"{tightened} | {fallback} | "
             f"{med_max(rows['total'])} |")
         print(lines[-1], flush=True)
     emit(lines, args.out)

@@ -65,6 +65,8 @@ class Outcome:
     qd_ratio: float = math.nan
     qdd_ratio: float = math.nan
     tau_ratio: float = math.nan
+    jerk_ratio: float = math.nan
+    zero_end_acc: bool = False
     collision_free: bool = False
 
 
@@ -74,13 +76,17 @@ def assess(world: CollisionWorld, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
     robot = world.robot
     tau = torques(robot, q, qd, qdd)
     check = verify(world, t, q, qd, qdd, tau, velocity=robot.velocity_limit,
-                   acceleration=robot.acceleration_limit, effort=robot.effort_limit)
+                   acceleration=robot.acceleration_limit, effort=robot.effort_limit,
+                   jerk=robot.jerk_limit)
+    assert check.worst_jerk is not None  # the Panda has Franka's jerk limits
     return Outcome(solved=True, seconds=seconds,
                    path_rad=float(np.sum(np.linalg.norm(np.diff(q, axis=0), axis=1))),
                    duration_s=float(t[-1]), energy_j=mechanical_energy(t, qd, tau),
                    qd_ratio=float(check.worst_velocity.max()),
                    qdd_ratio=float(check.worst_acceleration.max()),
                    tau_ratio=float(check.worst_torque.max()),
+                   jerk_ratio=float(check.worst_jerk.max()),
+                   zero_end_acc=bool(np.all(np.abs(qdd[[0, -1]]) <= 1e-9)),
                    collision_free=check.collision_free)
 
 
@@ -219,10 +225,12 @@ def main() -> None:
         "Each cell: median (95th percentile) over the problems that planner solved. "
         "*Collision-free*: the final timed table passes the dense Coal check (no robot point "
         "moves more than 5 mm between checks). Limit ratios are the worst over the table "
-        "(<= 1 holds the limit).", "",
+        "(<= 1 holds the limit); jerk is the change of qdd from row to row over the time step "
+        "(rows every 10 ms), against Franka's jerk limits. *qdd = 0 at ends*: tables whose "
+        "first and last rows have zero acceleration.", "",
         "| scene | planner | solved | collision-free | time s | path rad | duration s "
-        "| energy J | qd ratio | qdd ratio | tau ratio |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| energy J | qd ratio | qdd ratio | tau ratio | jerk ratio | qdd = 0 at ends |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for scene, by_planner in results.items():
         for planner, outcomes in by_planner.items():
@@ -237,7 +245,8 @@ def main() -> None:
                 f"| {scene} | {planner} | {len(ok)}/{len(outcomes)} | {free}/{len(ok)} | "
                 f"{cell('seconds')} | {cell('path_rad')} | {cell('duration_s')} | "
                 f"{cell('energy_j', '.1f')} | {cell('qd_ratio', '.3f')} | "
-                f"{cell('qdd_ratio', '.3f')} | {cell('tau_ratio', '.3f')} |")
+                f"{cell('qdd_ratio', '.3f')} | {cell('tau_ratio', '.3f')} | "
+                f"{cell('jerk_ratio', '.3f')} | {sum(o.zero_end_acc for o in ok)}/{len(ok)} |")
     lines.append("")
     for name in PEERS:
         r = ratios[name]

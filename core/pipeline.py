@@ -34,11 +34,13 @@ __all__ = ["MotionOptions", "MotionPlan", "plan_motion"]
 @dataclass(frozen=True, kw_only=True)
 class MotionOptions:
     """Settings of the whole pipeline; limits default to the robot's (URDF velocity, per-robot
-    acceleration), a request may lower or set them."""
+    acceleration and jerk), a request may lower or set them. A robot without a jerk limit is
+    timed without one unless the request gives it."""
 
     planner: PlannerOptions = field(default_factory=PlannerOptions)
     velocity_limit: tuple[float, ...] | None = None  # rad/s per joint
     acceleration_limit: tuple[float, ...] | None = None  # rad/s^2 per joint
+    jerk_limit: tuple[float, ...] | None = None  # rad/s^3 per joint
     sample_period_s: float = 0.01
     verify_resolution_m: float = 0.005
     tighten_steps: int = 3
@@ -90,11 +92,38 @@ def _limits(given: tuple[float, ...] | None, robot_value: np.ndarray | None, dof
     return value
 
 
-def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, velocity: np.ndarray,
-            acceleration: np.ndarray, options: MotionOptions) -> Verification:
-    return verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
-                  acceleration=acceleration, effort=world.robot.effort_limit,
-                  resolution_m=options.verify_resolution_m)
+@dataclass(frozen=True)
+class _Limits:
+    """The limits a motion is timed and verified against, per joint."""
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray | None
+
+    def time(self, path: SmoothPath, period: float,
+             acceleration: np.ndarray | None = None) -> TimedPath:
+        return time_path(path, velocity=self.velocity,
+                         acceleration=self.acceleration if acceleration is None
+                         else acceleration, jerk=self.jerk, sample_period_s=period)
+
+
+def _robot_limits(robot: Robot, options: MotionOptions) -> _Limits:
+    jerk = None
+    if options.jerk_limit is not None or robot.jerk_limit is not None:
+        jerk = _limits(options.jerk_limit, robot.jerk_limit, robot.dof, "jerk_limit")
+    return _Limits(
+        velocity=_limits(options.velocity_limit, robot.velocity_limit, robot.dof,
+                         "velocity_limit"),
+        acceleration=_limits(options.acceleration_limit, robot.acceleration_limit, robot.dof,
+                             "acceleration_limit"),
+        jerk=jerk)
+
+
+def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: _Limits,
+            options: MotionOptions) -> Verification:
+    return verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=limits.velocity,
+                  acceleration=limits.acceleration, effort=world.robot.effort_limit,
+                  jerk=limits.jerk, resolution_m=options.verify_resolution_m)
 
 
 T = TypeVar("T")
@@ -125,15 +154,14 @@ def _concatenate(parts: list[TimedPath], first: np.ndarray) -> TimedPath:
                      qdd=np.vstack(qdd), duration_s=offset)
 
 
-def _stop_at_nodes(nodes: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
+def _stop_at_nodes(nodes: np.ndarray, limits: _Limits, acceleration: np.ndarray,
                    period: float) -> list[TimedPath]:
     """Each straight transition timed rest to rest."""
-    return [time_path(smooth(np.array([a, b]), 1.0), velocity=velocity,
-                      acceleration=acceleration, sample_period_s=period)
+    return [limits.time(smooth(np.array([a, b]), 1.0), period, acceleration)
             for a, b in itertools.pairwise(nodes) if not np.allclose(a, b)]
 
 
-def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, velocity: np.ndarray,
+def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: _Limits,
              acceleration: np.ndarray, options: MotionOptions, chunk: int = 8
              ) -> tuple[list[TimedPath], int]:
     """The fallback: the plan cut into chunks of ``chunk`` transitions, each smoothed and
@@ -145,16 +173,15 @@ def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, velocity: np
     for a in range(0, len(nodes) - 1, chunk):
         sub = nodes[a:min(a + chunk, len(nodes) - 1) + 1]
         curve = smooth(sub, step)
-        timed = _time_or_none(lambda: time_path(curve, velocity=velocity,  # noqa: B023 - called at once
-                                                acceleration=acceleration,
-                                                sample_period_s=options.sample_period_s))
+        timed = _time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
+                                                  acceleration))
         if timed is not None:
             tau = torques(robot, timed.q, timed.qd, timed.qdd)
-            if _verify(world, timed, tau, velocity, acceleration, options).collision_free:
+            if _verify(world, timed, tau, limits, options).collision_free:
                 parts.append(timed)
                 continue
         stopped += 1
-        parts.extend(_stop_at_nodes(sub, velocity, acceleration, options.sample_period_s))
+        parts.extend(_stop_at_nodes(sub, limits, acceleration, options.sample_period_s))
     return parts, stopped
 
 
@@ -178,10 +205,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 options: MotionOptions = MotionOptions()) -> MotionPlan:
     """Search, smooth, time, compute torques and verify; see the module docstring."""
     robot = world.robot
-    velocity = _limits(options.velocity_limit, robot.velocity_limit, robot.dof,
-                       "velocity_limit")
-    acceleration = _limits(options.acceleration_limit, robot.acceleration_limit, robot.dof,
-                           "acceleration_limit")
+    limits = _robot_limits(robot, options)
     plan = plan_path(world, goal, start, options.planner)
     if not plan.solved:
         return MotionPlan(status=plan.status, message=plan.message, plan=plan)
@@ -195,14 +219,13 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         path = smooth(nodes, step * 0.5**tightened)
 
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
-            return time_path(path, velocity=velocity, acceleration=acc,
-                             sample_period_s=options.sample_period_s)
+            return limits.time(path, options.sample_period_s, acc)
 
-        timed_tau = _time_or_none(lambda: _within_torque(robot, timer, acceleration))
+        timed_tau = _time_or_none(lambda: _within_torque(robot, timer, limits.acceleration))
         timed = None
         if timed_tau is not None:
             timed, tau = timed_tau
-            check = _verify(world, timed, tau, velocity, acceleration, options)
+            check = _verify(world, timed, tau, limits, options)
             ok = check.collision_free and check.limits_ok
         if ok or tightened >= options.tighten_steps:
             break
@@ -213,11 +236,11 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         smoothed = None
 
         def chunked(acc: np.ndarray) -> TimedPath:
-            parts, _ = _chunked(world, nodes, step, velocity, acc, options)
+            parts, _ = _chunked(world, nodes, step, limits, acc, options)
             return _concatenate(parts, nodes[0])
 
-        timed, tau = _within_torque(robot, chunked, acceleration)
-        check = _verify(world, timed, tau, velocity, acceleration, options)
+        timed, tau = _within_torque(robot, chunked, limits.acceleration)
+        check = _verify(world, timed, tau, limits, options)
         if not check.collision_free:  # cannot happen for a plan the search verified
             return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
                               message="no timed motion passed the dense collision check")

@@ -54,6 +54,7 @@ class Robot:
         effort_limit: N m or N, ``(dof,)``, from the URDF.
         reference: a collision-free reference posture in joint coordinates, ``(dof,)``.
         acceleration_limit: rad/s^2 (or m/s^2) per joint, ``(dof,)``, or None.
+        jerk_limit: rad/s^3 (or m/s^3) per joint, ``(dof,)``, or None (no jerk limit).
         locked_joints: joints removed from the model and the values they were locked at.
         geometry_links: for each collision geometry, the name of the link it belongs to.
         self_pairs: the self-collision pairs as (geometry index, geometry index).
@@ -76,6 +77,8 @@ class Robot:
     # URDF carries no acceleration limits: a documented per-robot default, or None (then each
     # request must give them).
     acceleration_limit: np.ndarray | None = None
+    # Likewise for jerk; None: the timing keeps no jerk limit unless a request gives one.
+    jerk_limit: np.ndarray | None = None
     ee_frame_id: int = field(init=False)
     _q_index: np.ndarray = field(init=False, repr=False)
     _continuous: np.ndarray = field(init=False, repr=False)
@@ -90,12 +93,13 @@ class Robot:
             if value.shape != (dof,):
                 raise InvalidInputError(f"expected shape ({dof},), got {value.shape}", field=name)
             object.__setattr__(self, name, value)
-        if self.acceleration_limit is not None:
-            acc = _frozen(self.acceleration_limit)
-            if acc.shape != (dof,) or not np.all(np.isfinite(acc)) or not np.all(acc > 0):
-                raise InvalidInputError(f"expected {dof} positive values",
-                                        field="acceleration_limit")
-            object.__setattr__(self, "acceleration_limit", acc)
+        for name in ("acceleration_limit", "jerk_limit"):
+            if getattr(self, name) is None:
+                continue
+            limit = _frozen(getattr(self, name))
+            if limit.shape != (dof,) or not np.all(np.isfinite(limit)) or not np.all(limit > 0):
+                raise InvalidInputError(f"expected {dof} positive values", field=name)
+            object.__setattr__(self, name, limit)
         if not self.model.existFrame(self.ee_frame):
             raise InvalidInputError(f"no frame named {self.ee_frame!r}", field="ee_frame")
         object.__setattr__(self, "ee_frame_id", self.model.getFrameId(self.ee_frame))

@@ -11,6 +11,17 @@ computes, per grid point, the largest speed from which rest at the end can still
 the forward pass accelerates within it; between grid points the acceleration of u is
 constant). The limits are met with a small margin
 (``limit_fraction``) so that the sampled table, checked afterwards, stays within them.
+
+That profile switches its acceleration abruptly (bang-bang), so the path speed is then passed
+through a moving average of width ``tau`` (a finite-impulse-response filter, as motion
+controllers use to limit jerk): the filtered position is u_f(t) = (1/tau) integral of u over
+[t - tau, t], its speed (u(t) - u(t - tau)) / tau and its acceleration (u'(t) - u'(t - tau)) /
+tau. The filtered motion keeps the path, ends exactly where the unfiltered one did, takes tau
+longer, has continuous acceleration and a jerk bounded by the change of u'' over tau, and
+starts and ends with velocity and acceleration exactly zero (u' is zero before the start and
+after the end). tau is two sample periods at least, and long enough for the jerk limits where
+they are given; the sampled table is checked against every limit and retimed until it keeps
+them.
 """
 
 from __future__ import annotations
@@ -96,48 +107,108 @@ def _feasible(d1: np.ndarray, d2: np.ndarray, x: np.ndarray, a: np.ndarray) -> n
     return lo <= hi + 1e-12
 
 
+@dataclass(frozen=True)
+class _Profile:
+    """The unfiltered profile: grid ``u`` ``(K + 1,)``, square speed ``x``, grid times."""
+
+    u: np.ndarray
+    x: np.ndarray
+    t: np.ndarray
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t[-1])
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position u, speed u' and the integral of u from 0, at times ``t`` (any reals: at
+        rest at u = 0 before the start and at the end after it)."""
+        u, x, tg = self.u, self.x, self.t
+        K = len(u) - 1
+        speed = np.sqrt(np.maximum(x, 0.0))
+        acc = (x[1:] - x[:-1]) / (2.0 * np.diff(u))
+        dt = np.diff(tg)
+        # Integral of u over each grid interval (u quadratic in the interval's own time).
+        area = u[:-1] * dt + speed[:-1] * dt**2 / 2.0 + acc * dt**3 / 6.0
+        cum = np.concatenate([[0.0], np.cumsum(area)])
+        T = self.duration_s
+        tc = np.clip(t, 0.0, T)
+        seg = np.clip(np.searchsorted(tg, tc, side="right") - 1, 0, K - 1)
+        r = tc - tg[seg]
+        pos = np.minimum(u[seg] + speed[seg] * r + 0.5 * acc[seg] * r**2, u[-1])
+        vel = np.maximum(speed[seg] + acc[seg] * r, 0.0)
+        integral = (cum[seg] + u[seg] * r + speed[seg] * r**2 / 2.0 + acc[seg] * r**3 / 6.0
+                    + u[-1] * np.maximum(t - T, 0.0))
+        before, after = t <= 0.0, t >= T
+        pos = np.where(before, 0.0, np.where(after, u[-1], pos))
+        vel = np.where(before | after, 0.0, vel)
+        integral = np.where(before, 0.0, integral)
+        return pos, vel, integral
+
+
 def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray,
-              sample_period_s: float = 0.01, grid_per_node: int = 20,
-              limit_fraction: float = 0.98, ramp_nodes: float = 0.1) -> TimedPath:
-    """See :func:`_time_path`; retimed with a smaller share of the limits until the sampled
-    table itself stays within them (the grid keeps them, the samples in between may not)."""
-    v = np.asarray(velocity, dtype=float)
-    a = np.asarray(acceleration, dtype=float)
+              jerk: np.ndarray | None = None, sample_period_s: float = 0.01,
+              grid_per_node: int = 20, limit_fraction: float = 0.98,
+              ramp_nodes: float = 0.0) -> TimedPath:
+    """Rest-to-rest timing of ``path`` within per-joint velocity, acceleration and (where
+    given) jerk limits, sampled every ``sample_period_s``; see the module docstring.
+
+    The jerk limits hold for the table as a controller follows it: the change of ``qdd``
+    from one row to the next over their time step (:func:`core.verification.table_jerk`).
+    The table is retimed with a smaller share of the limits, a finer grid or a longer filter
+    until it keeps them all (the grid keeps them, the samples in between may not).
+
+    Args:
+        velocity, acceleration, jerk: per joint, ``(dof,)``: rad/s, rad/s^2, rad/s^3.
+        grid_per_node: grid points of u per plan node (at least 100 in all).
+        limit_fraction: share of each limit the profile may use on the grid at first.
+        ramp_nodes: over this many nodes at each end the acceleration limit ramps up from
+            zero (as a constant-jerk start would); 0: none, the filter smooths the ends.
+    """
+    dof = path.nodes.shape[1]
+    v = _check_limits(velocity, dof, "velocity")
+    a = _check_limits(acceleration, dof, "acceleration")
+    j = None if jerk is None else _check_limits(jerk, dof, "jerk")
+    if not (math.isfinite(sample_period_s) and 1e-4 <= sample_period_s <= 1.0):
+        raise InvalidInputError("must lie in [0.0001, 1] s", field="sample_period_s")
     fraction, grid = limit_fraction, grid_per_node
-    for _ in range(8):
-        timed = _time_path(path, velocity=v, acceleration=a, sample_period_s=sample_period_s,
-                           grid_per_node=grid, limit_fraction=fraction, ramp_nodes=ramp_nodes)
+    # The filter's own jerk is about a joint's acceleration swing (2 a) over its width.
+    window = 2.0 * sample_period_s
+    if j is not None:
+        window = max(window, float(np.max(2.0 * a / j)))
+    profile: _Profile | None = None
+    for _ in range(12):
+        if profile is None:
+            profile = _profile(path, velocity=v * fraction, acceleration=a * fraction,
+                               grid_per_node=grid, ramp_nodes=ramp_nodes)
+        timed = _sample(path, profile, sample_period_s, window)
         worst = max(float(np.max(np.abs(timed.qd) / v)), float(np.max(np.abs(timed.qdd) / a)))
-        if worst <= 1.0:
+        worst_jerk = 0.0
+        if j is not None:
+            jerks = np.diff(timed.qdd, axis=0) / np.diff(timed.t)[:, None]
+            worst_jerk = float(np.max(np.abs(jerks) / j))
+        if worst <= 1.0 and worst_jerk <= 1.0:
             return timed
-        # A finer grid (the samples fall between grid points) and a smaller share.
-        fraction *= 0.995 / worst
-        grid = min(4 * grid_per_node, 2 * grid)
+        if worst_jerk > 1.0:
+            # The filter's share of the jerk falls as 1 / width; the share of the path's own
+            # bends (its higher derivatives times powers of the speed) falls with the speed.
+            window *= min(4.0, 1.1 * worst_jerk)
+            if window > 0.25 * profile.duration_s:
+                fraction *= 0.9
+                profile = None
+        if worst > 1.0:
+            # A finer grid (the samples fall between grid points) and a smaller share.
+            fraction *= 0.995 / worst
+            grid = min(4 * grid_per_node, 2 * grid)
+            profile = None
     raise ReachplanError("the timed table could not be kept within the limits",
                          code="timing_failed")
 
 
-def _time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray,
-               sample_period_s: float, grid_per_node: int, limit_fraction: float,
-               ramp_nodes: float) -> TimedPath:
-    """Rest-to-rest, time-optimal timing of ``path`` under per-joint limits, sampled every
-    ``sample_period_s`` (the last sample falls on the end of the motion).
-
-    Args:
-        velocity: rad/s per joint, ``(dof,)``.
-        acceleration: rad/s^2 per joint, ``(dof,)``.
-        grid_per_node: grid points of u per plan node (at least 100 in all).
-        limit_fraction: share of each limit the profile may use on the grid.
-        ramp_nodes: over this many nodes at each end the acceleration limit ramps up from
-            zero (as a constant-jerk start would), so the motion starts and ends with zero
-            velocity and (up to the first grid step's small remainder, rounded to zero in the
-            table's end rows) zero acceleration.
-    """
-    dof = path.nodes.shape[1]
-    v = _check_limits(velocity, dof, "velocity") * limit_fraction
-    a = _check_limits(acceleration, dof, "acceleration") * limit_fraction
-    if not (math.isfinite(sample_period_s) and 1e-4 <= sample_period_s <= 1.0):
-        raise InvalidInputError("must lie in [0.0001, 1] s", field="sample_period_s")
+def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray,
+             grid_per_node: int, ramp_nodes: float) -> _Profile:
+    """The time-optimal, rest-to-rest profile of ``path`` on a grid of u under the given
+    per-joint limits (already the share the caller allows)."""
+    v, a = velocity, acceleration
     U = path.length_u
     K0 = max(100, int(grid_per_node * U))
     u = np.linspace(0.0, U, K0 + 1)
@@ -164,8 +235,9 @@ def _time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarr
     # Cube root: with the acceleration limit growing as (distance)^(1/3) the start is that of
     # a constant-jerk ramp (u = j t^3 / 6 gives u'' = j (6 u / j)^(1/3)), which takes a short,
     # finite time; a linear ramp would take far longer to leave the start.
-    ramp = np.clip(np.minimum(middle, U - middle) / max(ramp_nodes, 1e-9), 0.0, 1.0)
-    ramp = ramp ** (1.0 / 3.0)
+    ramp = np.ones(K)
+    if ramp_nodes > 0.0:
+        ramp = np.clip(np.minimum(middle, U - middle) / ramp_nodes, 0.0, 1.0) ** (1.0 / 3.0)
 
     # Backward: the largest square speed at each grid point from which the motion can still
     # brake into rest at the end (the "controllable" set). The braking bound u'' >= lo(x) is
@@ -202,21 +274,29 @@ def _time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarr
     if not math.isfinite(duration) or duration > MAX_DURATION_S:
         raise ReachplanError("the speed profile came to a standstill inside the path",
                              code="timing_failed")
-    n = max(2, math.ceil(duration / sample_period_s) + 1)
-    t = np.minimum(np.arange(n) * sample_period_s, duration)
+    return _Profile(u=u, x=x, t=t_grid)
+
+
+def _sample(path: SmoothPath, profile: _Profile, period: float, window: float) -> TimedPath:
+    """The profile through the moving average of width ``window`` (s), sampled every
+    ``period`` s (the last sample on the end of the motion)."""
+    duration = profile.duration_s + window
+    n = max(2, math.ceil(duration / period) + 1)
+    t = np.minimum(np.arange(n) * period, duration)
     t[-1] = duration
     if n > 2 and t[-2] >= duration:
         t = t[:-1]
-    seg = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, K - 1)
-    tau = t - t_grid[seg]
-    acc = (x[seg + 1] - x[seg]) / (2.0 * du[seg])
-    us = np.clip(u[seg] + speed[seg] * tau + 0.5 * acc * tau**2, 0.0, U)
-    ud = np.maximum(speed[seg] + acc * tau, 0.0)
-    ud[0] = ud[-1] = 0.0
+    pos, vel, integral = profile.at(t)
+    pos_w, vel_w, integral_w = profile.at(t - window)
+    us = np.clip((integral - integral_w) / window, 0.0, profile.u[-1])
+    ud = np.maximum((pos - pos_w) / window, 0.0)
+    udd = (vel - vel_w) / window
+    # At the last row the window lies wholly after the end (t - window = T up to rounding):
+    # speed and acceleration are exactly zero there, as at the first row.
+    ud[-1] = udd[-1] = 0.0
+    d1 = path.evaluate(us, 1)
     q = path.evaluate(us)
-    qd = path.evaluate(us, 1) * ud[:, None]
-    qdd = path.evaluate(us, 1) * acc[:, None] + path.evaluate(us, 2) * (ud**2)[:, None]
+    qd = d1 * ud[:, None]
+    qdd = d1 * udd[:, None] + path.evaluate(us, 2) * (ud**2)[:, None]
     q[0], q[-1] = path.nodes[0], path.nodes[-1]
-    qd[0] = qd[-1] = 0.0
-    qdd[0] = qdd[-1] = 0.0
     return TimedPath(t=t, q=q, qd=qd, qdd=qdd, duration_s=duration)

@@ -127,7 +127,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                 locked_joints: Mapping[str, float] | None = None,
                 reference: Sequence[float] | Mapping[str, float] | str | None = None,
                 limits: UrdfLimits = DEFAULT_URDF_LIMITS, description: str = "",
-                acceleration_limit: Sequence[float] | None = None) -> Robot:
+                acceleration_limit: Sequence[float] | None = None,
+                jerk_limit: Sequence[float] | None = None) -> Robot:
     """Validate and build a robot reduced to its planning joints.
 
     Args:
@@ -142,6 +143,7 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
         reference: a posture in joint coordinates (list in planning-joint order, or a mapping),
             or the name of an SRDF ``group_state``; default all zeros clipped to the limits.
         limits: bounds on the description's size.
+        acceleration_limit, jerk_limit: per planning joint (the URDF has neither), or None.
     """
     info = parse_urdf(urdf, limits=limits, mesh_resolver=mesh_resolver)
     srdf_info = (parse_srdf(srdf, links=info.links, joints=info.joints, limits=limits)
@@ -189,7 +191,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                   velocity_limit=velocity, effort_limit=effort, reference=ref,
                   locked_joints=used, geometry_links=tuple(links), description=description,
                   acceleration_limit=(None if acceleration_limit is None
-                                      else np.asarray(acceleration_limit, dtype=float)))
+                                      else np.asarray(acceleration_limit, dtype=float)),
+                  jerk_limit=None if jerk_limit is None else np.asarray(jerk_limit, dtype=float))
     _check_reference_free(robot)
     return robot
 

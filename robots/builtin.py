@@ -38,6 +38,7 @@ class BuiltinSpec:
     reference: tuple[float, ...] | str | None = None
     description: str = ""
     acceleration_limit: tuple[float, ...] | None = None  # rad/s^2; URDFs carry none
+    jerk_limit: tuple[float, ...] | None = None  # rad/s^3; None: no jerk limit by default
 
 
 BUILTIN_ROBOTS: dict[str, BuiltinSpec] = {
@@ -49,8 +50,9 @@ BUILTIN_ROBOTS: dict[str, BuiltinSpec] = {
             # 0.04 m per finger: the real Panda's widest opening.
             locked_joints={"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04},
             reference="default", description="Franka Emika Panda, 7 joints, hand fingers open",
-            # Franka's published joint acceleration limits.
+            # Franka's published joint acceleration and jerk limits.
             acceleration_limit=(15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+            jerk_limit=(7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0),
         ),
         BuiltinSpec(
             name="ur5", package_dir="ur_description", urdf="urdf/ur5_robot.urdf",
@@ -112,4 +114,5 @@ def load_builtin(name: str) -> Robot:
                        mesh_resolver=_resolver(share),
                        locked_joints=spec.locked_joints, reference=spec.reference,
                        description=spec.description,
-                       acceleration_limit=spec.acceleration_limit)
+                       acceleration_limit=spec.acceleration_limit,
+                       jerk_limit=spec.jerk_limit)

@@ -72,7 +72,7 @@ def _configurations(robot: Robot, X: np.ndarray) -> np.ndarray:
 
 def robot_info(robot: Robot, *, builtin: bool) -> dict[str, Any]:
     """What a client needs to build requests for ``robot``."""
-    acc = robot.acceleration_limit
+    acc, jerk = robot.acceleration_limit, robot.jerk_limit
     return {
         "name": robot.name,
         "builtin": builtin,
@@ -84,6 +84,7 @@ def robot_info(robot: Robot, *, builtin: bool) -> dict[str, Any]:
         "upper": [_finite(v) for v in robot.upper],
         "velocity_limit": robot.velocity_limit.tolist(),
         "acceleration_limit": None if acc is None else acc.tolist(),
+        "jerk_limit": None if jerk is None else jerk.tolist(),
         "effort_limit": robot.effort_limit.tolist(),
         "ee_frame": robot.ee_frame,
         "reference": robot.reference.tolist(),
@@ -151,6 +152,8 @@ def _motion_answer(robot: Robot, motion: MotionPlan, elapsed_s: float) -> dict[s
             "worst_velocity_ratio": check.worst_velocity.tolist(),
             "worst_acceleration_ratio": check.worst_acceleration.tolist(),
             "worst_torque_ratio": check.worst_torque.tolist(),
+            "worst_jerk_ratio": (None if check.worst_jerk is None
+                                 else check.worst_jerk.tolist()),
             "limits_ok": check.limits_ok,
         },
     }

@@ -196,6 +196,9 @@ class PlanRequest(_Request):
     velocity_limit: Limits | None = Field(None, description="rad/s per joint, at most the "
                                                             "robot's own")
     acceleration_limit: Limits | None = Field(None, description="rad/s^2 per joint")
+    jerk_limit: Limits | None = Field(
+        None, description="rad/s^3 per joint, as the table's rows meet it (change of qdd "
+        "from one row to the next over their time step); default the robot's, if it has one")
     sample_period_s: Finite = Field(0.01, ge=1e-3, le=1.0, description="time between rows, s")
     timeout_s: Positive | None = Field(
         None, description="deadline of the whole job, s: past it the job is stopped (504). "
@@ -227,7 +230,8 @@ class PlanRequest(_Request):
                 planner=planner, sample_period_s=self.sample_period_s,
                 velocity_limit=tuple(self.velocity_limit) if self.velocity_limit else None,
                 acceleration_limit=(tuple(self.acceleration_limit)
-                                    if self.acceleration_limit else None))
+                                    if self.acceleration_limit else None),
+                jerk_limit=tuple(self.jerk_limit) if self.jerk_limit else None)
         except ReachplanError as exc:
             raise _renamed(exc, {"tolerance_m": "goal.tolerance_m"}) from None
         return PlanJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
@@ -331,6 +335,8 @@ class RobotInfo(BaseModel):
     upper: list[float | None]
     velocity_limit: list[float]
     acceleration_limit: list[float] | None
+    jerk_limit: list[float] | None = Field(description="null: no jerk limit unless a request "
+                                                       "gives one")
     effort_limit: list[float]
     ee_frame: str
     reference: list[float]
@@ -392,6 +398,7 @@ class PlanVerification(BaseModel):
     worst_velocity_ratio: list[float]
     worst_acceleration_ratio: list[float]
     worst_torque_ratio: list[float]
+    worst_jerk_ratio: list[float] | None = Field(description="null: no jerk limit applied")
     limits_ok: bool
 
 

@@ -18,7 +18,7 @@ from core.robot import Robot
 from core.scene import Box, Pose
 from core.smoothing import smooth
 from core.timing import time_path
-from core.verification import verify
+from core.verification import table_jerk, verify
 from robots.build import build_robot
 from tests.robots_planar import pendulum_urdf, two_link_urdf
 
@@ -59,6 +59,43 @@ def test_timed_tables_keep_their_limits(seed: int, n: int) -> None:
         assert exc.code == "timing_failed"
         return
     check_table(timed, nodes, velocity, acceleration)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 20),
+       jerk=st.sampled_from([5.0, 30.0, 300.0]), period=st.sampled_from([0.002, 0.01, 0.05]))
+def test_jerk_limits_hold_row_to_row(seed: int, n: int, jerk: float, period: float) -> None:
+    """Every limit at once, jerk included (from one row to the next), and acceleration exactly
+    zero at both ends, reached gradually: the first and last rows' change stays in the jerk
+    limit too."""
+    nodes = lattice_nodes(np.random.default_rng(seed), n)
+    velocity, acceleration = np.array([1.0, 2.0]), np.array([3.0, 1.5])
+    limit = np.array([jerk, 2.0 * jerk])
+    try:
+        timed = time_path(smooth(nodes, 0.1), velocity=velocity, acceleration=acceleration,
+                          jerk=limit, sample_period_s=period)
+    except ReachplanError as exc:
+        assert exc.code == "timing_failed"
+        return
+    check_table(timed, nodes, velocity, acceleration)
+    assert np.all(np.abs(table_jerk(timed.t, timed.qdd)) <= limit * (1 + 1e-9))
+
+
+def test_a_jerk_limit_costs_time_only_where_it_binds() -> None:
+    """A loose jerk limit leaves the motion as it was; a tight one makes it longer, and
+    without one the acceleration still starts and ends at exactly zero (the filter's two
+    sample periods)."""
+    nodes = lattice_nodes(np.random.default_rng(7), 12)
+    path = smooth(nodes, 0.1)
+    limits = {"velocity": np.array([1.0, 2.0]), "acceleration": np.array([3.0, 1.5])}
+    free = time_path(path, **limits)
+    loose = time_path(path, **limits, jerk=np.array([1e5, 1e5]))
+    tight = time_path(path, **limits, jerk=np.array([3.0, 3.0]))
+    assert loose.duration_s == pytest.approx(free.duration_s, rel=1e-6)
+    assert tight.duration_s > 1.2 * free.duration_s
+    assert np.all(free.qdd[[0, -1]] == 0.0)
+    # The unlimited table's largest row-to-row jerk is what bounds the filter, not a jump.
+    assert np.max(np.abs(table_jerk(free.t, free.qdd))) < np.max(np.abs(free.qdd)) / 0.01
 
 
 def test_refusals_are_rare_on_lattice_paths() -> None:
@@ -153,6 +190,10 @@ def test_plan_motion_on_a_panda_problem(panda: Robot, mbm: dict[str, list[MbmPro
                 panda.acceleration_limit)
     assert np.linalg.norm(panda.ee_position(timed.q[-1]) - problem.goal_point) <= 0.01
     assert motion.verification.collision_free and motion.verification.limits_ok
+    # The Panda's own jerk limits applied by default, as the rows meet them.
+    assert motion.verification.worst_jerk is not None
+    assert np.max(motion.verification.worst_jerk) <= 1.0
+    assert np.all(np.abs(table_jerk(timed.t, timed.qdd)) <= panda.jerk_limit * (1 + 1e-9))
     assert motion.smoothed is not None and motion.smoothed.max_deviation < motion.smoothed.bound
     assert motion.energy_j > 0 and timed.duration_s > 0
     # Rows every 10 ms, the last on the end.
@@ -185,7 +226,7 @@ def test_a_robot_without_acceleration_limits_needs_them_in_the_request() -> None
 
 
 def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
-    from core.pipeline import _chunked, _concatenate
+    from core.pipeline import _chunked, _concatenate, _Limits
 
     arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
     nodes = np.array([[0.0, 0.0], [0.0, 0.6], [0.0, 1.2], [0.6, 1.2], [1.2, 1.2]])
@@ -194,7 +235,8 @@ def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
     world = CollisionWorld(arm, [post])
     velocity, acceleration = arm.velocity_limit, np.array([4.0, 4.0])
     # A bound so loose that the chunk's curve is the straight line, which hits the post.
-    parts, stopped = _chunked(world, nodes, 2.0, velocity, acceleration, MotionOptions())
+    limits = _Limits(velocity=velocity, acceleration=acceleration, jerk=None)
+    parts, stopped = _chunked(world, nodes, 2.0, limits, acceleration, MotionOptions())
     assert stopped == 1 and len(parts) == len(nodes) - 1
     timed = _concatenate(parts, nodes[0])
     check_table(timed, nodes, velocity, acceleration)

@@ -91,6 +91,8 @@ class TestRobots:
         assert info.joint_names == list(panda.joint_names) and info.ee_frame == "panda_hand_tcp"
         assert np.allclose(info.reference, panda.reference)
         assert np.allclose(info.velocity_limit, panda.velocity_limit)
+        assert info.jerk_limit is not None and np.allclose(info.jerk_limit, panda.jerk_limit)
+        assert answer.robots[2].jerk_limit is None  # no published figure for the UR5
 
     def test_one_robot_and_an_unknown_one(self, server: Server) -> None:
         info = RobotInfo.model_validate(server.client.get("/v1/robots/ur5").json())
@@ -179,6 +181,12 @@ class TestPlans:
         assert np.all(np.abs(qd) <= panda.velocity_limit * (1 + 1e-6))
         assert np.all(np.abs(qdd) <= panda.acceleration_limit * (1 + 1e-6))
         assert np.all(np.abs(tau) <= panda.effort_limit * (1 + 1e-6))
+        # Franka's jerk limits, as the rows meet them; acceleration exactly zero at both ends.
+        jerk = np.diff(qdd, axis=0) / np.diff(t)[:, None]
+        assert np.all(np.abs(jerk) <= panda.jerk_limit * (1 + 1e-6))
+        assert np.all(qdd[[0, -1]] == 0.0)
+        assert plan.verification.worst_jerk_ratio is not None
+        assert max(plan.verification.worst_jerk_ratio) <= 1.0
         assert plan.metrics.duration_s == pytest.approx(t[-1])
         assert plan.metrics.energy_j > 0 and plan.metrics.expanded > 0
         assert plan.smoothing.bound_rad > 0 and plan.verification.collision_free
@@ -270,6 +278,8 @@ class TestBadInput:
         ({"goal": {"position": [0.4, 0, 0.4]}, "sample_period_s": 5}, "sample_period_s"),
         ({"goal": {"position": [0.4, 0, 0.4]}, "velocity_limit": [100.0] * 7},
          "velocity_limit"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "jerk_limit": [1e6] * 7}, "jerk_limit"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "jerk_limit": [100.0] * 6}, "jerk_limit"),
         ({"goal": {"position": [0.4, 0, 0.4]}, "criterion": "fastest"}, "criterion"),
         ({"goal": {"position": [0.4, 0, 0.4]}, "colour": "red"}, "colour"),
         ({}, "goal"),
