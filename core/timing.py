@@ -74,8 +74,10 @@ def _acc_bounds(d1: np.ndarray, d2: np.ndarray, x: np.ndarray, a: np.ndarray
     # Dividing by a negative q' swaps the two bounds. A joint standing still (q' = 0, at a
     # cusp of the path) leaves u'' free but still needs |q'' x| <= a.
     still_ok = np.abs(centrifugal) <= a
-    upper = np.where(d1 > 0, up, np.where(moving, down, np.where(still_ok, np.inf, -np.inf)))
-    lower = np.where(d1 > 0, down, np.where(moving, up, np.where(still_ok, -np.inf, np.inf)))
+    upper = np.where(moving, np.where(d1 > 0, up, down),
+                     np.where(still_ok, np.inf, -np.inf))
+    lower = np.where(moving, np.where(d1 > 0, down, up),
+                     np.where(still_ok, -np.inf, np.inf))
     hi = np.min(upper, axis=1)
     lo = np.max(lower, axis=1)
     return lo, hi
@@ -246,26 +248,39 @@ def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray
     moving = np.abs(d1) > 1e-12
     safe = np.where(moving, d1, 1.0)
     beta = np.where(moving, -d2 / safe, 0.0)
+    # Per interval r (from grid point r): alpha_k, the step's slope, and what they give, all
+    # at once; the loop below only carries the bound from one grid point to the one before.
+    scaled = a[None, :] * ramp[:, None]  # (K, dof): the acceleration limit of each interval
+    alpha = np.where(moving[:-1], -scaled / np.abs(safe[:-1]), -np.inf)
+    slope = 1.0 + 2.0 * du[:, None] * beta[:-1]
+    braking = moving[:-1] & (slope > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gain = np.where(braking, 1.0 / slope, 0.0)
+        offset = np.where(braking, -2.0 * du[:, None] * alpha / slope, np.inf)
+        # And the hardest acceleration allowed, A / |q'| + beta x, must not take the square
+        # speed below zero within the step (too fast to follow the path there).
+        stall = np.where(moving[:-1] & (slope < 0), -2.0 * du[:, None] * alpha / -slope,
+                         np.inf).min(axis=1)
+    cap = np.minimum(mvc[:-1], stall)
     reach = np.empty(K + 1)
     reach[K] = 0.0
-    for i in range(K, 0, -1):
-        h = du[i - 1]
-        alpha = np.where(moving[i - 1], -(a * ramp[i - 1]) / np.abs(safe[i - 1]), -np.inf)
-        slope = 1.0 + 2.0 * h * beta[i - 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            limit = np.where(moving[i - 1] & (slope > 0),
-                             (reach[i] - 2.0 * h * alpha) / slope, np.inf)
-            # And the hardest acceleration allowed, A / |q'| + beta x, must not take the
-            # square speed below zero within the step (too fast to follow the path there).
-            stall = np.where(moving[i - 1] & (slope < 0), -2.0 * h * alpha / -slope, np.inf)
-        reach[i - 1] = min(mvc[i - 1], float(np.min(limit)), float(np.min(stall)))
+    for r in range(K - 1, -1, -1):
+        reach[r] = min(cap[r], float(np.min(reach[r + 1] * gain[r] + offset[r])))
     reach[0] = 0.0
-    # Forward: accelerate as hard as allowed, never leaving the controllable set.
+    # Forward: accelerate as hard as allowed, never leaving the controllable set. The largest
+    # u'' at square speed x is min_k (A_k / |q'_k| + beta_k x) over the moving joints; a joint
+    # standing still (a cusp) allows no x with |q''_k| x above its limit.
+    with np.errstate(divide="ignore"):
+        push = np.where(moving[:-1], scaled / np.abs(safe[:-1]), np.inf)
+        still = np.where(~moving[:-1] & (np.abs(d2[:-1]) > 0), scaled / np.abs(d2[:-1]),
+                         np.inf).min(axis=1)
+    lean = np.where(moving[:-1], beta[:-1], 0.0)
     x = np.empty(K + 1)
     x[0] = 0.0
     for i in range(K):
-        _, hi = _acc_bounds(d1[i:i + 1], d2[i:i + 1], x[i:i + 1], a * ramp[i])
-        x[i + 1] = max(0.0, min(reach[i + 1], x[i] + 2.0 * du[i] * float(hi[0])))
+        xi = x[i]
+        hi = -math.inf if xi > still[i] else float(np.min(push[i] + lean[i] * xi))
+        x[i + 1] = max(0.0, min(reach[i + 1], xi + 2.0 * du[i] * hi))
     speed = np.sqrt(np.maximum(x, 0.0))
     # Constant u'' between grid points: dt = 2 du / (speed_i + speed_{i+1}).
     dt = 2.0 * du / np.maximum(speed[:-1] + speed[1:], 1e-12)

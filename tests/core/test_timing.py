@@ -246,3 +246,16 @@ def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
     tau = torques(arm, timed.q, timed.qd, timed.qdd)
     assert verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
                   acceleration=acceleration, effort=arm.effort_limit).collision_free
+
+
+def test_a_joint_standing_still_bounds_the_speed_whatever_the_sign_of_its_rounding() -> None:
+    """At a cusp q' is zero up to rounding, of either sign; q'' x must stay within the limit
+    all the same (a tiny positive q' once let the speed pass unbounded)."""
+    from core.timing import _feasible
+
+    for still in (2.8e-17, -2.8e-17, 0.0):
+        d1 = np.array([[0.5, still]])
+        d2 = np.array([[0.0, 0.2]])
+        a = np.array([3.0, 1.5])
+        assert _feasible(d1, d2, np.array([7.4]), a)[0]  # 0.2 * 7.4 <= 1.5
+        assert not _feasible(d1, d2, np.array([7.6]), a)[0]
