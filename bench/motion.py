@@ -12,6 +12,7 @@ tightened, and how often the node-to-node fallback was used. Prints Markdown.
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -23,6 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench.report import emit  # noqa: E402
+from bench.toppra_timing import toppra_table  # noqa: E402
 from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
@@ -42,12 +44,18 @@ def main() -> None:
     lines = ["# Motion benchmark: plan, smooth, time, verify", "",
              f"First {args.problems} MotionBenchMaker problems per scene class, Panda. "
              "Cells are median / worst.", "",
+             "*TOPP-RA, same path*: the smoothed path (sampled 10 times a node, cubic spline) "
+             "timed by TOPP-RA under the same velocity and acceleration limits (no jerk "
+             "limit), with its own worst qdd ratio on the 10 ms table; *ours / TOPP-RA*: "
+             "duration ratio per problem. Needs the benchmark extra.", "",
              "| scene | timed | degree | deviation / bound | duration s | energy J "
-             "| qd ratio | qdd ratio | tau ratio | jerk ratio | tightened | fallback | total s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| qd ratio | qdd ratio | tau ratio | jerk ratio | tightened | fallback | total s "
+             "| TOPP-RA duration s | TOPP-RA qdd ratio | ours / TOPP-RA |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scene in MBM_SCENES:
         rows: dict[str, list[float]] = {k: [] for k in (
-            "degree", "dev", "dur", "energy", "v", "a", "tau", "jerk", "total")}
+            "degree", "dev", "dur", "energy", "v", "a", "tau", "jerk", "total", "topp",
+            "topp_a", "ratio")}
         timed = tightened = fallback = 0
         for problem in load_mbm_scene(ROOT / "bench" / "mbm", scene)[: args.problems]:
             world = CollisionWorld(panda, problem.obstacles)
@@ -71,13 +79,24 @@ def main() -> None:
             if check.worst_jerk is not None:
                 rows["jerk"].append(float(np.max(check.worst_jerk)))
             rows["total"].append(total)
+            path = motion.smoothed
+            if path is not None:
+                u = np.linspace(0.0, path.length_u, 10 * math.ceil(path.length_u) + 1)
+                table = toppra_table(u, path.evaluate(u), panda.velocity_limit,
+                                     panda.acceleration_limit, 0.01)
+                if table is not None:
+                    rows["topp"].append(float(table[0][-1]))
+                    rows["topp_a"].append(float(np.max(np.abs(table[3])
+                                                       / panda.acceleration_limit)))
+                    rows["ratio"].append(motion.timed.duration_s / float(table[0][-1]))
         lines.append(
             f"| {scene} | {timed}/{args.problems} | {med_max(rows['degree'], '.0f')} | "
             f"{med_max(rows['dev'])} | {med_max(rows['dur'])} | {med_max(rows['energy'], '.0f')}"
             f" | {med_max(rows['v'], '.3f')} | {med_max(rows['a'], '.3f')} | "
             f"{med_max(rows['tau'], '.3f')} | {med_max(rows['jerk'], '.3f')} | "
-            f"{tightened} | {fallback} | "
-            f"{med_max(rows['total'])} |")
+            f"{tightened} | {fallback} | {med_max(rows['total'])} | "
+            f"{med_max(rows['topp'])} | {med_max(rows['topp_a'], '.3f')} | "
+            f"{med_max(rows['ratio'])} |")
         print(lines[-1], flush=True)
     emit(lines, args.out)
 

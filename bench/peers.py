@@ -41,6 +41,7 @@ sys.path.insert(0, str(ROOT))
 
 from bench.planner import matched_resolution, rrtconnect_setup  # noqa: E402
 from bench.report import emit, nearest_rank  # noqa: E402
+from bench.toppra_timing import toppra_table  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.dynamics import mechanical_energy, torques  # noqa: E402
@@ -102,10 +103,6 @@ def run_reachplan(world: CollisionWorld, problem: MbmProblem) -> Outcome:
 
 def run_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float,
                    resolution: float | None = None) -> Outcome:
-    import toppra
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-
     robot = world.robot
     t0 = time.perf_counter()
     setup = rrtconnect_setup(world, problem, resolution)
@@ -121,19 +118,11 @@ def run_rrtconnect(world: CollisionWorld, problem: MbmProblem, timeout_s: float,
                           for i in range(path.getStateCount())])
     # Path parameter: cumulative joint-space length, so the spline's speed is even.
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))])
-    spline = toppra.SplineInterpolator(s / s[-1], waypoints)
-    v = np.asarray(robot.velocity_limit)
-    a = np.asarray(robot.acceleration_limit)
-    instance = algo.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-v, v])),
-                            constraint.JointAccelerationConstraint(np.column_stack([-a, a]))],
-                           spline, parametrizer="ParametrizeConstAccel")
-    trajectory = instance.compute_trajectory()
-    if trajectory is None:
+    table = toppra_table(s, waypoints, robot.velocity_limit, robot.acceleration_limit,
+                         SAMPLE_PERIOD_S)
+    if table is None:
         return Outcome(seconds=time.perf_counter() - t0)
-    t = np.arange(0.0, trajectory.duration, SAMPLE_PERIOD_S)
-    t = np.append(t, trajectory.duration) if t[-1] < trajectory.duration - 1e-9 else t
-    q, qd, qdd = trajectory(t), trajectory(t, 1), trajectory(t, 2)
-    return assess(world, t, q, qd, qdd, time.perf_counter() - t0)
+    return assess(world, *table, time.perf_counter() - t0)
 
 
 def med(values: list[float], fmt: str = ".2f") -> str:

@@ -11,6 +11,7 @@ transition was checked by the planner). A motion is never returned unverified.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Callable
@@ -26,7 +27,7 @@ from core.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
 from core.robot import Robot
 from core.smoothing import SmoothPath, smooth
 from core.timing import TimedPath, time_path
-from core.verification import Verification, verify
+from core.verification import Verification, table_clearance, verify
 
 __all__ = ["MotionOptions", "MotionPlan", "plan_motion"]
 
@@ -121,9 +122,11 @@ def _robot_limits(robot: Robot, options: MotionOptions) -> _Limits:
 
 def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: _Limits,
             options: MotionOptions) -> Verification:
+    """The dense check and the limits; the clearance (distance queries, the slow part) is
+    measured once, on the table that is kept."""
     return verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=limits.velocity,
                   acceleration=limits.acceleration, effort=world.robot.effort_limit,
-                  jerk=limits.jerk, resolution_m=options.verify_resolution_m)
+                  jerk=limits.jerk, resolution_m=options.verify_resolution_m, clearance=False)
 
 
 T = TypeVar("T")
@@ -244,6 +247,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         if not check.collision_free:  # cannot happen for a plan the search verified
             return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
                               message="no timed motion passed the dense collision check")
+    check = dataclasses.replace(check, min_clearance_m=table_clearance(world, timed.q))
     energy = mechanical_energy(timed.t, timed.qd, tau)
     message = plan.message + ("; no smoothed path passed the collision check: the plan is "
                               "timed in chunks that stop between them, node to node where "

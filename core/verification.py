@@ -9,7 +9,7 @@ import numpy as np
 
 from core.collision import CollisionWorld
 
-__all__ = ["Verification", "table_jerk", "verify"]
+__all__ = ["Verification", "table_clearance", "table_jerk", "verify"]
 
 
 @dataclass(frozen=True)
@@ -46,29 +46,38 @@ def table_jerk(t: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     return np.diff(qdd, axis=0) / np.diff(t)[:, None]
 
 
+def table_clearance(world: CollisionWorld, q: np.ndarray, every: int = 10) -> float:
+    """Smallest distance to an obstacle over every ``every``-th row and the last (inf without
+    obstacles)."""
+    if not world.obstacles:
+        return math.inf
+    rows = [*range(0, len(q), max(1, every)), len(q) - 1]
+    return min(world.clearance(q[i]) for i in rows)
+
+
 def verify(world: CollisionWorld, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
            qdd: np.ndarray, tau: np.ndarray, *, velocity: np.ndarray,
            acceleration: np.ndarray, effort: np.ndarray, jerk: np.ndarray | None = None,
-           resolution_m: float = 0.005, clearance_every: int = 10) -> Verification:
+           resolution_m: float = 0.005, clearance_every: int = 10,
+           clearance: bool = True) -> Verification:
     """Check the table: the motion through its rows (straight in joint space between them)
     by :meth:`CollisionWorld.path_collision`, so that no robot point is ever farther than
-    ``resolution_m / 2`` from where it was at a free configuration; and every limit."""
+    ``resolution_m / 2`` from where it was at a free configuration; and every limit.
+    ``clearance=False`` skips the distance queries (``min_clearance_m`` is then NaN): a
+    caller trying several tables measures the one it keeps (:func:`table_clearance`)."""
     before = world.checks
     hit = world.path_collision(q, resolution_m=resolution_m, max_margin_m=0.04)
     at: float | None = None
     if hit is not None:
         at = float(np.interp(hit, np.arange(len(t)), t))
-    clearance = math.inf
-    if world.obstacles:
-        rows = [*range(0, len(q), max(1, clearance_every)), len(q) - 1]
-        clearance = min(world.clearance(q[i]) for i in rows)
     worst_jerk = None
     if jerk is not None:
         worst_jerk = (np.max(np.abs(table_jerk(t, qdd)), axis=0) / jerk if len(t) > 1
                       else np.zeros(len(jerk)))
     return Verification(
         collision_free=hit is None, samples_checked=world.checks - before,
-        resolution_m=resolution_m, min_clearance_m=clearance,
+        resolution_m=resolution_m,
+        min_clearance_m=table_clearance(world, q, clearance_every) if clearance else math.nan,
         worst_velocity=np.max(np.abs(qd), axis=0) / velocity,
         worst_acceleration=np.max(np.abs(qdd), axis=0) / acceleration,
         worst_torque=np.max(np.abs(tau), axis=0) / effort,
