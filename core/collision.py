@@ -168,14 +168,14 @@ class CollisionWorld:
             gdata.setSecurityMargins(self.geometry_model, self._margin_map(0.0, 0.0), True, True)
 
     def _margin_map(self, extra_env: float, extra_self: float) -> np.ndarray:
-        """Security margins by geometry pair (upper triangle): robot-obstacle pairs
-        ``margin_m + extra_env``, self pairs ``extra_self``."""
+        """Security margins by geometry pair: robot-obstacle pairs ``margin_m + extra_env``,
+        self pairs ``extra_self`` (symmetric, so the order within a pair does not matter)."""
         n = self.geometry_model.ngeoms
         n_robot = self.robot.collision_model.ngeoms
         out = np.zeros((n, n))
         out[:n_robot, n_robot:] = self.margin_m + extra_env
-        robot = np.triu(np.ones((n_robot, n_robot), dtype=bool), 1)
-        out[:n_robot, :n_robot][robot] = extra_self
+        out[n_robot:, :n_robot] = self.margin_m + extra_env
+        out[:n_robot, :n_robot] = extra_self
         return out
 
     def _make_geometry_data(self) -> pin.GeometryData:
