@@ -172,15 +172,16 @@ def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarra
     j = None if jerk is None else _check_limits(jerk, dof, "jerk")
     if not (math.isfinite(sample_period_s) and 1e-4 <= sample_period_s <= 1.0):
         raise InvalidInputError("must lie in [0.0001, 1] s", field="sample_period_s")
-    fraction, grid = limit_fraction, grid_per_node
-    # The filter's own jerk is about a joint's acceleration swing (2 a) over its width.
+    # Shares of the velocity and acceleration limits the profile may use, and the filter's
+    # width: a jerk limit is met by trading between the last two (the filter's jerk is about
+    # the acceleration swing over its width, so halving one or doubling the other halves it).
+    vshare = ashare = limit_fraction
+    grid = grid_per_node
     window = 2.0 * sample_period_s
-    if j is not None:
-        window = max(window, float(np.max(2.0 * a / j)))
     profile: _Profile | None = None
-    for _ in range(12):
+    for attempt in range(16):
         if profile is None:
-            profile = _profile(path, velocity=v * fraction, acceleration=a * fraction,
+            profile = _profile(path, velocity=v * vshare, acceleration=a * ashare,
                                grid_per_node=grid, ramp_nodes=ramp_nodes)
         timed = _sample(path, profile, sample_period_s, window)
         worst = max(float(np.max(np.abs(timed.qd) / v)), float(np.max(np.abs(timed.qdd) / a)))
@@ -191,15 +192,26 @@ def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarra
         if worst <= 1.0 and worst_jerk <= 1.0:
             return timed
         if worst_jerk > 1.0:
-            # The filter's share of the jerk falls as 1 / width; the share of the path's own
-            # bends (its higher derivatives times powers of the speed) falls with the speed.
-            window *= min(4.0, 1.1 * worst_jerk)
-            if window > 0.25 * profile.duration_s:
-                fraction *= 0.9
+            # The filter's jerk is about the acceleration swing over its width: lower the
+            # acceleration share by x and widen the filter by r / x (r: the excess). With the
+            # profile's duration T growing as sqrt(x) (acceleration-bound motion) and the
+            # filter adding its width w, T sqrt(x) + w r / x is least at
+            # x = (2 w r / T)^(2/3); x = 1 (the filter alone) while that is below 1.
+            r = 1.05 * worst_jerk
+            x = max(1.0, (2.0 * window * r / profile.duration_s) ** (2.0 / 3.0))
+            window *= r / x
+            if x > 1.0:
+                ashare /= x
+                profile = None
+            if attempt >= 8:
+                # What the path's own bends add (its higher derivatives times powers of the
+                # speed) falls with the speed only.
+                vshare *= 0.95
                 profile = None
         if worst > 1.0:
             # A finer grid (the samples fall between grid points) and a smaller share.
-            fraction *= 0.995 / worst
+            vshare *= 0.995 / worst
+            ashare *= 0.995 / worst
             grid = min(4 * grid_per_node, 2 * grid)
             profile = None
     raise ReachplanError("the timed table could not be kept within the limits",

@@ -98,6 +98,19 @@ def test_a_jerk_limit_costs_time_only_where_it_binds() -> None:
     assert np.max(np.abs(table_jerk(free.t, free.qdd))) < np.max(np.abs(free.qdd)) / 0.01
 
 
+@pytest.mark.parametrize(("distance", "jerk"), [(1.0, 10.0), (2.0, 1.0), (0.5, 100.0)])
+def test_a_jerk_bound_straight_line_is_near_the_jerk_optimum(distance: float,
+                                                            jerk: float) -> None:
+    """Where only jerk binds, the fastest rest-to-rest motion has four jerk phases of
+    (d / 2J)^(1/3) each; the filtered profile gets within 30% of it."""
+    nodes = np.array([[0.0], [distance / 2], [distance]])
+    timed = time_path(smooth(nodes, 0.1), velocity=np.array([100.0]),
+                      acceleration=np.array([1000.0]), jerk=np.array([jerk]))
+    optimum = 4.0 * (distance / (2.0 * jerk)) ** (1.0 / 3.0)
+    assert optimum <= timed.duration_s <= 1.3 * optimum
+    assert np.max(np.abs(table_jerk(timed.t, timed.qdd))) <= jerk * (1 + 1e-9)
+
+
 def test_refusals_are_rare_on_lattice_paths() -> None:
     """The profile may stall where the path bends sharply for its speed; the grid is refined
     there, so refusals (the pipeline then times the plan node to node) stay rare."""
