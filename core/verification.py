@@ -46,12 +46,16 @@ def table_jerk(t: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     return np.diff(qdd, axis=0) / np.diff(t)[:, None]
 
 
-def table_clearance(world: CollisionWorld, q: np.ndarray, every: int = 10) -> float:
-    """Smallest distance to an obstacle over every ``every``-th row and the last (inf without
-    obstacles)."""
+def table_clearance(world: CollisionWorld, q: np.ndarray, every: int = 10,
+                    most: int = 100) -> float:
+    """Smallest distance to an obstacle over every ``every``-th row and the last, at most
+    ``most`` rows evenly spread (inf without obstacles). A figure for the client, not the
+    collision guarantee (that is the dense check's): each row costs a distance query per
+    robot-obstacle pair, which a table sampled every millisecond would pay thousands of times."""
     if not world.obstacles:
         return math.inf
-    rows = [*range(0, len(q), max(1, every)), len(q) - 1]
+    count = min(most, math.ceil(len(q) / max(1, every))) + 1
+    rows = np.unique(np.linspace(0, len(q) - 1, count).round().astype(int))
     return min(world.clearance(q[i]) for i in rows)
 
 
