@@ -145,6 +145,20 @@ class CollisionWorld:
                 j = self.model.parents[j]
         self._sphere_radii = np.array([self._sphere_radius[g] for g in moving])
         self._carried = carried
+        # Per robot-obstacle pair (in pair order): the robot geometry's place in ``moving`` and
+        # the obstacle's, with each obstacle's bounding sphere in the world.
+        pairs = list(geom.collisionPairs)[self._n_self:]
+        column = {g: c for c, g in enumerate(moving)}
+        self._env_robot = np.array([column[p.first] for p in pairs], dtype=int)
+        self._env_obstacle = np.array([p.second - n_robot for p in pairs], dtype=int)
+        self._obstacle_centres = np.zeros((len(obstacle_ids), 3))
+        self._obstacle_radii = np.zeros(len(obstacle_ids))
+        for k, o in enumerate(obstacle_ids):
+            obj = geom.geometryObjects[o]
+            obj.geometry.computeLocalAABB()
+            self._obstacle_centres[k] = obj.placement.act(
+                np.asarray(obj.geometry.aabb_center, dtype=float))
+            self._obstacle_radii[k] = float(obj.geometry.aabb_radius)
         self.checks = 0
         self._levels: dict[float, tuple[pin.BroadPhaseManager_DynamicAABBTreeCollisionManager,
                                         pin.CollisionCallBackDefault]] = {}
@@ -317,10 +331,20 @@ class CollisionWorld:
         q = self.robot.to_q(self._check_dof(x))
         pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
                                      self.geometry_data, q)
+        # Bounding spheres give each pair a lower bound on its distance; pairs are measured
+        # nearest bound first, until the bound reaches the smallest distance found (a scene
+        # of a thousand obstacles then costs a few distance queries, not thousands).
+        oMg = self.geometry_data.oMg
+        centres = np.array([oMg[g].act(self._sphere_centres[g]) for g in self._moving])
+        gap = (np.linalg.norm(centres[self._env_robot] - self._obstacle_centres[self._env_obstacle],
+                              axis=1)
+               - self._sphere_radii[self._env_robot] - self._obstacle_radii[self._env_obstacle])
         best = math.inf
-        for k in range(self._n_self, self._n_self + self._n_env):
+        for k in np.argsort(gap, kind="stable"):
+            if gap[k] >= best:
+                break
             best = min(best, pin.computeDistance(self.geometry_model, self.geometry_data,
-                                                 k).min_distance)
+                                                 self._n_self + int(k)).min_distance)
         return best
 
     def are_free(self, X: np.ndarray) -> np.ndarray:

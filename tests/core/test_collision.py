@@ -280,3 +280,20 @@ def test_certified_motion_finds_a_thin_wall_anywhere(arm: Robot, angle: float,
                                 ends_free=True, max_margin_m=max_margin) is not None
     assert world.path_collision(np.array([x, y]), resolution_m=0.005,
                                 max_margin_m=max_margin) is not None
+
+
+def test_clearance_is_the_smallest_pair_distance(panda: Robot, mbm) -> None:
+    """The bounding-sphere pruning never skips the nearest pair: the same figure as measuring
+    every robot-obstacle pair, in clutter and in collision alike."""
+    rng = np.random.default_rng(5)
+    for scene in ("table_pick", "box"):
+        world = CollisionWorld(panda, mbm[scene][0].obstacles)
+        gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+        env = [k for k, p in enumerate(gm.collisionPairs)
+               if p.second >= panda.collision_model.ngeoms]
+        for _ in range(15):
+            x = rng.uniform(panda.lower, panda.upper)
+            pin.updateGeometryPlacements(panda.model, panda.model.createData(), gm, gd,
+                                         panda.to_q(x))
+            brute = min(pin.computeDistance(gm, gd, k).min_distance for k in env)
+            assert world.clearance(x) == pytest.approx(brute, abs=1e-12)
