@@ -45,21 +45,6 @@ class ContactPair:
     second_link: str
 
 
-def _bisection_order(n: int) -> list[int]:
-    """The inner indices 1..n-1 of n intervals, coarse to fine (n/2, n/4, 3n/4, ...)."""
-    order: list[int] = []
-    seen = {0, n}
-    level = 1
-    while len(seen) < n + 1:
-        level *= 2
-        for j in range(1, level, 2):
-            i = round(j * n / level)
-            if i not in seen:
-                seen.add(i)
-                order.append(i)
-    return order
-
-
 def _obstacle_name(obstacle: Obstacle, index: int) -> str:
     return obstacle.name or f"obstacle_{index}"
 
@@ -409,14 +394,6 @@ class CollisionWorld:
         weights[joint] = radius
         return self.path_is_free(np.array([x, y]), resolution_m=resolution_m,
                                  weights=weights, ends_free=True)
-
-    def _all_free(self, X: np.ndarray) -> bool:
-        """Are all rows of ``X`` free? In row order (callers put the likely failures first),
-        or as one parallel batch where threads are available and the batch is long enough to
-        pay for it."""
-        if self.n_threads > 1 and len(X) > 4:
-            return bool(np.all(self.are_free(X)))
-        return all(self.is_free(row, validate=False) for row in X)
 
     # ------------------------------------------------------------ certified motion checks
     def _free_with_margin(self, x: np.ndarray, margin: float) -> bool:
