@@ -34,7 +34,7 @@ import numpy as np
 from core.errors import InvalidInputError, ReachplanError
 from core.smoothing import SmoothPath
 
-__all__ = ["MAX_DURATION_S", "TimedPath", "time_path"]
+__all__ = ["MAX_DURATION_S", "TimedPath", "table_jerk", "time_path"]
 
 #: A profile slower than this has stalled (a numerical standstill), not planned a motion.
 MAX_DURATION_S = 3600.0
@@ -52,6 +52,12 @@ class TimedPath:
     qd: np.ndarray
     qdd: np.ndarray
     duration_s: float
+
+
+def table_jerk(t: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """The jerk a controller following the table meets: the change of qdd from one row to the
+    next over their time step, ``(N - 1, dof)``."""
+    return np.diff(qdd, axis=0) / np.diff(t)[:, None]
 
 
 def _check_limits(limits: np.ndarray, dof: int, field: str) -> np.ndarray:
@@ -155,7 +161,7 @@ def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarra
     given) jerk limits, sampled every ``sample_period_s``; see the module docstring.
 
     The jerk limits hold for the table as a controller follows it: the change of ``qdd``
-    from one row to the next over their time step (:func:`core.verification.table_jerk`).
+    from one row to the next over their time step (:func:`table_jerk`).
     The table is retimed with a smaller share of the limits, a finer grid or a longer filter
     until it keeps them all (the grid keeps them, the samples in between may not).
 
@@ -187,8 +193,7 @@ def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarra
         worst = max(float(np.max(np.abs(timed.qd) / v)), float(np.max(np.abs(timed.qdd) / a)))
         worst_jerk = 0.0
         if j is not None:
-            jerks = np.diff(timed.qdd, axis=0) / np.diff(timed.t)[:, None]
-            worst_jerk = float(np.max(np.abs(jerks) / j))
+            worst_jerk = float(np.max(np.abs(table_jerk(timed.t, timed.qdd)) / j))
         if worst <= 1.0 and worst_jerk <= 1.0:
             return timed
         if worst_jerk > 1.0:

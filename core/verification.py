@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.collision import CollisionWorld
+from core.timing import table_jerk
 
-__all__ = ["Verification", "table_clearance", "table_jerk", "verify"]
+__all__ = ["Verification", "table_clearance", "verify"]
 
 
 @dataclass(frozen=True)
@@ -38,12 +39,6 @@ class Verification:
         if self.worst_jerk is not None:
             ratios.append(self.worst_jerk)
         return bool(max(float(r.max()) for r in ratios) <= 1.0 + 1e-9)
-
-
-def table_jerk(t: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """The jerk a controller following the table meets: the change of qdd from one row to the
-    next over their time step, ``(N - 1, dof)``."""
-    return np.diff(qdd, axis=0) / np.diff(t)[:, None]
 
 
 def table_clearance(world: CollisionWorld, q: np.ndarray, every: int = 10,

@@ -17,8 +17,8 @@ from core.pipeline import MotionOptions, plan_motion
 from core.robot import Robot
 from core.scene import Box, Pose
 from core.smoothing import smooth
-from core.timing import time_path
-from core.verification import table_jerk, verify
+from core.timing import table_jerk, time_path
+from core.verification import verify
 from robots.build import build_robot
 from tests.robots_planar import pendulum_urdf, two_link_urdf
 
