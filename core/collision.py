@@ -145,7 +145,8 @@ class CollisionWorld:
                 np.asarray(obj.geometry.aabb_center, dtype=float))
             self._obstacle_radii[k] = float(obj.geometry.aabb_radius)
         self.checks = 0
-        self._levels: dict[float, tuple[pin.BroadPhaseManager_DynamicAABBTreeCollisionManager,
+        self._levels: dict[float, tuple[pin.GeometryData,
+                                        pin.BroadPhaseManager_DynamicAABBTreeCollisionManager,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = self._self_margin_factor()
 
@@ -404,12 +405,14 @@ class CollisionWorld:
             gdata.setSecurityMargins(self.geometry_model,
                                      self._margin_map(margin, margin * self._self_factor),
                                      True, True)
+            # The data is kept beside the manager and callback that point into it.
             checker = self._levels[margin] = (
+                gdata,
                 pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
                     self.model, self.geometry_model, gdata),
                 pin.CollisionCallBackDefault(self.geometry_model, gdata, True))
         self.checks += 1
-        return not pin.computeCollisions(self.model, self.data, checker[0], checker[1],
+        return not pin.computeCollisions(self.model, self.data, checker[1], checker[2],
                                          self.robot.to_q(x))
 
     def path_is_free(self, X: np.ndarray, *, resolution_m: float,
