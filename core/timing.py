@@ -26,6 +26,7 @@ them.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -127,17 +128,23 @@ class _Profile:
     def duration_s(self) -> float:
         return float(self.t[-1])
 
+    @functools.cached_property
+    def _intervals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Speed at the grid points, u'' in each interval, and the integral of u up to each
+        grid point (u is quadratic in each interval's own time)."""
+        u, x = self.u, self.x
+        speed = np.sqrt(np.maximum(x, 0.0))
+        acc = (x[1:] - x[:-1]) / (2.0 * np.diff(u))
+        dt = np.diff(self.t)
+        area = u[:-1] * dt + speed[:-1] * dt**2 / 2.0 + acc * dt**3 / 6.0
+        return speed, acc, np.concatenate([[0.0], np.cumsum(area)])
+
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position u, speed u' and the integral of u from 0, at times ``t`` (any reals: at
         rest at u = 0 before the start and at the end after it)."""
-        u, x, tg = self.u, self.x, self.t
+        u, tg = self.u, self.t
         K = len(u) - 1
-        speed = np.sqrt(np.maximum(x, 0.0))
-        acc = (x[1:] - x[:-1]) / (2.0 * np.diff(u))
-        dt = np.diff(tg)
-        # Integral of u over each grid interval (u quadratic in the interval's own time).
-        area = u[:-1] * dt + speed[:-1] * dt**2 / 2.0 + acc * dt**3 / 6.0
-        cum = np.concatenate([[0.0], np.cumsum(area)])
+        speed, acc, cum = self._intervals
         T = self.duration_s
         tc = np.clip(t, 0.0, T)
         seg = np.clip(np.searchsorted(tg, tc, side="right") - 1, 0, K - 1)
