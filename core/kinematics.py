@@ -73,27 +73,41 @@ def solve_position_ik(robot: Robot, target: np.ndarray, seed: np.ndarray, *,
     """
     data = data if data is not None else robot.model.createData()
     lower, upper = robot.limits_around(seed)
-    x = np.clip(np.asarray(seed, dtype=float).copy(), lower, upper)
+    x = np.minimum(np.maximum(np.asarray(seed, dtype=float), lower), upper)
     model, fid = robot.model, robot.ee_frame_id
     error = math.inf
     for it in range(1, max_iterations + 1):
-        q = robot.to_q(x)
-        pin.forwardKinematics(model, data, q)
-        p = pin.updateFramePlacement(model, data, fid).translation
-        err = target - p
-        error = float(np.linalg.norm(err))
+        # One call places the joints and gives the Jacobian; the frame follows from them.
+        # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+        J = np.asarray(pin.computeFrameJacobian(model, data, robot.to_q(x), fid,
+                                                pin.LOCAL_WORLD_ALIGNED)).reshape(6, -1)[:3]
+        err = target - pin.updateFramePlacement(model, data, fid).translation
+        error = math.sqrt(float(err @ err))
         if error <= tolerance_m:
             return IkResult(x, error, it)
-        # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
-        J = np.asarray(pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-                       ).reshape(6, -1)[:3]
+        dx = J.T @ _solve_spd3(J @ J.T, damping, err)
         # Limit the step so the linearisation holds (at most 0.2 rad per iteration).
-        dx = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(3), err)
-        step = float(np.max(np.abs(dx)))
+        step = float(np.abs(dx).max())
         if step > 0.2:
             dx *= 0.2 / step
-        x = np.clip(x + dx, lower, upper)
+        x = np.minimum(np.maximum(x + dx, lower), upper)
+    if max_iterations > 0:  # the error of the last step's result, not of the one before
+        error = float(np.linalg.norm(target - robot.ee_position(x, data)))
     return IkResult(x, error, max_iterations)
+
+
+def _solve_spd3(A: np.ndarray, damping: float, b: np.ndarray) -> np.ndarray:
+    """``(A + damping I)^-1 b`` for a symmetric positive semi-definite 3 x 3 ``A`` (damping
+    > 0), by cofactors: the inverse kinematics solves one such system per iteration, and a
+    general solver's call costs more than the arithmetic."""
+    (a, b01, b02), (_, d, e), (_, _, f) = A.tolist()
+    a, d, f = a + damping, d + damping, f + damping
+    c00, c01, c02 = d * f - e * e, b02 * e - b01 * f, b01 * e - b02 * d
+    c11, c12, c22 = a * f - b02 * b02, b01 * b02 - a * e, a * d - b01 * b01
+    det = a * c00 + b01 * c01 + b02 * c02
+    r0, r1, r2 = b.tolist()
+    return np.array([c00 * r0 + c01 * r1 + c02 * r2, c01 * r0 + c11 * r1 + c12 * r2,
+                     c02 * r0 + c12 * r1 + c22 * r2]) / det
 
 
 def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: float = 0.01,
