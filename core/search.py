@@ -107,13 +107,20 @@ def best_first(
     counter = itertools.count()
     # Per queue: a heap of (f, h, counter, vertex, parent, g).
     heaps: list[list[tuple[float, float, int, V, V | None, float]]] = [[] for _ in queues]
-    active = [q.start_after <= 0 for q in queues]
+    active = [False] * len(queues)
+
+    # (heuristic, heap) of the queues that have joined: every generated vertex goes to each.
+    joined: list[tuple[Callable[[V], float], list[Any]]] = []
 
     def push(i: int, v: V, u: V | None, g: float) -> None:
         h = queues[i].heuristic(v)
         if h != math.inf:  # an infinite estimate marks a dead end for this queue
             heapq.heappush(heaps[i], (weight * g + (1 - weight) * h, h, next(counter), v, u,
                                       g))
+
+    def join(i: int) -> None:
+        active[i] = True
+        joined.append((queues[i].heuristic, heaps[i]))
 
     best_g: dict[V, float] = {start: 0.0}
     parent: dict[V, V | None] = {}
@@ -124,8 +131,9 @@ def best_first(
     outcome: SearchOutcome[V] = SearchOutcome(status=SearchStatus.EXHAUSTED)
     generated = 0
     open_entries: dict[V, tuple[V | None, float]] = {}  # for queues that join later
-    for i in range(len(queues)):
-        if active[i]:
+    for i, q in enumerate(queues):
+        if q.start_after <= 0:
+            join(i)
             push(i, start, None, 0.0)
     open_entries[start] = (None, 0.0)
 
@@ -148,7 +156,7 @@ def best_first(
     while True:
         for i, q in enumerate(queues):
             if not active[i] and outcome.expanded >= q.start_after:
-                active[i] = True
+                join(i)
                 for v, (u, g) in open_entries.items():
                     if v not in closed and g <= best_g.get(v, math.inf):
                         push(i, v, u, g)
@@ -191,6 +199,10 @@ def best_first(
                 best_g[n] = gn
                 generated += 1
                 open_entries[n] = (v, gn)
-                for j in range(len(queues)):
-                    if active[j]:
-                        push(j, n, v, gn)
+                # push() inlined: this runs for every generated vertex and every queue.
+                wg = weight * gn
+                for h_of, heap in joined:
+                    h = h_of(n)
+                    if h != math.inf:
+                        heapq.heappush(heap, (wg + (1 - weight) * h, h, next(counter), n, v,
+                                              gn))
