@@ -130,6 +130,16 @@ class CollisionWorld:
                 j = self.model.parents[j]
         self._sphere_radii = np.array([self._sphere_radius[g] for g in moving])
         self._carried = carried
+        # Each moving sphere's centre in its joint's frame, and which joint that is: the world
+        # centres then come from one read per joint (Pinocchio placements are slow to read
+        # one by one from Python).
+        self._sphere_joints = sorted({geom.geometryObjects[g].parentJoint for g in moving})
+        slot = {j: i for i, j in enumerate(self._sphere_joints)}
+        self._sphere_slot = np.array([slot[geom.geometryObjects[g].parentJoint] for g in moving],
+                                     dtype=int)
+        self._sphere_local = np.array(
+            [geom.geometryObjects[g].placement.act(self._sphere_centres[g]) for g in moving]
+        ).reshape(-1, 3)
         # Per robot-obstacle pair (in pair order): the robot geometry's place in ``moving`` and
         # the obstacle's, with each obstacle's bounding sphere in the world.
         pairs = list(geom.collisionPairs)[self._n_self:]
@@ -269,6 +279,15 @@ class CollisionWorld:
         """See :meth:`_displacement_radii`: ``(dof,)``, m per unit joint motion."""
         return self._motion_radii
 
+    def _world_sphere_centres(self) -> np.ndarray:
+        """Centres ``(G, 3)`` of the moving geometries' bounding spheres, from the joint
+        placements in ``self.data`` (forward kinematics must have run)."""
+        if not self._moving:
+            return np.zeros((0, 3))
+        H = np.array([self.data.oMi[j].homogeneous for j in self._sphere_joints])
+        H = H[self._sphere_slot]
+        return np.einsum("gij,gj->gi", H[:, :3, :3], self._sphere_local) + H[:, :3, 3]
+
     def _contact(self, i: int, j: int) -> ContactPair:
         gm = self.geometry_model
         n_robot = self.robot.collision_model.ngeoms
@@ -320,8 +339,7 @@ class CollisionWorld:
         # Bounding spheres give each pair a lower bound on its distance; pairs are measured
         # nearest bound first, until the bound reaches the smallest distance found (a scene
         # of a thousand obstacles then costs a few distance queries, not thousands).
-        oMg = self.geometry_data.oMg
-        centres = np.array([oMg[g].act(self._sphere_centres[g]) for g in self._moving])
+        centres = self._world_sphere_centres()
         gap = (np.linalg.norm(centres[self._env_robot] - self._obstacle_centres[self._env_obstacle],
                               axis=1)
                - self._sphere_radii[self._env_robot] - self._obstacle_radii[self._env_obstacle])
@@ -369,17 +387,20 @@ class CollisionWorld:
         """
         robot = self.robot
         q = robot.to_q(self._check_dof(x))
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
-                                     self.geometry_data)
-        J = self.data.J  # (6, nv), world frame: linear part at the world origin, then angular
-        centres = np.array([self.geometry_data.oMg[g].act(self._sphere_centres[g])
-                            for g in self._moving])
+        J = pin.computeJointJacobians(self.model, self.data, q)  # (6, nv), world frame:
+        # linear part at the world origin, then angular
+        centres = self._world_sphere_centres()
         V, W = J[:3, :robot.dof].T, J[3:, :robot.dof].T  # (dof, 3) each
-        # Speed of each sphere centre for each joint alone: |v_k + w_k x c|, (dof, G).
-        speed = np.linalg.norm(V[:, None, :] + np.cross(W[:, None, :], centres[None, :, :]),
-                               axis=2)
-        bound = speed + np.linalg.norm(W, axis=1)[:, None] * self._sphere_radii[None, :]
+        # Speed of each sphere centre for each joint alone, |v_k + w_k x c| (dof, G), expanded
+        # as |v|^2 + |w|^2 |c|^2 - (w.c)^2 + 2 c.(v x w) so that it is a few matrix products.
+        ww = np.einsum("ij,ij->i", W, W)
+        wc = W @ centres.T
+        vw = np.cross(V, W) @ centres.T
+        squared = (np.einsum("ij,ij->i", V, V)[:, None]
+                   + ww[:, None] * np.einsum("ij,ij->i", centres, centres)[None, :]
+                   - wc * wc + 2.0 * vw)
+        speed = np.sqrt(np.maximum(squared, 0.0))
+        bound = speed + np.sqrt(ww)[:, None] * self._sphere_radii[None, :]
         return np.max(np.where(self._carried, bound, 0.0), axis=1)
 
     def single_joint_motion_is_free(self, x: np.ndarray, joint: int, delta: float, *,
