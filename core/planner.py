@@ -23,7 +23,7 @@ from __future__ import annotations
 import enum
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -194,26 +194,21 @@ def _split(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
     return a + s * (b - a)
 
 
-def _retreat(world: CollisionWorld, x: np.ndarray, goal: np.ndarray, options: PlannerOptions,
-             data: pin.Data) -> np.ndarray | None:
-    """A checked straight retreat of the hand from goal configuration ``x``: back along the
-    tool axis, else straight up, ``options.approach_m`` long (or half that); the
-    configurations from the retreated one back to ``x``, or None."""
+def _retreat_lines(world: CollisionWorld, x: np.ndarray, goal: np.ndarray,
+                   options: PlannerOptions, data: pin.Data) -> Iterator[np.ndarray]:
+    """Straight retreats of the hand from goal configuration ``x``, in order of preference:
+    back along the tool axis, else straight up, ``options.approach_m`` long, then half that
+    (a grasp between close obstacles may only allow a short way out). Each is given as the
+    configurations from the retreated one back to ``x``, made only when asked for, and only
+    where the retreated configuration is free; the motion along it is not checked here."""
     robot = world.robot
     pin.framesForwardKinematics(robot.model, data, robot.to_q(x))
-    tool_z = data.oMf[robot.ee_frame_id].rotation[:, 2]
-    # The full length first, then half of it: a grasp between close obstacles may only
-    # allow a short way out.
+    tool_z = data.oMf[robot.ee_frame_id].rotation[:, 2].copy()
     for length in (options.approach_m, 0.5 * options.approach_m):
         for direction in (-tool_z, np.array([0.0, 0.0, 1.0])):
             line = cartesian_line(robot, x, goal + length * direction, data=data)
-            if line is None or not world.is_free(line[-1], validate=False):
-                continue
-            # Both ends are known free: the goal configuration and the end just checked.
-            if world.path_is_free(line, resolution_m=options.motion_resolution_m,
-                                  ends_free=True):
-                return line[::-1]
-    return None
+            if line is not None and world.is_free(line[-1], validate=False):
+                yield line[::-1]
 
 
 class GoalSet:
@@ -227,8 +222,9 @@ class GoalSet:
     is often free only for a few hand orientations. From each solution the hand backs out
     along a straight line (``approach_m``); the search aims at the backed-out posture
     (``targets``), away from the clutter around the goal, and a plan through it ends with the
-    checked straight approach (``approaches``). Targets are made on demand, so an easy problem
-    pays for one or two.
+    straight approach (``approaches``). Targets are made on demand, so an easy problem pays for
+    one or two; an approach's motion is checked only when a plan reaches its target
+    (:meth:`approach_ok`), since most targets are never reached.
     """
 
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
@@ -242,9 +238,44 @@ class GoalSet:
         self._solutions: list[np.ndarray] = []  # goal configurations, for de-duplication
         self.targets: list[np.ndarray] = []
         self.approaches: list[np.ndarray] = []
+        # Per target: whether its approach is checked, and the retreats not tried yet.
+        self._checked: list[bool] = []
+        self._lines: list[Iterator[np.ndarray]] = []
+        self._array: np.ndarray | None = None
+        self.version = 0  # counts changes to existing targets
 
     def __len__(self) -> int:
         return len(self.targets)
+
+    def target_array(self) -> np.ndarray:
+        """The targets as one ``(n, dof)`` array (rebuilt only when the targets changed)."""
+        if self._array is None or len(self._array) != len(self.targets):
+            self._array = np.array(self.targets)
+        return self._array
+
+    def approach_ok(self, i: int) -> bool:
+        """Is the approach of target ``i`` a free motion? Checked once. Where it is not, the
+        target moves to the next retreat (or, with none left, to the goal configuration
+        itself, approached directly) and :attr:`version` changes; the answer is then False,
+        since a motion planned to the old target no longer leads anywhere."""
+        if self._checked[i]:
+            return True
+        approach = self.approaches[i]
+        # The retreated end and the goal configuration are both known free.
+        if self.world.path_is_free(np.vstack([self.targets[i], approach]),
+                                   resolution_m=self.options.motion_resolution_m,
+                                   ends_free=True):
+            self._checked[i] = True
+            return True
+        line = next(self._lines[i], None)
+        if line is None:
+            self.targets[i], self.approaches[i] = approach[-1], approach[:0]
+            self._checked[i] = True
+        else:
+            self.targets[i], self.approaches[i] = line[0], line[1:]
+        self._array = None
+        self.version += 1
+        return False
 
     def ensure(self, n: int) -> int:
         """Make targets until there are ``n`` (at most ``goal_set_size``) or the seeds run
@@ -297,14 +328,17 @@ class GoalSet:
         self._solutions.append(x)
         if not self.world.is_free(x):
             return
-        line = (_retreat(self.world, x, self.goal, self.options, self._data)
-                if self.options.approach_m > 0 else None)
+        lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data)
+                 if self.options.approach_m > 0 else iter(()))
+        line = next(lines, None)
         if line is None:
             self.targets.append(x)
             self.approaches.append(np.zeros((0, len(x))))
         else:
             self.targets.append(line[0])
             self.approaches.append(line[1:])
+        self._checked.append(line is None)
+        self._lines.append(lines)
 
 
 class _StepSearch:
@@ -329,7 +363,8 @@ class _StepSearch:
         self._best_r1_snap = math.inf
         self._best_set_snap: dict[int, float] = {}
         self._field = field  # builds (once) the obstacle-aware distance and its scale
-        self._target_costs: dict[Vertex, np.ndarray] = {}
+        self._target_costs: dict[Vertex, list[float]] = {}
+        self._costs_version = goal_set.version
         self._geo: dict[Vertex, float] = {}
 
     def _ee(self, v: Vertex) -> np.ndarray:
@@ -347,7 +382,7 @@ class _StepSearch:
 
     def to_goal_set(self, v: Vertex) -> float:
         x = self.lattice.config(v)
-        return float(self.criterion.edges(np.array(self.goal_set.targets) - x).min())
+        return float(self.criterion.edges(self.goal_set.target_array() - x).min())
 
     def around_obstacles(self, v: Vertex) -> float:
         h = self._geo.get(v)
@@ -361,15 +396,19 @@ class _StepSearch:
         made. The target is made when the queue first asks."""
 
         def h(v: Vertex) -> float:
-            if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
-                return math.inf
+            if self._costs_version != self.goal_set.version:  # a target moved
+                self._target_costs.clear()
+                self._costs_version = self.goal_set.version
             costs = self._target_costs.get(v)
             if costs is None or len(costs) <= i:
-                # All targets at once: one array operation serves every open list.
+                if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
+                    return math.inf
+                # All targets at once: one array operation serves every open list (a list,
+                # since every queue reads one element of it).
                 x = self.lattice.config(v)
                 costs = self._target_costs[v] = self.criterion.edges(
-                    np.array(self.goal_set.targets) - x)
-            return float(costs[i])
+                    self.goal_set.target_array() - x).tolist()
+            return costs[i]
 
         return h
 
@@ -419,16 +458,19 @@ class _StepSearch:
         """The rest of the plan from ``v`` as waypoints ``(m, dof)``, or None."""
         x = self.lattice.config(v)
         if len(self.goal_set):
-            costs = self.criterion.edges(np.array(self.goal_set.targets) - x)
+            costs = self.criterion.edges(self.goal_set.target_array() - x)
             # Per target, try again only after getting markedly closer to it: a failed
             # connection from nearby usually fails for the same obstacle.
             for i in np.argsort(costs, kind="stable"):
-                if costs[i] < 0.7 * self._best_set_snap.get(int(i), math.inf):
-                    self._best_set_snap[int(i)] = float(costs[i])
+                i = int(i)
+                if costs[i] < 0.7 * self._best_set_snap.get(i, math.inf):
+                    self._best_set_snap[i] = float(costs[i])
                     target = self.goal_set.targets[i]
                     if self._connect(x, target):
-                        return np.vstack([_split(x, target, self.step),
-                                          self.goal_set.approaches[i]])
+                        if self.goal_set.approach_ok(i):
+                            return np.vstack([_split(x, target, self.step),
+                                              self.goal_set.approaches[i]])
+                        self._best_set_snap.pop(i)  # the target moved: try it afresh
         d = self.distance(v)
         if d < self._best_r1_snap - 1e-6 and self.options.snap_ik_iterations > 0:
             self._best_r1_snap = d
@@ -491,7 +533,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 # there is one, else the mean lattice step's cost over its hand motion.
                 d0 = distance(robot.ee_position(start))
                 if len(goal_set) and d0 > 1e-3:
-                    scale = float(criterion.edges(np.array(goal_set.targets) - start).min()) / d0
+                    scale = float(criterion.edges(goal_set.target_array() - start).min()) / d0
                 else:
                     p0 = robot.ee_position(start)
                     steps = np.eye(robot.dof) * options.step_rad
