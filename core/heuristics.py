@@ -100,19 +100,25 @@ class ObstacleAwareDistance:
     """
 
     def __init__(self, goal: np.ndarray, obstacles: Sequence[Obstacle], *, centre: np.ndarray,
-                 radius_m: float, voxel_m: float = 0.06):
+                 radius_m: float, voxel_m: float = 0.06,
+                 bounds: tuple[np.ndarray, np.ndarray] | None = None):
         import skfmm  # fast marching, C implementation
 
         self.goal = np.asarray(goal, dtype=float)
         self.voxel_m = voxel_m
         half = radius_m + 2 * voxel_m
-        self.origin = np.asarray(centre, dtype=float) - half
-        n = math.ceil(2 * half / voxel_m)
-        self.shape = (n, n, n)
+        lo = np.asarray(centre, dtype=float) - half
+        hi = np.asarray(centre, dtype=float) + half
+        if bounds is not None:  # a smaller box of interest, within the reach cube
+            lo = np.clip(np.asarray(bounds[0], dtype=float), lo, hi)
+            hi = np.clip(np.asarray(bounds[1], dtype=float), lo, hi)
+        self.origin = lo
+        shape = np.maximum(np.ceil((hi - lo) / voxel_m).astype(int), 3)
+        self.shape = (int(shape[0]), int(shape[1]), int(shape[2]))
         occ = occupancy(obstacles, self.origin, self.shape, voxel_m)
         gi = np.floor((self.goal - self.origin) / voxel_m).astype(int)
         phi = np.ones(self.shape)
-        if np.all((gi >= 1) & (gi < n - 1)):
+        if np.all((gi >= 1) & (gi < shape - 1)):
             # The goal's neighbourhood is free by definition: the hand has to get there, and a
             # grasp point between obstacles is often inside their dilated voxels.
             occ[gi[0] - 1:gi[0] + 2, gi[1] - 1:gi[1] + 2, gi[2] - 1:gi[2] + 2] = False
@@ -126,8 +132,9 @@ class ObstacleAwareDistance:
         self.penalty = (float(finite.max()) if finite.size else 0.0) + 1.0
         self.field = np.where(np.isfinite(field), field, self.penalty)
         f = self.field
+        nx, ny, nz = self.shape
         # Corner values of every interpolation cell, in (dx, dy, dz) binary order.
-        self._cells = np.stack([f[a:n - 1 + a, b:n - 1 + b, c:n - 1 + c]
+        self._cells = np.stack([f[a:nx - 1 + a, b:ny - 1 + b, c:nz - 1 + c]
                                 for a in (0, 1) for b in (0, 1) for c in (0, 1)], axis=-1)
         self._o = tuple(float(x) for x in self.origin)
 
@@ -138,8 +145,8 @@ class ObstacleAwareDistance:
         uy = (float(p[1]) - self._o[1]) / v - 0.5
         uz = (float(p[2]) - self._o[2]) / v - 0.5
         ix, iy, iz = math.floor(ux), math.floor(uy), math.floor(uz)
-        n = self.shape[0] - 1
-        if not (0 <= ix < n and 0 <= iy < n and 0 <= iz < n):
+        nx, ny, nz = self.shape
+        if not (0 <= ix < nx - 1 and 0 <= iy < ny - 1 and 0 <= iz < nz - 1):
             d = p - self.goal
             return math.sqrt(float(d @ d)) + self.penalty
         fx, fy, fz = ux - ix, uy - iy, uz - iz

@@ -74,6 +74,9 @@ class PlannerOptions:
         refinements: how many restarts a failed search may get (finer when the lattice was
             exhausted, coarser with new goal targets when the budget share ran out).
         snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
+        second_queue_after: expansions before the obstacle-aware open list joins (COMBINED).
+        field_pad_m: the obstacle-aware distance covers the box around the hand's start and
+            the goal, this much larger on every side (0: the whole reach).
         force: F_k per joint for the energy criterion (default: URDF effort limits).
         velocity: V_k per joint for the time criterion (default: URDF velocity limits).
     """
@@ -88,7 +91,8 @@ class PlannerOptions:
     refinements: int = 2
     snap_ik_iterations: int = 60
     heuristic: Heuristic = Heuristic.COMBINED
-    second_queue_after: int = 100
+    second_queue_after: int = 20
+    field_pad_m: float = 0.4
     goal_set_size: int = 12
     goal_set_seeds: int = 120
     target_stagger: int = 10
@@ -111,6 +115,9 @@ class PlannerOptions:
             ("refinements", 0 <= self.refinements <= 4, "must lie in [0, 4]"),
             ("snap_ik_iterations", 0 <= self.snap_ik_iterations <= 1000,
              "must lie in [0, 1000]"),
+            ("second_queue_after", 0 <= self.second_queue_after <= 2_000_000,
+             "must lie in [0, 2000000]"),
+            ("field_pad_m", 0.0 <= self.field_pad_m <= 5.0, "must lie in [0, 5] m"),
         ]
         for name, ok, message in checks:
             value = getattr(self, name)
@@ -525,8 +532,14 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         estimate equal the goal-set estimate, so both open lists weigh g and h alike.
         """
         if not field_cache:
+            # Only the region the hand is likely to cross: the box around its start and the
+            # goal, padded (a grid over the whole reach costs ten times more to march).
+            hand = robot.ee_position(start)
+            pad = options.field_pad_m
+            bounds = (np.minimum(hand, goal) - pad, np.maximum(hand, goal) + pad)
             distance = ObstacleAwareDistance(goal, world.obstacles, centre=centre,
-                                             radius_m=reach)
+                                             radius_m=reach,
+                                             bounds=bounds if pad > 0 else None)
             scale = criterion.heuristic(1.0)
             if options.heuristic is Heuristic.COMBINED:
                 # Cost per metre of hand motion, from the start: to the nearest target if
