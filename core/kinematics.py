@@ -130,21 +130,24 @@ def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: 
     length = float(np.linalg.norm(target - p0))
     m = max(1, math.ceil(length / step_m))
     path = [x.copy()]
+    damping = 1e-4 * np.eye(6)
     for i in range(1, m + 1):
         p_i = p0 + (i / m) * (target - p0)
-        for _ in range(iterations):
-            q = robot.to_q(x)
-            pin.forwardKinematics(model, data, q)
+        for it in range(iterations + 1):
+            # One call places the joints and gives the Jacobian (unused on the last pass,
+            # which only measures where the last step ended).
+            J = np.asarray(pin.computeFrameJacobian(model, data, robot.to_q(x), fid,
+                                                    pin.LOCAL_WORLD_ALIGNED)).reshape(6, -1)
             M = pin.updateFramePlacement(model, data, fid)
-            err = np.concatenate([p_i - M.translation, pin.log3(R0 @ M.rotation.T)])
+            position_error = p_i - M.translation
+            if it == iterations:
+                break
+            err = np.concatenate([position_error, pin.log3(R0 @ M.rotation.T)])
             if np.linalg.norm(err[:3]) < 0.25 * tolerance_m and np.linalg.norm(err[3:]) < 1e-3:
                 break
-            J = np.asarray(pin.computeFrameJacobian(model, data, q, fid,
-                                                    pin.LOCAL_WORLD_ALIGNED)).reshape(6, -1)
-            dx = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
-            x = np.clip(x + dx, lower, upper)
-        pin.framesForwardKinematics(model, data, robot.to_q(x))
-        if np.linalg.norm(data.oMf[fid].translation - p_i) > tolerance_m:
+            dx = J.T @ np.linalg.solve(J @ J.T + damping, err)
+            x = np.minimum(np.maximum(x + dx, lower), upper)
+        if np.linalg.norm(position_error) > tolerance_m:
             return None
         path.append(x.copy())
     return np.array(path)
