@@ -398,14 +398,17 @@ class _StepSearch:
             h = self._geo[v] = scale * distance(self._ee(v))
         return h
 
-    def to_target(self, i: int) -> Callable[[Vertex], float]:
-        """The estimate towards target i; infinite (the queue stays empty) if it cannot be
-        made. The target is made when the queue first asks."""
+    def _fresh_target_costs(self) -> None:
+        if self._costs_version != self.goal_set.version:  # a target moved
+            self._target_costs.clear()
+            self._costs_version = self.goal_set.version
+
+    def to_target(self, i: int) -> Queue[Vertex]:
+        """The open list towards target i; its estimate is infinite (the list stays empty)
+        if the target cannot be made. The target is made when the list first asks."""
 
         def h(v: Vertex) -> float:
-            if self._costs_version != self.goal_set.version:  # a target moved
-                self._target_costs.clear()
-                self._costs_version = self.goal_set.version
+            self._fresh_target_costs()
             costs = self._target_costs.get(v)
             if costs is None or len(costs) <= i:
                 if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
@@ -417,7 +420,22 @@ class _StepSearch:
                     self.goal_set.target_array() - x).tolist()
             return costs[i]
 
-        return h
+        def many(vertices: list[Vertex]) -> list[float]:
+            """``h`` of every vertex open when the list joins, as one array operation."""
+            self._fresh_target_costs()
+            if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
+                return [math.inf] * len(vertices)
+            if not vertices:
+                return []
+            targets = self.goal_set.target_array()
+            X = self.lattice.origin + self.step * np.array(vertices, dtype=float)
+            rows = self.criterion.edges(
+                (targets[None, :, :] - X[:, None, :]).reshape(-1, X.shape[1])
+            ).reshape(len(vertices), len(targets)).tolist()
+            self._target_costs.update(zip(vertices, rows, strict=True))
+            return [row[i] for row in rows]
+
+        return Queue(h, start_after=i * self.options.target_stagger, estimate_many=many)
 
     def queues(self) -> list[Queue[Vertex]]:
         kind = self.options.heuristic
@@ -432,8 +450,7 @@ class _StepSearch:
         # One open list per target: the nearest target in joint space is not always the
         # easiest to reach, and each list pursues its own while sharing what is found.
         # Later targets join one by one, so easy problems never pay for them.
-        return [*(Queue(self.to_target(i), start_after=i * self.options.target_stagger)
-                  for i in range(self.options.goal_set_size)),
+        return [*(self.to_target(i) for i in range(self.options.goal_set_size)),
                 Queue(self.around_obstacles, start_after=self.options.second_queue_after)]
 
     def neighbours(self, v: Vertex) -> list[tuple[Vertex, float]]:

@@ -59,11 +59,14 @@ class Queue(Generic[V]):
     """One open list of the search: its heuristic, and after how many expansions it joins.
 
     A heuristic that is expensive to build (a distance field, say) can wait until the cheap
-    ones have had their chance: on joining, the queue receives every vertex open so far.
+    ones have had their chance: on joining, the queue receives every vertex open so far
+    (estimated all at once by ``estimate_many`` where given: the same values as
+    ``heuristic``, one array operation instead of hundreds of calls).
     """
 
     heuristic: Callable[[V], float]
     start_after: int = 0
+    estimate_many: Callable[[list[V]], list[float]] | None = None
 
 
 def best_first(
@@ -112,11 +115,9 @@ def best_first(
     # (heuristic, heap) of the queues that have joined: every generated vertex goes to each.
     joined: list[tuple[Callable[[V], float], list[Any]]] = []
 
-    def push(i: int, v: V, u: V | None, g: float) -> None:
-        h = queues[i].heuristic(v)
+    def push(heap: list[Any], h: float, v: V, u: V | None, g: float) -> None:
         if h != math.inf:  # an infinite estimate marks a dead end for this queue
-            heapq.heappush(heaps[i], (weight * g + (1 - weight) * h, h, next(counter), v, u,
-                                      g))
+            heapq.heappush(heap, (weight * g + (1 - weight) * h, h, next(counter), v, u, g))
 
     def join(i: int) -> None:
         active[i] = True
@@ -134,7 +135,7 @@ def best_first(
     for i, q in enumerate(queues):
         if q.start_after <= 0:
             join(i)
-            push(i, start, None, 0.0)
+            push(heaps[i], q.heuristic(start), start, None, 0.0)
     open_entries[start] = (None, 0.0)
 
     def done(status: SearchStatus, v: V | None = None, g: float = math.inf,
@@ -157,9 +158,13 @@ def best_first(
         for i, q in enumerate(queues):
             if not active[i] and outcome.expanded >= q.start_after:
                 join(i)
-                for v, (u, g) in open_entries.items():
-                    if v not in closed and g <= best_g.get(v, math.inf):
-                        push(i, v, u, g)
+                waiting = [(v, u, g) for v, (u, g) in open_entries.items()
+                           if v not in closed and g <= best_g.get(v, math.inf)]
+                vertices = [v for v, _, _ in waiting]
+                estimates = (q.estimate_many(vertices) if q.estimate_many is not None
+                             else [q.heuristic(v) for v in vertices])
+                for (v, u, g), h in zip(waiting, estimates, strict=True):
+                    push(heaps[i], h, v, u, g)
         live = [i for i in range(len(queues)) if active[i] and heaps[i]]
         if not live:
             return done(SearchStatus.EXHAUSTED)

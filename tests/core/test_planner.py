@@ -225,3 +225,26 @@ def test_a_blocked_approach_moves_its_target(panda: Robot,
     assert not goal_set.approach_ok(1)
     np.testing.assert_array_equal(goal_set.targets[1], approach[-1])
     assert len(goal_set.approaches[1]) == 0 and goal_set.approach_ok(1)
+
+
+def test_target_estimates_at_once_match_one_by_one(panda: Robot,
+                                                   mbm: dict[str, list[MbmProblem]]) -> None:
+    from core.planner import _criterion, _StepSearch
+
+    problem = mbm["table_under_pick"][0]
+    world = CollisionWorld(panda, problem.obstacles)
+    options = PlannerOptions()
+    rng = np.random.default_rng(0)
+    vertices = [tuple(int(i) for i in rng.integers(-5, 6, size=panda.dof)) for _ in range(50)]
+    answers = []
+    for batch in (True, False):
+        goal_set = GoalSet(world, problem.goal_point, problem.start, options,
+                           np.random.default_rng(0))
+        search = _StepSearch(world, problem.goal_point, problem.start, options,
+                             _criterion(world, options), options.step_rad, goal_set,
+                             field=lambda: None)
+        queues = [search.to_target(i) for i in range(3)]
+        answers.append([q.estimate_many(vertices) if batch else [q.heuristic(v) for v in vertices]
+                        for q in queues])
+    np.testing.assert_allclose(answers[0], answers[1], rtol=1e-12)
+    assert np.all(np.isfinite(answers[0]))

@@ -106,6 +106,27 @@ def test_second_queue_joins_later_and_still_finds_the_goal() -> None:
     assert math.isfinite(out.cost)
 
 
+def test_a_joining_queue_estimates_the_open_vertices_at_once() -> None:
+    h = manhattan((6, 0))
+    batches: list[int] = []
+
+    def many(vertices):
+        batches.append(len(vertices))
+        return [h(v) for v in vertices]
+
+    def search(guided: Queue):
+        return best_first((0, 0), neighbours=grid_neighbours,
+                          heuristic=[Queue(lambda v: 0.0), guided], weight=0.5,
+                          is_goal=lambda v: v == (6, 0), accept_vertex=lambda v: v not in WALL)
+
+    one_by_one = search(Queue(h, start_after=10))
+    at_once = search(Queue(h, start_after=10, estimate_many=many))
+    # Called once, on joining, with the open vertices; the search is the same step for step.
+    assert len(batches) == 1 and batches[0] > 5
+    assert at_once.path == one_by_one.path and at_once.expanded == one_by_one.expanded
+    assert at_once.generated == one_by_one.generated
+
+
 def test_weight_must_be_inside_the_open_interval() -> None:
     for w in (0.0, 1.0):
         with pytest.raises(ValueError):
