@@ -21,6 +21,7 @@ no robot point moves more than ``motion_resolution_m`` between two checked confi
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -75,6 +76,9 @@ class PlannerOptions:
             exhausted, coarser with new goal targets when the budget share ran out).
         snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
         second_queue_after: expansions before the obstacle-aware open list joins (COMBINED).
+        long_moves: motion primitives beyond +-1 step, in steps: with 5, a joint may also
+            move +-5 r at once (checked as one motion), which crosses open space in a fifth
+            of the expansions.
         field_pad_m: the obstacle-aware distance covers the box around the hand's start and
             the goal, this much larger on every side (0: the whole reach).
         force: F_k per joint for the energy criterion (default: URDF effort limits).
@@ -97,7 +101,7 @@ class PlannerOptions:
     goal_set_seeds: int = 120
     target_stagger: int = 10
     approach_m: float = 0.1
-    long_moves: tuple[int, ...] = ()
+    long_moves: tuple[int, ...] = (5,)
     seed: int = 0
     force: tuple[float, ...] | None = None
     velocity: tuple[float, ...] | None = None
@@ -119,6 +123,9 @@ class PlannerOptions:
              "must lie in [0, 2000000]"),
             ("field_pad_m", 0.0 <= self.field_pad_m <= 5.0, "must lie in [0, 5] m"),
         ]
+        checks.append(("long_moves", all(isinstance(n, int) and 2 <= n <= 50
+                                         for n in self.long_moves),
+                       "every entry must be an integer in [2, 50]"))
         for name, ok, message in checks:
             value = getattr(self, name)
             if isinstance(value, float) and not math.isfinite(value):
@@ -135,8 +142,9 @@ class PlannerOptions:
 class PlanResult:
     """The outcome of a search, with the paper's metrics.
 
-    ``waypoints`` is the discrete plan ``(L + 1, dof)`` in joint coordinates, start first; the
-    final snap is split into lattice-sized transitions so the nodes stay evenly spaced.
+    ``waypoints`` is the discrete plan ``(L + 1, dof)`` in joint coordinates, start first; long
+    moves and the final snap are split into lattice-sized transitions so the nodes stay evenly
+    spaced.
     ``expanded`` is P, ``transitions`` is L, ``goal_directedness`` is L / P.
     """
 
@@ -599,7 +607,11 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         expansions_left -= outcome.expanded
         last_status = outcome.status
         if outcome.status is SearchStatus.FOUND:
-            nodes = np.array([search.lattice.config(v) for v in outcome.path])
+            configs = np.array([search.lattice.config(v) for v in outcome.path])
+            # Long moves are split into lattice steps too: the smoothing bounds its
+            # deviation at the nodes, so they keep one step apart along the whole plan.
+            nodes = np.vstack([configs[:1], *(_split(a, b, step)
+                                              for a, b in itertools.pairwise(configs))])
             cost = outcome.cost
             if outcome.finish is not None:
                 tail = np.vstack([nodes[-1:], outcome.finish])
