@@ -482,9 +482,14 @@ class _StepSearch:
         return self.distance(v) <= self.options.tolerance_m
 
     # -- goal snapping
-    def _connect(self, x: np.ndarray, target: np.ndarray) -> bool:
-        return self.world.motion_is_free(x, target,
-                                         resolution_m=self.options.motion_resolution_m)
+    def _connect(self, x: np.ndarray, target: np.ndarray, *, target_free: bool) -> bool:
+        """Is the straight motion from the expanded (so free) ``x`` to ``target`` free?
+        ``target_free``: the target is known free (goal targets are checked when made)."""
+        if not target_free and not self.world.is_free(target, validate=False):
+            return False
+        return self.world.path_is_free(np.array([x, target]),
+                                       resolution_m=self.options.motion_resolution_m,
+                                       ends_free=True)
 
     def finish(self, v: Vertex) -> np.ndarray | None:
         """The rest of the plan from ``v`` as waypoints ``(m, dof)``, or None."""
@@ -498,7 +503,7 @@ class _StepSearch:
                 if costs[i] < 0.7 * self._best_set_snap.get(i, math.inf):
                     self._best_set_snap[i] = float(costs[i])
                     target = self.goal_set.targets[i]
-                    if self._connect(x, target):
+                    if self._connect(x, target, target_free=True):
                         if self.goal_set.approach_ok(i):
                             return np.vstack([_split(x, target, self.step),
                                               self.goal_set.approaches[i]])
@@ -510,7 +515,8 @@ class _StepSearch:
                                    tolerance_m=0.25 * self.options.tolerance_m,
                                    max_iterations=self.options.snap_ik_iterations,
                                    data=self.data)
-            if ik.error_m <= self.options.tolerance_m and self._connect(x, ik.x):
+            if ik.error_m <= self.options.tolerance_m and self._connect(x, ik.x,
+                                                                        target_free=False):
                 return _split(x, ik.x, self.step)
         return None
 
