@@ -10,9 +10,10 @@ make it finish in clutter:
   straight joint-space motion to it is checked; if it is free the plan ends there. This is how
   the plan reaches a 1 cm tolerance that a 0.1 rad lattice cannot hit by itself.
 - Restarts (``refinements``): when the search at one step exhausts its lattice, it starts again
-  at half the step; when it runs out of its share of the budget instead, it starts again at
-  1.5 times the step with freshly drawn goal targets (the forbidden states found so far are
-  not reused: the new lattice has other vertices).
+  at half the step; when it runs out of its share of the budget instead, it starts again with
+  single steps only (if it had long moves), then at 1.5 times the step with freshly drawn goal
+  targets (the forbidden states found so far are not reused: the new lattice has other
+  vertices).
 
 Every transition of the plan, lattice steps and the final snap alike, is checked as a motion:
 no robot point moves more than ``motion_resolution_m`` between two checked configurations.
@@ -73,7 +74,8 @@ class PlannerOptions:
         motion_resolution_m: bound on any robot point's displacement between two checks.
         max_expansions, timeout_s: the budget, over all refinements together.
         refinements: how many restarts a failed search may get (finer when the lattice was
-            exhausted, coarser with new goal targets when the budget share ran out).
+            exhausted; when the budget share ran out, first the same lattice without long
+            moves, then coarser ones with new goal targets).
         snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
         second_queue_after: expansions before the obstacle-aware open list joins (COMBINED).
         long_moves: motion primitives beyond +-1 step, in steps: with 5, a joint may also
@@ -92,7 +94,7 @@ class PlannerOptions:
     motion_resolution_m: float = 0.01
     max_expansions: int = 20_000
     timeout_s: float = 10.0
-    refinements: int = 2
+    refinements: int = 3
     snap_ik_iterations: int = 60
     heuristic: Heuristic = Heuristic.COMBINED
     second_queue_after: int = 20
@@ -361,12 +363,13 @@ class _StepSearch:
 
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                  options: PlannerOptions, criterion: EnergyCriterion | TimeCriterion,
-                 step: float, goal_set: GoalSet, field: Callable[[], Any]):
+                 step: float, goal_set: GoalSet, field: Callable[[], Any],
+                 long_moves: tuple[int, ...]):
         self.world, self.goal, self.options = world, goal, options
         self.criterion = criterion
         self.robot = world.robot
         self.lattice = Lattice(origin=start, step_rad=step, lower=self.robot.lower,
-                               upper=self.robot.upper, long_moves=options.long_moves)
+                               upper=self.robot.upper, long_moves=long_moves)
         self.step = step
         self.goal_set = goal_set
         self.data = self.robot.model.createData()
@@ -595,8 +598,10 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     lattice_size = Lattice(origin=start, step_rad=step, lower=robot.lower,
                            upper=robot.upper).size
     last_status = SearchStatus.EXHAUSTED
+    long_moves = options.long_moves
     for attempt in range(options.refinements + 1):
-        search = _StepSearch(world, goal, start, options, criterion, step, goal_set, field)
+        search = _StepSearch(world, goal, start, options, criterion, step, goal_set, field,
+                             long_moves)
         # Each step gets an equal share of what is left of the budget.
         share = options.refinements + 1 - attempt
         budget = SearchBudget(max_expansions=max(1, expansions_left // share),
@@ -639,6 +644,10 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             break
         if outcome.status is SearchStatus.EXHAUSTED:
             step *= 0.5  # no path on this lattice: a finer one may pass where it could not
+        elif long_moves:
+            # Long moves cross open space quickly but can also carry a greedy search deep
+            # into a dead end: the same lattice and targets again, with single steps only.
+            long_moves = ()
         else:
             # Out of its share of the budget: the search is stuck in a basin, or aims at
             # targets it cannot reach. A coarser lattice crosses basins in fewer expansions,

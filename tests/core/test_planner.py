@@ -155,10 +155,24 @@ def test_budget_exhausted(arm: Robot) -> None:
     assert result.status is PlanStatus.BUDGET_EXHAUSTED and result.expanded == 3
 
 
+@pytest.mark.parametrize("long_moves, last_step", [((5,), 0.05), ((), 0.075)])
+def test_out_of_budget_retries_without_long_moves_before_coarsening(
+        arm: Robot, long_moves: tuple[int, ...], last_step: float) -> None:
+    # Two attempts of 3 expansions each, too few: after the first, a search with long moves
+    # tries the same lattice with single steps; one without them goes 1.5 times coarser.
+    options = PlannerOptions(**dict(ASTAR, max_expansions=6, refinements=1,
+                                    long_moves=long_moves))
+    result = plan_path(CollisionWorld(arm), np.array([math.cos(2.5), math.sin(2.5), 0.0]),
+                       np.zeros(2), options)
+    assert result.status is PlanStatus.BUDGET_EXHAUSTED and result.expanded == 6
+    assert result.step_rad == pytest.approx(last_step)
+
+
 def test_bad_options_name_the_field() -> None:
     for field, value in (("weight", 0.0), ("weight", 1.0), ("step_rad", 0.0),
                          ("tolerance_m", float("nan")), ("max_expansions", 0),
-                         ("timeout_s", -1.0)):
+                         ("timeout_s", -1.0), ("long_moves", (1,)), ("long_moves", (3.5,)),
+                         ("field_pad_m", -0.1), ("second_queue_after", -1)):
         with pytest.raises(InvalidInputError) as err:
             PlannerOptions(**{field: value})
         assert err.value.field == field
@@ -173,6 +187,8 @@ def check_plan(world: CollisionWorld, problem: MbmProblem, options: PlannerOptio
     # Every transition checked again, independently and finer than the planner did.
     for a, b in zip(result.waypoints[:-1], result.waypoints[1:], strict=True):
         assert world.motion_is_free(a, b, resolution_m=0.005)
+    # Long moves and the snap are split: no node is more than a step from the next.
+    assert np.abs(np.diff(result.waypoints, axis=0)).max() <= result.step_rad + 1e-9
     return result
 
 
@@ -242,7 +258,7 @@ def test_target_estimates_at_once_match_one_by_one(panda: Robot,
                            np.random.default_rng(0))
         search = _StepSearch(world, problem.goal_point, problem.start, options,
                              _criterion(world, options), options.step_rad, goal_set,
-                             field=lambda: None)
+                             field=lambda: None, long_moves=options.long_moves)
         queues = [search.to_target(i) for i in range(3)]
         answers.append([q.estimate_many(vertices) if batch else [q.heuristic(v) for v in vertices]
                         for q in queues])
