@@ -78,9 +78,10 @@ class PlannerOptions:
             moves, then coarser ones with new goal targets).
         snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
         second_queue_after: expansions before the obstacle-aware open list joins (COMBINED).
-        long_moves: motion primitives beyond +-1 step, in steps: with 5, a joint may also
-            move +-5 r at once (checked as one motion), which crosses open space in a fifth
-            of the expansions.
+        long_moves: motion primitives beyond +-1 step, in steps: with (5,), a joint may also
+            move +-5 r at once (checked as one motion). Off by default: on the
+            MotionBenchMaker problems they saved 0-30% of the planning time but made the
+            plans up to 40% longer in joint space (the greedy search overshoots).
         field_pad_m: the obstacle-aware distance covers the box around the hand's start and
             the goal, this much larger on every side (0: the whole reach).
         force: F_k per joint for the energy criterion (default: URDF effort limits).
@@ -94,7 +95,7 @@ class PlannerOptions:
     motion_resolution_m: float = 0.01
     max_expansions: int = 20_000
     timeout_s: float = 10.0
-    refinements: int = 3
+    refinements: int = 2
     snap_ik_iterations: int = 60
     heuristic: Heuristic = Heuristic.COMBINED
     second_queue_after: int = 20
@@ -103,7 +104,7 @@ class PlannerOptions:
     goal_set_seeds: int = 120
     target_stagger: int = 10
     approach_m: float = 0.1
-    long_moves: tuple[int, ...] = (5,)
+    long_moves: tuple[int, ...] = ()
     seed: int = 0
     force: tuple[float, ...] | None = None
     velocity: tuple[float, ...] | None = None
