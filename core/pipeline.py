@@ -3,8 +3,9 @@
 ``plan_motion`` joins the steps, each its own module: search (``core.planner``), smoothing
 (``core.smoothing``), timing (``core.timing``), dynamics (``core.dynamics``) and verification
 (``core.verification``). A smoothed motion that fails the dense collision check is smoothed
-again with a tighter deviation bound (half the step, up to ``tighten_steps`` times); if it still
-fails, the discrete plan is cut into chunks of a few transitions, each smoothed and timed
+again with a tighter deviation bound (half the step, up to ``tighten_steps`` times; a curve is
+screened for collisions before it is timed, so a curve that cuts into an obstacle costs no
+timing); if it still fails, the discrete plan is cut into chunks of a few transitions, each smoothed and timed
 from rest to rest, and a chunk whose curve still collides is timed node to node (each straight
 transition was checked by the planner). A motion is never returned unverified.
 """
@@ -132,6 +133,16 @@ def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: _L
 T = TypeVar("T")
 
 
+def _curve_is_free(world: CollisionWorld, path: SmoothPath, options: MotionOptions,
+                   per_node: int = 8) -> bool:
+    """Is the smoothed curve free, checked as the polyline through ``per_node`` points per
+    node interval? A quick screen before timing: the timed table's own rows are checked
+    again by the verification, which alone decides."""
+    u = np.linspace(0.0, path.length_u, max(2, per_node * round(path.length_u) + 1))
+    return world.path_is_free(path.evaluate(u), resolution_m=options.verify_resolution_m,
+                              max_margin_m=0.04)
+
+
 def _time_or_none(make: Callable[[], T]) -> T | None:
     """``make()``, or None where the timing refused the path (``timing_failed``)."""
     try:
@@ -224,7 +235,10 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
             return limits.time(path, options.sample_period_s, acc)
 
-        timed_tau = _time_or_none(lambda: _within_torque(robot, timer, limits.acceleration))
+        # The curve's geometry first: timing it under the torque limits costs far more than
+        # checking it, and a curve that cuts into an obstacle is tightened whatever its timing.
+        timed_tau = (_time_or_none(lambda: _within_torque(robot, timer, limits.acceleration))
+                     if _curve_is_free(world, path, options) else None)
         timed = None
         if timed_tau is not None:
             timed, tau = timed_tau

@@ -261,6 +261,21 @@ def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
                   acceleration=acceleration, effort=arm.effort_limit).collision_free
 
 
+def test_the_curve_screen_agrees_with_the_verifier_on_a_corner_cut() -> None:
+    """The pipeline checks a smoothed curve's geometry before timing it (timing under the
+    torque limits costs far more); the screen must flag what the verifier would."""
+    from core.pipeline import _curve_is_free
+
+    arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
+    nodes = np.array([[0.0, 0.0], [0.0, 0.6], [0.0, 1.2], [0.6, 1.2], [1.2, 1.2]])
+    post = Box(name="post", pose=Pose(position=np.array([0.0, 0.9, 0.0])),
+               size=np.array([0.06, 0.06, 0.3]))
+    world = CollisionWorld(arm, [post])
+    assert not _curve_is_free(world, smooth(nodes, 2.0), MotionOptions())
+    assert _curve_is_free(world, smooth(nodes, 0.02), MotionOptions())
+    assert _curve_is_free(CollisionWorld(arm), smooth(nodes, 2.0), MotionOptions())
+
+
 def test_a_joint_standing_still_bounds_the_speed_whatever_the_sign_of_its_rounding() -> None:
     """At a cusp q' is zero up to rounding, of either sign; q'' x must stay within the limit
     all the same (a tiny positive q' once let the speed pass unbounded)."""
