@@ -5,9 +5,10 @@
 (``core.verification``). A smoothed motion that fails the dense collision check is smoothed
 again with a tighter deviation bound (half the step, up to ``tighten_steps`` times; a curve is
 screened for collisions before it is timed, so a curve that cuts into an obstacle costs no
-timing); if it still fails, the discrete plan is cut into chunks of a few transitions, each smoothed and timed
-from rest to rest, and a chunk whose curve still collides is timed node to node (each straight
-transition was checked by the planner). A motion is never returned unverified.
+timing); if it still fails, the discrete plan is cut into chunks of a few transitions, each
+smoothed and timed from rest to rest, and a chunk whose curve still collides is timed node to
+node (each straight transition was checked by the planner). A motion is never returned
+unverified.
 """
 
 from __future__ import annotations
