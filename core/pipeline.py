@@ -188,8 +188,10 @@ def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: _Lim
     for a in range(0, len(nodes) - 1, chunk):
         sub = nodes[a:min(a + chunk, len(nodes) - 1) + 1]
         curve = smooth(sub, step)
-        timed = _time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
-                                                  acceleration))
+        # Screened first, as in plan_motion: a chunk whose curve collides is not timed.
+        timed = (_time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
+                                                   acceleration))
+                 if _curve_is_free(world, curve, options) else None)
         if timed is not None:
             tau = torques(robot, timed.q, timed.qd, timed.qdd)
             if _verify(world, timed, tau, limits, options).collision_free:
