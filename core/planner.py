@@ -125,10 +125,9 @@ class PlannerOptions:
             ("second_queue_after", 0 <= self.second_queue_after <= 2_000_000,
              "must lie in [0, 2000000]"),
             ("field_pad_m", 0.0 <= self.field_pad_m <= 5.0, "must lie in [0, 5] m"),
+            ("long_moves", all(isinstance(n, int) and 2 <= n <= 50 for n in self.long_moves),
+             "every entry must be an integer in [2, 50]"),
         ]
-        checks.append(("long_moves", all(isinstance(n, int) and 2 <= n <= 50
-                                         for n in self.long_moves),
-                       "every entry must be an integer in [2, 50]"))
         for name, ok, message in checks:
             value = getattr(self, name)
             if isinstance(value, float) and not math.isfinite(value):
