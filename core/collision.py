@@ -49,6 +49,13 @@ def _obstacle_name(obstacle: Obstacle, index: int) -> str:
     return obstacle.name or f"obstacle_{index}"
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` over the last axis, written out: several times faster on small arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 class CollisionWorld:
     """Collision queries for ``robot`` among ``obstacles``.
 
@@ -130,6 +137,23 @@ class CollisionWorld:
                 j = self.model.parents[j]
         self._sphere_radii = np.array([self._sphere_radius[g] for g in moving])
         self._carried = carried
+        # Self pairs by column in ``moving`` (base-fixed geometry: one past the last, a row
+        # that never moves), for the relative speeds of the direction-aware bound.
+        self_pairs = list(geom.collisionPairs)[: self._n_self]
+        fixed_column = len(moving)
+        where = {g: c for c, g in enumerate(moving)}
+        self._self_cols = np.array([[where.get(p.first, fixed_column),
+                                     where.get(p.second, fixed_column)] for p in self_pairs],
+                                   dtype=int).reshape(-1, 2)
+        # The direction-aware bound is derived for turning joints only.
+        self._turning = all(kind is not JointKind.PRISMATIC for kind in robot.joint_kinds)
+        # A self pair's relative motion is seen from one side throughout: the geometry that
+        # more joints carry moves in the frame of the other (base-fixed geometry: never the
+        # mover, since the extra row stands for it).
+        depth = np.append(carried.sum(axis=0), -1)
+        cols = self._self_cols
+        swap = depth[cols[:, 0]] > depth[cols[:, 1]]
+        self._self_cols = np.where(swap[:, None], cols[:, ::-1], cols)
         # Each moving sphere's centre in its joint's frame, and which joint that is: the world
         # centres then come from one read per joint (Pinocchio placements are slow to read
         # one by one from Python).
@@ -387,7 +411,8 @@ class CollisionWorld:
         """
         robot = self.robot
         q = robot.to_q(self._check_dof(x))
-        J = pin.computeJointJacobians(self.model, self.data, q)  # (6, nv), world frame:
+        J = np.asarray(pin.computeJointJacobians(self.model, self.data, q)).reshape(6, -1)
+        # (6, nv) (Pinocchio returns a vector when nv = 1), world frame:
         # linear part at the world origin, then angular
         centres = self._world_sphere_centres()
         V, W = J[:3, :robot.dof].T, J[3:, :robot.dof].T  # (dof, 3) each
@@ -418,6 +443,147 @@ class CollisionWorld:
                                  weights=weights, ends_free=True)
 
     # ------------------------------------------------------------ certified motion checks
+    def _speed_bounds(self, Y: np.ndarray, at: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """At configurations ``Y[at[n]]`` (``Y``: ``(M, dof)``), with the joints moving at
+        ``rates[n]``: a bound on the speed of every robot point (if there are obstacles) and
+        of every self pair's mover relative to the other geometry, ``(N,)``.
+
+        A geometry's link moves with a twist ``(v, w)`` (world frame, linear part at the world
+        origin: the joints carrying it, summed), so a point p of it at ``v + w x p``, at most
+        ``|v + w x c| + r |w|`` within its bounding sphere (centre c, radius r); for a self
+        pair the same with the difference of the two links' twists. Joints moving against
+        each other cancel here, which the per-joint bound (:attr:`motion_radii`) cannot see.
+        """
+        dof = self.robot.dof
+        n = len(at)
+        J = np.empty((len(Y), 6, dof))
+        centres = np.empty((len(Y), len(self._moving), 3))
+        for k, y in enumerate(Y):  # Jacobians and placements (forward kinematics included)
+            # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+            jac = pin.computeJointJacobians(self.model, self.data, self.robot.to_q(y))
+            J[k] = np.asarray(jac).reshape(6, -1)[:, :dof]
+            centres[k] = self._world_sphere_centres()
+        J, centres = J[at], centres[at]
+        # Each geometry's twist: (n, G, 3) linear and angular.
+        carried = self._carried.astype(float)
+        v = np.einsum("kg,nk,nik->ngi", carried, rates, J[:, :3])
+        w = np.einsum("kg,nk,nik->ngi", carried, rates, J[:, 3:])
+        best = np.zeros(n)
+        if self._n_env and centres.shape[1]:
+            best = np.max(np.linalg.norm(v + _cross(w, centres), axis=2)
+                          + self._sphere_radii * np.linalg.norm(w, axis=2), axis=1)
+        if len(self._self_cols):
+            zero = np.zeros((n, 1, 3))
+            v, w = np.concatenate([v, zero], axis=1), np.concatenate([w, zero], axis=1)
+            c = np.concatenate([centres, zero], axis=1)
+            r = np.append(self._sphere_radii, 0.0)
+            a, b = self._self_cols[:, 0], self._self_cols[:, 1]
+            dv, dw = v[:, b] - v[:, a], w[:, b] - w[:, a]
+            speed = (np.linalg.norm(dv + _cross(dw, c[:, b]), axis=2)
+                     + r[b] * np.linalg.norm(dw, axis=2))
+            best = np.maximum(best, np.max(speed, axis=1))
+        return best
+
+    def _curvature_bound(self, rates: np.ndarray) -> float:
+        """A bound on how fast any of :meth:`_speed_bounds`' speeds can change along the
+        straight motion at ``rates`` (per unit of its parameter, squared).
+
+        A point p carried by turning joints j (axis z_j through o_j, ``|p - o_j| <= R_j``,
+        :attr:`motion_radii`) moves at ``sum_j d_j z_j x (p - o_j)``; differentiating, each
+        axis turns with the joints before it and ``p - o_j`` changes with those and the
+        joints after, so the acceleration is at most
+        ``sum_j |d_j| (2 R_j sum_{i<j} |d_i| + sum_{i>=j} |d_i| R_i)``. A self pair's
+        relative motion is that of the joints between the two, so no larger.
+        """
+        a = np.abs(rates)
+        R = self._motion_radii
+        before = np.cumsum(a) - a
+        after = np.cumsum((a * R)[::-1])[::-1]
+        return float(np.sum(a * (2.0 * R * before + after)))
+
+    def _arc(self, X: np.ndarray, tight: np.ndarray | None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The polyline ``X`` as rows ``Y``, a displacement bound ``s`` at each (m, from the
+        first row) and each row's fractional index in ``X``: between two rows of ``Y`` no
+        robot point moves, and no self pair's mover moves relative to the other geometry,
+        by more than the difference in ``s``.
+
+        Per segment the bound is the smaller of the per-joint one (:attr:`motion_radii`) and
+        the direction-aware one: speeds from :meth:`_speed_bounds` at a few points of the
+        segment, each holding within :meth:`_curvature_bound` times the distance to the
+        point (between two points at speeds u0, u1, the speed is at most
+        ``(u0 + u1 + A h) / 2`` over the interval h), on the segments flagged ``tight``
+        (None: none); the others keep the per-joint bound.
+        """
+        rows = np.arange(len(X), dtype=float)
+        loose = np.abs(np.diff(X, axis=0)) @ self._motion_radii
+        if tight is None or not self._turning or not np.any(tight):
+            return X, np.concatenate([[0.0], np.cumsum(loose)]), rows
+        # Per segment: the points where speeds are bounded (both ends included, shared with
+        # the neighbouring segments), their fractions along it, and the curvature bound.
+        configs: list[np.ndarray] = []
+        known: dict[int, int] = {}  # row of X -> its place in configs
+
+        def row_config(i: int) -> int:
+            if i not in known:
+                known[i] = len(configs)
+                configs.append(X[i])
+            return known[i]
+
+        at: list[int] = []
+        node_rates: list[np.ndarray] = []
+        plans: list[tuple[np.ndarray, float, int] | None] = []
+        for i in range(len(X) - 1):
+            if not tight[i]:
+                plans.append(None)
+                continue
+            d = X[i + 1] - X[i]
+            curvature = self._curvature_bound(d)
+            pieces = min(24, max(1, math.ceil(8.0 * curvature / loose[i])))
+            f = np.arange(pieces + 1) / pieces
+            plans.append((f, curvature, len(at)))
+            at.append(row_config(i))
+            for g in f[1:-1]:
+                at.append(len(configs))
+                configs.append(X[i] + g * d)
+            at.append(row_config(i + 1))
+            node_rates.extend([d] * len(f))
+        u = self._speed_bounds(np.array(configs), np.array(at), np.array(node_rates))
+        out, where, arc = [X[:1]], [rows[:1]], [np.zeros(1)]
+        total = 0.0
+        for i, plan in enumerate(plans):
+            if plan is None:
+                total += loose[i]
+                out.append(X[i + 1:i + 2])
+                where.append(rows[i + 1:i + 2])
+                arc.append(np.array([total]))
+                continue
+            f, curvature, first = plan
+            pieces = len(f) - 1
+            speed = u[first:first + pieces + 1]
+            rate = np.minimum(loose[i], 0.5 * (speed[:-1] + speed[1:] + curvature / pieces))
+            out.append(X[i] + f[1:, None] * (X[i + 1] - X[i]))
+            where.append(i + f[1:])
+            arc.append(total + np.cumsum(rate) / pieces)
+            total = float(arc[-1][-1])
+        return np.vstack(out), np.concatenate(arc), np.concatenate(where)
+
+    def _probe(self, X: np.ndarray, resolution_m: float) -> float | None:
+        """Plain checks of the polyline ``X`` at its middle, quarters and eighths (by the
+        per-joint measure), in that order: the fractional row index of the first one in
+        collision, or None. Paths shorter than eight resolutions get none."""
+        loose = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(X, axis=0))
+                                                 @ self._motion_radii)])
+        if loose[-1] <= 8.0 * resolution_m:
+            return None
+        rows = np.arange(len(X), dtype=float)
+        for f in (4, 2, 6, 1, 3, 5, 7):
+            row = float(np.interp(f / 8.0 * loose[-1], loose, rows))
+            i = min(int(row), len(X) - 2)
+            if not self.is_free(X[i] + (row - i) * (X[i + 1] - X[i]), validate=False):
+                return row
+        return None
+
     def _free_with_margin(self, x: np.ndarray, margin: float) -> bool:
         """Is ``x`` free with every pair held ``margin`` apart (on top of ``margin_m``)?"""
         checker = self._levels.get(margin)
@@ -451,9 +617,10 @@ class CollisionWorld:
         a fractional row index (``2.5``: halfway between rows 2 and 3), or None when free.
         The collision returned is the first one the check met, not necessarily the earliest.
 
-        The path is measured by a bound on robot-point displacement, ``s = sum_k w_k |dx_k|``
-        along it (``weights`` default: :attr:`motion_radii`, valid for any motion; a
-        single-joint move may pass that joint's exact radius). A configuration that is free
+        The path is measured by a bound ``s`` on robot-point displacement along it: with
+        ``weights``, ``s = sum_k w_k |dx_k|`` (a single-joint move may pass that joint's exact
+        radius); by default the direction-aware bound of :meth:`_arc`, never looser than the
+        per-joint one (:attr:`motion_radii`, valid for any motion). A configuration that is free
         with every pair held ``m`` apart certifies the whole stretch within ``m`` of it in
         ``s``: no point there has moved by more than ``m`` (for a self pair, relative to the
         other geometry: the joints between the two carry the moved one). So the check covers
@@ -480,16 +647,35 @@ class CollisionWorld:
             for k in (len(X) - 1, 0):
                 if not self.is_free(X[k], validate=False):
                     return float(k)
-        w = self._motion_radii if weights is None else np.asarray(weights, dtype=float)
-        s = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(X, axis=0)) @ w)])
-        if len(X) < 2 or s[-1] <= resolution_m:
+        if len(X) < 2:
+            return None
+        if weights is None:
+            # The direction-aware measure costs a few Jacobians per segment, which only pays
+            # where the per-joint bound would need checks inside it: on segments longer than
+            # one ball of the largest margin by that bound. And before it is computed, a
+            # path that collides in the middle (most refused ones) is looked for by plain
+            # checks.
+            long = np.abs(np.diff(X, axis=0)) @ self._motion_radii > max(
+                resolution_m, 2.0 * max_margin_m)
+            if self._turning and np.any(long):
+                hit = self._probe(X, resolution_m)
+                if hit is not None:
+                    return hit
+                X, s, rows = self._arc(X, long)
+            else:
+                X, s, rows = self._arc(X, None)
+        else:
+            rows = np.arange(len(X), dtype=float)
+            s = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(X, axis=0))
+                                                 @ np.asarray(weights, dtype=float))])
+        if s[-1] <= resolution_m:
             return None
 
         def at(u: float) -> tuple[float, np.ndarray]:
             i = min(int(np.searchsorted(s, u, side="right")) - 1, len(s) - 2)
             span = s[i + 1] - s[i]
             f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (u - s[i]) / span))
-            return i + f, X[i] + f * (X[i + 1] - X[i])
+            return rows[i] + f * (rows[i + 1] - rows[i]), X[i] + f * (X[i + 1] - X[i])
 
         margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
         margins = margins or self.CERTIFY_MARGINS_M[-1:]

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from core.collision import CollisionWorld, PairKind
 from core.errors import InvalidInputError
+from core.kinematics import cartesian_line
 from core.robot import Robot
 from core.scene import Box, Mesh, PointCloud, Pose, Sphere
 from robots.build import build_robot
@@ -214,6 +215,87 @@ def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
     assert world.is_free(x) and world.is_free(np.array([0.5, 0.0, 0.0]))
     assert not world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005)
     assert world.single_joint_motion_is_free(x, 0, -0.5, resolution_m=0.005)
+
+
+def _points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.ndarray],
+                                                                         list[pin.SE3]]:
+    """Per robot geometry at x: its points in the world (as :func:`_geometry_points`), and
+    its placement."""
+    robot = world.robot
+    data = robot.model.createData()
+    gdata = pin.GeometryData(robot.collision_model)
+    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, robot.to_q(x))
+    points = []
+    for k, obj in enumerate(robot.collision_model.geometryObjects):
+        g = obj.geometry
+        if isinstance(g, coal.BVHModelBase):
+            local = np.asarray(g.vertices(), dtype=float).reshape(-1, 3)
+        else:
+            h = np.asarray(g.halfSide)
+            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
+                              for c in (-h[2], h[2])])
+        M = gdata.oMg[k]
+        points.append(local @ np.asarray(M.rotation).T + np.asarray(M.translation))
+    return points, [gdata.oMg[k].copy() for k in range(robot.collision_model.ngeoms)]
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_direction_aware_measure_bounds_every_point(panda: Robot, mbm, seed: int) -> None:
+    """Between any two places on a straight joint motion, no point of the Panda's geometry
+    moves, and no self pair's moving geometry moves relative to the other, by more than the
+    direction-aware measure says; and it is never longer than the per-joint bound."""
+    world = CollisionWorld(panda, mbm["table_pick"][0].obstacles)
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(panda.lower, panda.upper)
+    b = np.clip(a + rng.uniform(-1.2, 1.2, size=panda.dof), panda.lower, panda.upper)
+    _, s, rows = world._arc(np.array([a, b]), np.array([True]))
+    assert s[-1] <= float(np.abs(b - a) @ world.motion_radii) + 1e-12
+    f = np.linspace(0.0, 1.0, 97)
+    measure = np.interp(f, rows, s)
+    samples = [_points_by_geometry(world, a + t * (b - a)) for t in f]
+    n_robot = panda.collision_model.ngeoms
+    moving = world._moving
+    movers = [(moving[i] if i < len(moving) else None, moving[j])
+              for i, j in world._self_cols]
+    assert len(movers) == len(panda.self_pairs)
+
+    def relative(k: int) -> list[np.ndarray]:
+        points, placements = samples[k]
+        out = []
+        for other, mover in movers:
+            M = pin.SE3.Identity() if other is None else placements[other]
+            out.append((points[mover] - np.asarray(M.translation)) @ np.asarray(M.rotation))
+        return out
+
+    for i in range(0, len(f), 12):
+        start, start_rel = samples[i][0], relative(i)
+        for j in range(i + 1, len(f)):
+            allowed = measure[j] - measure[i] + 1e-9
+            moved = max(float(np.max(np.linalg.norm(p - p0, axis=1)))
+                        for p, p0 in zip(samples[j][0][:n_robot], start, strict=True))
+            assert moved <= allowed
+            moved = max(float(np.max(np.linalg.norm(p - p0, axis=1)))
+                        for p, p0 in zip(relative(j), start_rel, strict=True))
+            assert moved <= allowed
+
+
+def test_direction_aware_measure_checks_a_retreat_sparsely(panda: Robot) -> None:
+    """A 10 cm straight retreat of the hand turns several joints against each other: the
+    per-joint bound adds up every joint's swing, the direction-aware measure follows what the
+    points do. The same verdict from fewer than half the checks."""
+    world = CollisionWorld(panda)
+    x = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    line = cartesian_line(panda, x, panda.ee_position(x) + np.array([0.0, 0.0, 0.1]))
+    assert line is not None
+    before = world.checks
+    assert world.path_is_free(line, resolution_m=0.005, ends_free=True)
+    direction_aware = world.checks - before
+    before = world.checks
+    assert world.path_is_free(line, resolution_m=0.005, ends_free=True,
+                              weights=world.motion_radii)
+    per_joint = world.checks - before
+    assert direction_aware < per_joint / 2
 
 
 def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.ndarray:
