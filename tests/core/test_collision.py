@@ -145,8 +145,10 @@ class TestPlanarArm:
         assert err.value.field == "resolution_m"
 
 
-def _geometry_points(world: CollisionWorld, x: np.ndarray) -> np.ndarray:
-    """World positions of points of every robot geometry at x: mesh vertices, box corners."""
+def _points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.ndarray],
+                                                                         list[pin.SE3]]:
+    """Per robot geometry at x: points of it in the world (mesh vertices, box corners; the
+    Panda's other geometries are boxes), and its placement."""
     robot = world.robot
     data = robot.model.createData()
     gdata = pin.GeometryData(robot.collision_model)
@@ -157,12 +159,17 @@ def _geometry_points(world: CollisionWorld, x: np.ndarray) -> np.ndarray:
         if isinstance(g, coal.BVHModelBase):
             local = np.asarray(g.vertices(), dtype=float).reshape(-1, 3)
         else:
-            h = np.asarray(g.halfSide)  # the Panda's other geometries are boxes
+            h = np.asarray(g.halfSide)
             local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
                               for c in (-h[2], h[2])])
         M = gdata.oMg[k]
         points.append(local @ np.asarray(M.rotation).T + np.asarray(M.translation))
-    return np.vstack(points)
+    return points, [gdata.oMg[k].copy() for k in range(robot.collision_model.ngeoms)]
+
+
+def _geometry_points(world: CollisionWorld, x: np.ndarray) -> np.ndarray:
+    """World positions of points of every robot geometry at x: mesh vertices, box corners."""
+    return np.vstack(_points_by_geometry(world, x)[0])
 
 
 @settings(max_examples=25, deadline=None)
@@ -215,28 +222,6 @@ def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
     assert world.is_free(x) and world.is_free(np.array([0.5, 0.0, 0.0]))
     assert not world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005)
     assert world.single_joint_motion_is_free(x, 0, -0.5, resolution_m=0.005)
-
-
-def _points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.ndarray],
-                                                                         list[pin.SE3]]:
-    """Per robot geometry at x: its points in the world (as :func:`_geometry_points`), and
-    its placement."""
-    robot = world.robot
-    data = robot.model.createData()
-    gdata = pin.GeometryData(robot.collision_model)
-    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, robot.to_q(x))
-    points = []
-    for k, obj in enumerate(robot.collision_model.geometryObjects):
-        g = obj.geometry
-        if isinstance(g, coal.BVHModelBase):
-            local = np.asarray(g.vertices(), dtype=float).reshape(-1, 3)
-        else:
-            h = np.asarray(g.halfSide)
-            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
-                              for c in (-h[2], h[2])])
-        M = gdata.oMg[k]
-        points.append(local @ np.asarray(M.rotation).T + np.asarray(M.translation))
-    return points, [gdata.oMg[k].copy() for k in range(robot.collision_model.ngeoms)]
 
 
 @settings(max_examples=8, deadline=None)
