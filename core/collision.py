@@ -145,8 +145,6 @@ class CollisionWorld:
         self._self_cols = np.array([[where.get(p.first, fixed_column),
                                      where.get(p.second, fixed_column)] for p in self_pairs],
                                    dtype=int).reshape(-1, 2)
-        # The direction-aware bound is derived for turning joints only.
-        self._turning = all(kind is not JointKind.PRISMATIC for kind in robot.joint_kinds)
         # A self pair's relative motion is seen from one side throughout: the geometry that
         # more joints carry moves in the frame of the other (base-fixed geometry: never the
         # mover, since the extra row stands for it).
@@ -183,6 +181,11 @@ class CollisionWorld:
                                         pin.BroadPhaseManager_DynamicAABBTreeCollisionManager,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = self._self_margin_factor()
+        # The direction-aware measure's curvature bound is derived for turning joints, and for
+        # self pairs whose relative motion is that of the joints between them (a serial chain:
+        # factor 1); other robots keep the per-joint bound.
+        self._direction_aware = self._self_factor == 1.0 and all(
+            kind is not JointKind.PRISMATIC for kind in robot.joint_kinds)
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -517,7 +520,7 @@ class CollisionWorld:
         """
         rows = np.arange(len(X), dtype=float)
         loose = np.abs(np.diff(X, axis=0)) @ self._motion_radii
-        if tight is None or not self._turning or not np.any(tight):
+        if tight is None or not self._direction_aware or not np.any(tight):
             return X, np.concatenate([[0.0], np.cumsum(loose)]), rows
         # Per segment: the points where speeds are bounded (both ends included, shared with
         # the neighbouring segments), their fractions along it, and the curvature bound.
@@ -657,7 +660,7 @@ class CollisionWorld:
             # checks.
             long = np.abs(np.diff(X, axis=0)) @ self._motion_radii > max(
                 resolution_m, 2.0 * max_margin_m)
-            if self._turning and np.any(long):
+            if self._direction_aware and np.any(long):
                 hit = self._probe(X, resolution_m)
                 if hit is not None:
                     return hit

@@ -18,7 +18,7 @@ from core.kinematics import cartesian_line
 from core.robot import Robot
 from core.scene import Box, Mesh, PointCloud, Pose, Sphere
 from robots.build import build_robot
-from tests.robots_planar import THICK, planar_urdf
+from tests.robots_planar import THICK, link, planar_urdf
 
 
 @pytest.fixture(scope="module")
@@ -281,6 +281,31 @@ def test_direction_aware_measure_checks_a_retreat_sparsely(panda: Robot) -> None
                               weights=world.motion_radii)
     per_joint = world.checks - before
     assert direction_aware < per_joint / 2
+
+
+def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
+    """Its curvature bound is derived for turning joints along a serial chain: a sliding
+    joint, or a branch whose link can meet another branch's, keeps the per-joint bound."""
+    side = (link("side", 0.3) + '<joint name="js" type="revolute"><parent link="link1"/>'
+            '<child link="side"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3.1" upper="3.1" velocity="2.0" effort="10"/></joint>')
+    robots = {"serial": arm,
+              "branch": build_robot(planar_urdf(extra=side), name="branch", ee_frame="tip",
+                                    planning_joints=["j1", "j2", "j3", "js"]),
+              "slider": build_robot(planar_urdf(joint3="prismatic"), name="slider",
+                                    ee_frame="tip")}
+    for name, robot in robots.items():
+        world = CollisionWorld(robot)
+        # Two joints turning against each other: the far link barely moves.
+        a = np.zeros(robot.dof)
+        b = a.copy()
+        b[1], b[2] = 0.8, -0.8
+        _, s, _ = world._arc(np.array([a, b]), np.array([True]))
+        per_joint = float(np.abs(b - a) @ world.motion_radii)
+        if name == "serial":
+            assert s[-1] < 0.9 * per_joint
+        else:
+            assert s[-1] == pytest.approx(per_joint)
 
 
 def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.ndarray:
