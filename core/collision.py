@@ -186,6 +186,7 @@ class CollisionWorld:
         # factor 1); other robots keep the per-joint bound.
         self._direction_aware = self._self_factor == 1.0 and all(
             kind is not JointKind.PRISMATIC for kind in robot.joint_kinds)
+        self._chain = self._chain_tables() if self._direction_aware else None
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -457,15 +458,8 @@ class CollisionWorld:
         pair the same with the difference of the two links' twists. Joints moving against
         each other cancel here, which the per-joint bound (:attr:`motion_radii`) cannot see.
         """
-        dof = self.robot.dof
         n = len(at)
-        J = np.empty((len(Y), 6, dof))
-        centres = np.empty((len(Y), len(self._moving), 3))
-        for k, y in enumerate(Y):  # Jacobians and placements (forward kinematics included)
-            # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
-            jac = pin.computeJointJacobians(self.model, self.data, self.robot.to_q(y))
-            J[k] = np.asarray(jac).reshape(6, -1)[:, :dof]
-            centres[k] = self._world_sphere_centres()
+        J, centres = self._chain_kinematics(Y)
         J, centres = J[at], centres[at]
         # Each geometry's twist: (n, G, 3) linear and angular.
         carried = self._carried.astype(float)
@@ -486,6 +480,93 @@ class CollisionWorld:
                      + r[b] * np.linalg.norm(dw, axis=2))
             best = np.maximum(best, np.max(speed, axis=1))
         return best
+
+    def _chain_tables(self) -> tuple[np.ndarray, ...] | None:
+        """What :meth:`_chain_kinematics` needs to place the joints itself: per joint its
+        parent, placement in the parent (rotation, translation), axis in its own frame and
+        coordinate. None where a joint is not a one-coordinate turning joint, or where the
+        result differs from Pinocchio's placements (checked at two configurations)."""
+        model, robot = self.model, self.robot
+        n = model.njoints
+        if n - 1 != robot.dof or model.nv != robot.dof:
+            return None
+        parents = np.array(model.parents, dtype=int)
+        rotation = np.array([model.jointPlacements[j].rotation for j in range(n)])
+        translation = np.array([model.jointPlacements[j].translation for j in range(n)])
+        axes = np.zeros((n, 3))
+        column = np.zeros(n, dtype=int)
+        data = model.createData()
+        q = robot.to_q(np.zeros(robot.dof))
+        for j in range(1, n):
+            if model.joints[j].nv != 1:
+                return None
+            column[j] = model.joints[j].idx_v
+            # A turning joint's own column of its local Jacobian: no linear part, the axis.
+            local = np.asarray(pin.computeJointJacobian(model, data, q, j)).reshape(6, -1)
+            motion = local[:, column[j]]
+            if np.linalg.norm(motion[:3]) > 1e-12 or abs(np.linalg.norm(motion[3:]) - 1) > 1e-9:
+                return None
+            axes[j] = motion[3:]
+        tables = (parents, rotation, translation, axes, column)
+        rng = np.random.default_rng(0)
+        X = rng.uniform(-math.pi, math.pi, size=(2, robot.dof))
+        R, o = self._chain_placements(X, tables)
+        for k, x in enumerate(X):
+            pin.forwardKinematics(model, data, robot.to_q(x))
+            for j in range(1, n):
+                if not (np.allclose(R[k, j], data.oMi[j].rotation, atol=1e-9)
+                        and np.allclose(o[k, j], data.oMi[j].translation, atol=1e-9)):
+                    return None
+        return tables
+
+    @staticmethod
+    def _chain_placements(X: np.ndarray, tables: tuple[np.ndarray, ...]
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """Every joint's world rotation ``(N, njoints, 3, 3)`` and origin ``(N, njoints, 3)``
+        at the configurations ``X`` ``(N, dof)``: each joint is its parent's placement, then
+        its own, then a turn about its axis (Rodrigues' formula), for all rows at once."""
+        parents, rotation, translation, axes, column = tables
+        n, count = len(X), len(parents)
+        R = np.empty((n, count, 3, 3))
+        o = np.empty((n, count, 3))
+        R[:, 0], o[:, 0] = np.eye(3), 0.0
+        for j in range(1, count):
+            p = parents[j]
+            a = axes[j]
+            K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+            theta = X[:, column[j]]
+            turn = (np.eye(3) + np.sin(theta)[:, None, None] * K
+                    + (1.0 - np.cos(theta))[:, None, None] * (K @ K))
+            placed = R[:, p] @ rotation[j]
+            o[:, j] = o[:, p] + R[:, p] @ translation[j]
+            R[:, j] = placed @ turn
+        return R, o
+
+    def _chain_kinematics(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """At each configuration of ``Y`` ``(M, dof)``: the joint Jacobian ``(M, 6, dof)``
+        (world frame, linear part at the world origin, as Pinocchio's
+        ``computeJointJacobians``) and the moving geometries' sphere centres ``(M, G, 3)``.
+        Computed for all rows at once where the chain allows (:meth:`_chain_tables`), else
+        row by row with Pinocchio."""
+        dof = self.robot.dof
+        if self._chain is None:
+            J = np.empty((len(Y), 6, dof))
+            centres = np.empty((len(Y), len(self._moving), 3))
+            for k, y in enumerate(Y):
+                # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+                jac = pin.computeJointJacobians(self.model, self.data, self.robot.to_q(y))
+                J[k] = np.asarray(jac).reshape(6, -1)[:, :dof]
+                centres[k] = self._world_sphere_centres()
+            return J, centres
+        R, o = self._chain_placements(Y, self._chain)
+        axes, column = self._chain[3], self._chain[4]
+        world_axes = np.einsum("njab,jb->nja", R[:, 1:], axes[1:])  # a turn keeps its axis
+        J = np.empty((len(Y), 6, dof))
+        J[:, 3:, column[1:]] = world_axes.transpose(0, 2, 1)
+        J[:, :3, column[1:]] = _cross(o[:, 1:], world_axes).transpose(0, 2, 1)
+        joint = np.array(self._sphere_joints)[self._sphere_slot]
+        centres = np.einsum("ngab,gb->nga", R[:, joint], self._sphere_local) + o[:, joint]
+        return J, centres
 
     def _curvature_bound(self, rates: np.ndarray) -> float:
         """A bound on how fast any of :meth:`_speed_bounds`' speeds can change along the

@@ -308,6 +308,24 @@ def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
             assert s[-1] == pytest.approx(per_joint)
 
 
+@pytest.mark.parametrize("name", ["panda", "planar_continuous"])
+def test_chain_kinematics_match_pinocchio(panda: Robot, name: str) -> None:
+    """The measure's own forward kinematics (all configurations at once) gives Pinocchio's
+    joint Jacobians and sphere centres, continuous joints included."""
+    robot = panda if name == "panda" else build_robot(planar_urdf(joint3="continuous"),
+                                                      name=name, ee_frame="tip")
+    world = CollisionWorld(robot)
+    assert world._chain is not None
+    rng = np.random.default_rng(11)
+    Y = rng.uniform(-3.0, 3.0, size=(6, robot.dof))
+    J, centres = world._chain_kinematics(Y)
+    for k, y in enumerate(Y):
+        expected = np.asarray(pin.computeJointJacobians(robot.model, world.data,
+                                                        robot.to_q(y))).reshape(6, -1)
+        np.testing.assert_allclose(J[k], expected[:, :robot.dof], atol=1e-12)
+        np.testing.assert_allclose(centres[k], world._world_sphere_centres(), atol=1e-12)
+
+
 def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.ndarray:
     return np.vstack([world.motion_samples(a, b, resolution_m=spacing_m)
                       for a, b in itertools.pairwise(X)])
