@@ -12,6 +12,7 @@ The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request
 
 from __future__ import annotations
 
+import bisect
 import collections
 import enum
 import math
@@ -755,11 +756,15 @@ class CollisionWorld:
         if s[-1] <= resolution_m:
             return None
 
+        # Plain floats and the row differences up front: this runs once per check.
+        marks, places, steps = s.tolist(), rows.tolist(), np.diff(X, axis=0)
+        last = len(marks) - 2
+
         def at(u: float) -> tuple[float, np.ndarray]:
-            i = min(int(np.searchsorted(s, u, side="right")) - 1, len(s) - 2)
-            span = s[i + 1] - s[i]
-            f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (u - s[i]) / span))
-            return rows[i] + f * (rows[i + 1] - rows[i]), X[i] + f * (X[i + 1] - X[i])
+            i = max(0, min(bisect.bisect_right(marks, u) - 1, last))
+            span = marks[i + 1] - marks[i]
+            f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (u - marks[i]) / span))
+            return places[i] + f * (places[i + 1] - places[i]), X[i] + f * steps[i]
 
         margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
         margins = margins or self.CERTIFY_MARGINS_M[-1:]
