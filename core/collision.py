@@ -425,7 +425,7 @@ class CollisionWorld:
         # as |v|^2 + |w|^2 |c|^2 - (w.c)^2 + 2 c.(v x w) so that it is a few matrix products.
         ww = np.einsum("ij,ij->i", W, W)
         wc = W @ centres.T
-        vw = np.cross(V, W) @ centres.T
+        vw = _cross(V, W) @ centres.T
         squared = (np.einsum("ij,ij->i", V, V)[:, None]
                    + ww[:, None] * np.einsum("ij,ij->i", centres, centres)[None, :]
                    - wc * wc + 2.0 * vw)
