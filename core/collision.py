@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.errors import InvalidInputError
+from core.kinematics import Chain, cross
 from core.robot import JointKind, Robot
 from core.scene import Obstacle
 
@@ -48,13 +49,6 @@ class ContactPair:
 
 def _obstacle_name(obstacle: Obstacle, index: int) -> str:
     return obstacle.name or f"obstacle_{index}"
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross`` over the last axis, written out: several times faster on small arrays."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 class CollisionWorld:
@@ -187,7 +181,7 @@ class CollisionWorld:
         # factor 1); other robots keep the per-joint bound.
         self._direction_aware = self._self_factor == 1.0 and all(
             kind is not JointKind.PRISMATIC for kind in robot.joint_kinds)
-        self._chain = self._chain_tables() if self._direction_aware else None
+        self._chain = Chain.of(robot) if self._direction_aware else None
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -425,7 +419,7 @@ class CollisionWorld:
         # as |v|^2 + |w|^2 |c|^2 - (w.c)^2 + 2 c.(v x w) so that it is a few matrix products.
         ww = np.einsum("ij,ij->i", W, W)
         wc = W @ centres.T
-        vw = _cross(V, W) @ centres.T
+        vw = cross(V, W) @ centres.T
         squared = (np.einsum("ij,ij->i", V, V)[:, None]
                    + ww[:, None] * np.einsum("ij,ij->i", centres, centres)[None, :]
                    - wc * wc + 2.0 * vw)
@@ -468,7 +462,7 @@ class CollisionWorld:
         w = np.einsum("kg,nk,nik->ngi", carried, rates, J[:, 3:])
         best = np.zeros(n)
         if self._n_env and centres.shape[1]:
-            best = np.max(np.linalg.norm(v + _cross(w, centres), axis=2)
+            best = np.max(np.linalg.norm(v + cross(w, centres), axis=2)
                           + self._sphere_radii * np.linalg.norm(w, axis=2), axis=1)
         if len(self._self_cols):
             zero = np.zeros((n, 1, 3))
@@ -477,78 +471,17 @@ class CollisionWorld:
             r = np.append(self._sphere_radii, 0.0)
             a, b = self._self_cols[:, 0], self._self_cols[:, 1]
             dv, dw = v[:, b] - v[:, a], w[:, b] - w[:, a]
-            speed = (np.linalg.norm(dv + _cross(dw, c[:, b]), axis=2)
+            speed = (np.linalg.norm(dv + cross(dw, c[:, b]), axis=2)
                      + r[b] * np.linalg.norm(dw, axis=2))
             best = np.maximum(best, np.max(speed, axis=1))
         return best
-
-    def _chain_tables(self) -> tuple[np.ndarray, ...] | None:
-        """What :meth:`_chain_kinematics` needs to place the joints itself: per joint its
-        parent, placement in the parent (rotation, translation), axis in its own frame and
-        coordinate. None where a joint is not a one-coordinate turning joint, or where the
-        result differs from Pinocchio's placements (checked at two configurations)."""
-        model, robot = self.model, self.robot
-        n = model.njoints
-        if n - 1 != robot.dof or model.nv != robot.dof:
-            return None
-        parents = np.array(model.parents, dtype=int)
-        rotation = np.array([model.jointPlacements[j].rotation for j in range(n)])
-        translation = np.array([model.jointPlacements[j].translation for j in range(n)])
-        axes = np.zeros((n, 3))
-        column = np.zeros(n, dtype=int)
-        data = model.createData()
-        q = robot.to_q(np.zeros(robot.dof))
-        for j in range(1, n):
-            if model.joints[j].nv != 1:
-                return None
-            column[j] = model.joints[j].idx_v
-            # A turning joint's own column of its local Jacobian: no linear part, the axis.
-            local = np.asarray(pin.computeJointJacobian(model, data, q, j)).reshape(6, -1)
-            motion = local[:, column[j]]
-            if np.linalg.norm(motion[:3]) > 1e-12 or abs(np.linalg.norm(motion[3:]) - 1) > 1e-9:
-                return None
-            axes[j] = motion[3:]
-        tables = (parents, rotation, translation, axes, column)
-        rng = np.random.default_rng(0)
-        X = rng.uniform(-math.pi, math.pi, size=(2, robot.dof))
-        R, o = self._chain_placements(X, tables)
-        for k, x in enumerate(X):
-            pin.forwardKinematics(model, data, robot.to_q(x))
-            for j in range(1, n):
-                if not (np.allclose(R[k, j], data.oMi[j].rotation, atol=1e-9)
-                        and np.allclose(o[k, j], data.oMi[j].translation, atol=1e-9)):
-                    return None
-        return tables
-
-    @staticmethod
-    def _chain_placements(X: np.ndarray, tables: tuple[np.ndarray, ...]
-                          ) -> tuple[np.ndarray, np.ndarray]:
-        """Every joint's world rotation ``(N, njoints, 3, 3)`` and origin ``(N, njoints, 3)``
-        at the configurations ``X`` ``(N, dof)``: each joint is its parent's placement, then
-        its own, then a turn about its axis (Rodrigues' formula), for all rows at once."""
-        parents, rotation, translation, axes, column = tables
-        n, count = len(X), len(parents)
-        R = np.empty((n, count, 3, 3))
-        o = np.empty((n, count, 3))
-        R[:, 0], o[:, 0] = np.eye(3), 0.0
-        for j in range(1, count):
-            p = parents[j]
-            a = axes[j]
-            K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-            theta = X[:, column[j]]
-            turn = (np.eye(3) + np.sin(theta)[:, None, None] * K
-                    + (1.0 - np.cos(theta))[:, None, None] * (K @ K))
-            placed = R[:, p] @ rotation[j]
-            o[:, j] = o[:, p] + R[:, p] @ translation[j]
-            R[:, j] = placed @ turn
-        return R, o
 
     def _chain_kinematics(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """At each configuration of ``Y`` ``(M, dof)``: the joint Jacobian ``(M, 6, dof)``
         (world frame, linear part at the world origin, as Pinocchio's
         ``computeJointJacobians``) and the moving geometries' sphere centres ``(M, G, 3)``.
-        Computed for all rows at once where the chain allows (:meth:`_chain_tables`), else
-        row by row with Pinocchio."""
+        Computed for all rows at once where the robot allows (:class:`Chain`), else row by
+        row with Pinocchio."""
         dof = self.robot.dof
         if self._chain is None:
             J = np.empty((len(Y), 6, dof))
@@ -559,12 +492,8 @@ class CollisionWorld:
                 J[k] = np.asarray(jac).reshape(6, -1)[:, :dof]
                 centres[k] = self._world_sphere_centres()
             return J, centres
-        R, o = self._chain_placements(Y, self._chain)
-        axes, column = self._chain[3], self._chain[4]
-        world_axes = np.einsum("njab,jb->nja", R[:, 1:], axes[1:])  # a turn keeps its axis
-        J = np.empty((len(Y), 6, dof))
-        J[:, 3:, column[1:]] = world_axes.transpose(0, 2, 1)
-        J[:, :3, column[1:]] = _cross(o[:, 1:], world_axes).transpose(0, 2, 1)
+        R, o = self._chain.placements(Y)
+        J = self._chain.jacobians(R, o)
         joint = np.array(self._sphere_joints)[self._sphere_slot]
         centres = np.einsum("ngab,gb->nga", R[:, joint], self._sphere_local) + o[:, joint]
         return J, centres

@@ -1,6 +1,7 @@
-"""Kinematic helpers beyond forward kinematics: reach bounds and position-only inverse kinematics.
+"""Kinematic helpers beyond forward kinematics: reach bounds, position-only inverse kinematics,
+and forward kinematics of many configurations at once for chains of turning joints.
 
-Both work in joint coordinates (see :mod:`core.robot`).
+All work in joint coordinates (see :mod:`core.robot`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import pinocchio as pin
 
 from core.robot import JointKind, Robot
 
-__all__ = ["IkResult", "ee_levers", "reach_radius", "solve_position_ik"]
+__all__ = ["Chain", "IkResult", "cross", "ee_levers", "reach_radius", "solve_position_ik"]
 
 
 def ee_levers(robot: Robot) -> np.ndarray:
@@ -151,3 +152,95 @@ def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: 
             return None
         path.append(x.copy())
     return np.array(path)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` over the last axis, written out: several times faster on small arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Forward kinematics in NumPy for many configurations at once, for robots whose every
+    joint turns about one axis (revolute or continuous): reading Pinocchio's placements back
+    into Python costs more per configuration than computing them all together here.
+
+    Per joint: its parent, placement in the parent (rotation, translation), axis in its own
+    frame and coordinate. Built by :meth:`of`, which checks the result against Pinocchio.
+    """
+
+    parents: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+    axes: np.ndarray
+    column: np.ndarray
+
+    @classmethod
+    def of(cls, robot: Robot) -> Chain | None:
+        """The robot's chain, or None where a joint is not a one-coordinate turning joint or
+        the placements differ from Pinocchio's (checked at two configurations)."""
+        model = robot.model
+        n = model.njoints
+        if n - 1 != robot.dof or model.nv != robot.dof:
+            return None
+        if any(kind is JointKind.PRISMATIC for kind in robot.joint_kinds):
+            return None
+        axes = np.zeros((n, 3))
+        column = np.zeros(n, dtype=int)
+        data = model.createData()
+        q = robot.to_q(np.zeros(robot.dof))
+        for j in range(1, n):
+            if model.joints[j].nv != 1:
+                return None
+            column[j] = model.joints[j].idx_v
+            # A turning joint's own column of its local Jacobian: no linear part, the axis.
+            local = np.asarray(pin.computeJointJacobian(model, data, q, j)).reshape(6, -1)
+            motion = local[:, column[j]]
+            if np.linalg.norm(motion[:3]) > 1e-12 or abs(np.linalg.norm(motion[3:]) - 1) > 1e-9:
+                return None
+            axes[j] = motion[3:]
+        chain = cls(parents=np.array(model.parents, dtype=int),
+                    rotation=np.array([model.jointPlacements[j].rotation for j in range(n)]),
+                    translation=np.array([model.jointPlacements[j].translation
+                                          for j in range(n)]),
+                    axes=axes, column=column)
+        X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
+        R, o = chain.placements(X)
+        for k, x in enumerate(X):
+            pin.forwardKinematics(model, data, robot.to_q(x))
+            for j in range(1, n):
+                if not (np.allclose(R[k, j], data.oMi[j].rotation, atol=1e-9)
+                        and np.allclose(o[k, j], data.oMi[j].translation, atol=1e-9)):
+                    return None
+        return chain
+
+    def placements(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every joint's world rotation ``(N, njoints, 3, 3)`` and origin ``(N, njoints, 3)``
+        at the configurations ``X`` ``(N, dof)``: each joint is its parent's placement, then
+        its own, then a turn about its axis (Rodrigues' formula), for all rows at once."""
+        n, count = len(X), len(self.parents)
+        R = np.empty((n, count, 3, 3))
+        o = np.empty((n, count, 3))
+        R[:, 0], o[:, 0] = np.eye(3), 0.0
+        for j in range(1, count):
+            p = self.parents[j]
+            a = self.axes[j]
+            K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+            theta = X[:, self.column[j]]
+            turn = (np.eye(3) + np.sin(theta)[:, None, None] * K
+                    + (1.0 - np.cos(theta))[:, None, None] * (K @ K))
+            o[:, j] = o[:, p] + R[:, p] @ self.translation[j]
+            R[:, j] = (R[:, p] @ self.rotation[j]) @ turn
+        return R, o
+
+    def jacobians(self, R: np.ndarray, o: np.ndarray) -> np.ndarray:
+        """The joint Jacobians ``(N, 6, dof)`` from :meth:`placements`: world frame, linear
+        part at the world origin (as Pinocchio's ``computeJointJacobians``); a turn keeps its
+        own axis, and a unit turn about an axis through o moves the origin at ``o x axis``."""
+        world_axes = np.einsum("njab,jb->nja", R[:, 1:], self.axes[1:])
+        J = np.empty((len(R), 6, len(self.parents) - 1))
+        J[:, 3:, self.column[1:]] = world_axes.transpose(0, 2, 1)
+        J[:, :3, self.column[1:]] = cross(o[:, 1:], world_axes).transpose(0, 2, 1)
+        return J
