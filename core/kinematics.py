@@ -176,6 +176,8 @@ class Chain:
     translation: np.ndarray
     axes: np.ndarray
     column: np.ndarray
+    skew: np.ndarray  # per joint K with K v = axis x v, and K K: Rodrigues' formula
+    skew2: np.ndarray
 
     @classmethod
     def of(cls, robot: Robot) -> Chain | None:
@@ -205,7 +207,9 @@ class Chain:
                     rotation=np.array([model.jointPlacements[j].rotation for j in range(n)]),
                     translation=np.array([model.jointPlacements[j].translation
                                           for j in range(n)]),
-                    axes=axes, column=column)
+                    axes=axes, column=column, skew=cross(axes[:, None, :], -np.eye(3)),
+                    skew2=np.zeros((n, 3, 3)))
+        chain.skew2[:] = chain.skew @ chain.skew
         X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
         R, o = chain.placements(X)
         for k, x in enumerate(X):
@@ -224,13 +228,11 @@ class Chain:
         R = np.empty((n, count, 3, 3))
         o = np.empty((n, count, 3))
         R[:, 0], o[:, 0] = np.eye(3), 0.0
+        eye = np.eye(3)
+        sin, cos = np.sin(X)[:, :, None, None], 1.0 - np.cos(X)[:, :, None, None]
         for j in range(1, count):
-            p = self.parents[j]
-            a = self.axes[j]
-            K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-            theta = X[:, self.column[j]]
-            turn = (np.eye(3) + np.sin(theta)[:, None, None] * K
-                    + (1.0 - np.cos(theta))[:, None, None] * (K @ K))
+            p, k = self.parents[j], self.column[j]
+            turn = eye + sin[:, k] * self.skew[j] + cos[:, k] * self.skew2[j]
             o[:, j] = o[:, p] + R[:, p] @ self.translation[j]
             R[:, j] = (R[:, p] @ self.rotation[j]) @ turn
         return R, o
