@@ -181,7 +181,7 @@ class CollisionWorld:
         # factor 1); other robots keep the per-joint bound.
         self._direction_aware = self._self_factor == 1.0 and all(
             kind is not JointKind.PRISMATIC for kind in robot.joint_kinds)
-        self._chain = Chain.of(robot) if self._direction_aware else None
+        self._chain = Chain.of(robot)
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -296,6 +296,12 @@ class CollisionWorld:
     def n_pairs(self) -> int:
         """Pairs checked per configuration (self + robot-obstacle)."""
         return len(self.geometry_model.collisionPairs)
+
+    @property
+    def chain(self) -> Chain | None:
+        """The robot's forward kinematics for many configurations at once (:class:`Chain`),
+        or None where its joints do not allow it."""
+        return self._chain
 
     @property
     def motion_radii(self) -> np.ndarray:

@@ -138,6 +138,26 @@ class ObstacleAwareDistance:
                                 for a in (0, 1) for b in (0, 1) for c in (0, 1)], axis=-1)
         self._o = tuple(float(x) for x in self.origin)
 
+    def many(self, P: np.ndarray) -> np.ndarray:
+        """The distance at each point of ``P`` ``(N, 3)``: :meth:`__call__` for all at once."""
+        P = np.asarray(P, dtype=float).reshape(-1, 3)
+        u = (P - self.origin) / self.voxel_m - 0.5
+        i = np.floor(u).astype(int)
+        inside = np.all((i >= 0) & (i < np.array(self.shape) - 1), axis=1)
+        out = np.linalg.norm(P - self.goal, axis=1) + self.penalty
+        if np.any(inside):
+            f = u[inside] - i[inside]
+            c = self._cells[i[inside, 0], i[inside, 1], i[inside, 2]]  # (M, 8) corners
+            fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
+            c00 = c[:, 0] * (1 - fx) + c[:, 4] * fx
+            c01 = c[:, 1] * (1 - fx) + c[:, 5] * fx
+            c10 = c[:, 2] * (1 - fx) + c[:, 6] * fx
+            c11 = c[:, 3] * (1 - fx) + c[:, 7] * fx
+            c0 = c00 * (1 - fy) + c10 * fy
+            c1 = c01 * (1 - fy) + c11 * fy
+            out[inside] = c0 * (1 - fz) + c1 * fz
+        return out
+
     def __call__(self, p: np.ndarray) -> float:
         # Scalar arithmetic: this runs for every vertex the search generates.
         v = self.voxel_m

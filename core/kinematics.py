@@ -178,6 +178,8 @@ class Chain:
     column: np.ndarray
     skew: np.ndarray  # per joint K with K v = axis x v, and K K: Rodrigues' formula
     skew2: np.ndarray
+    frame_parent: int  # the end-effector frame's joint, and its position in that joint's frame
+    frame_offset: np.ndarray
 
     @classmethod
     def of(cls, robot: Robot) -> Chain | None:
@@ -203,17 +205,23 @@ class Chain:
             if np.linalg.norm(motion[:3]) > 1e-12 or abs(np.linalg.norm(motion[3:]) - 1) > 1e-9:
                 return None
             axes[j] = motion[3:]
+        frame = model.frames[robot.ee_frame_id]
         chain = cls(parents=np.array(model.parents, dtype=int),
                     rotation=np.array([model.jointPlacements[j].rotation for j in range(n)]),
                     translation=np.array([model.jointPlacements[j].translation
                                           for j in range(n)]),
                     axes=axes, column=column, skew=cross(axes[:, None, :], -np.eye(3)),
-                    skew2=np.zeros((n, 3, 3)))
+                    skew2=np.zeros((n, 3, 3)), frame_parent=int(frame.parentJoint),
+                    frame_offset=np.array(frame.placement.translation, dtype=float))
         chain.skew2[:] = chain.skew @ chain.skew
         X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
         R, o = chain.placements(X)
+        hand = chain.ee_positions(X)
         for k, x in enumerate(X):
             pin.forwardKinematics(model, data, robot.to_q(x))
+            pin.updateFramePlacement(model, data, robot.ee_frame_id)
+            if not np.allclose(hand[k], data.oMf[robot.ee_frame_id].translation, atol=1e-9):
+                return None
             for j in range(1, n):
                 if not (np.allclose(R[k, j], data.oMi[j].rotation, atol=1e-9)
                         and np.allclose(o[k, j], data.oMi[j].translation, atol=1e-9)):
@@ -246,3 +254,9 @@ class Chain:
         J[:, 3:, self.column[1:]] = world_axes.transpose(0, 2, 1)
         J[:, :3, self.column[1:]] = cross(o[:, 1:], world_axes).transpose(0, 2, 1)
         return J
+
+    def ee_positions(self, X: np.ndarray) -> np.ndarray:
+        """End-effector positions ``(N, 3)`` at the configurations ``X`` ``(N, dof)``."""
+        R, o = self.placements(X)
+        j = self.frame_parent
+        return o[:, j] + R[:, j] @ self.frame_offset

@@ -419,6 +419,18 @@ class _StepSearch:
             h = self._geo[v] = scale * distance(self._ee(v))
         return h
 
+    def around_obstacles_many(self, vertices: list[Vertex]) -> list[float]:
+        """``around_obstacles`` of every vertex open when the list joins (hundreds), with the
+        hand positions and field values of all at once where the robot allows."""
+        chain = self.world.chain
+        fresh = [v for v in vertices if v not in self._geo]
+        if chain is not None and fresh:
+            distance, scale = self._field()
+            X = self.lattice.origin + self.step * np.array(fresh, dtype=float)
+            values = scale * distance.many(chain.ee_positions(X))
+            self._geo.update(zip(fresh, values.tolist(), strict=True))
+        return [self.around_obstacles(v) for v in vertices]
+
     def _fresh_target_costs(self) -> None:
         if self._costs_version != self.goal_set.version:  # a target moved
             self._target_costs.clear()
@@ -465,14 +477,15 @@ class _StepSearch:
         if kind is Heuristic.STRAIGHT_LINE:
             return [Queue(self.straight_line)]
         if kind is Heuristic.OBSTACLE_AWARE:
-            return [Queue(self.around_obstacles)]
+            return [Queue(self.around_obstacles, estimate_many=self.around_obstacles_many)]
         if kind is Heuristic.GOAL_SET:
             return [Queue(self.to_goal_set)]
         # One open list per target: the nearest target in joint space is not always the
         # easiest to reach, and each list pursues its own while sharing what is found.
         # Later targets join one by one, so easy problems never pay for them.
         return [*(self.to_target(i) for i in range(self.options.goal_set_size)),
-                Queue(self.around_obstacles, start_after=self.options.second_queue_after)]
+                Queue(self.around_obstacles, start_after=self.options.second_queue_after,
+                      estimate_many=self.around_obstacles_many)]
 
     def neighbours(self, v: Vertex) -> list[tuple[Vertex, float]]:
         return [(n, self._step_cost[(k, s)]) for n, k, s in self.lattice.neighbours(v)]

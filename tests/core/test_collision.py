@@ -311,7 +311,7 @@ def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
 @pytest.mark.parametrize("name", ["panda", "planar_continuous"])
 def test_chain_kinematics_match_pinocchio(panda: Robot, name: str) -> None:
     """The measure's own forward kinematics (all configurations at once) gives Pinocchio's
-    joint Jacobians and sphere centres, continuous joints included."""
+    joint Jacobians, sphere centres and hand positions, continuous joints included."""
     robot = panda if name == "panda" else build_robot(planar_urdf(joint3="continuous"),
                                                       name=name, ee_frame="tip")
     world = CollisionWorld(robot)
@@ -324,6 +324,7 @@ def test_chain_kinematics_match_pinocchio(panda: Robot, name: str) -> None:
                                                         robot.to_q(y))).reshape(6, -1)
         np.testing.assert_allclose(J[k], expected[:, :robot.dof], atol=1e-12)
         np.testing.assert_allclose(centres[k], world._world_sphere_centres(), atol=1e-12)
+    np.testing.assert_allclose(world.chain.ee_positions(Y), robot.ee_positions(Y), atol=1e-12)
 
 
 def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.ndarray:

@@ -46,3 +46,13 @@ def test_a_bounded_grid_agrees_inside_and_costs_less() -> None:
     # Off the bounded grid: at least the straight distance, plus the penalty.
     far = np.array([-0.8, 0.0, 0.3])
     assert part(far) >= float(np.linalg.norm(far - GOAL)) + 1.0
+
+
+def test_many_points_read_as_one_by_one() -> None:
+    """The batch lookup gives each point's own value, on the grid, off it and past a wall."""
+    bounds = (np.array([-0.1, -0.6, -0.2]), np.array([0.9, 0.6, 0.9]))
+    field = ObstacleAwareDistance(GOAL, [WALL], centre=CENTRE, radius_m=1.0, bounds=bounds)
+    P = np.random.default_rng(2).uniform(-1.2, 1.2, size=(300, 3))
+    values = field.many(P)
+    assert np.any(values > field.penalty) and np.any(values < field.penalty)  # both kinds
+    np.testing.assert_allclose(values, [field(p) for p in P], rtol=0, atol=1e-12)

@@ -281,3 +281,32 @@ def test_target_estimates_at_once_match_one_by_one(panda: Robot,
                         for q in queues])
     np.testing.assert_allclose(answers[0], answers[1], rtol=1e-12)
     assert np.all(np.isfinite(answers[0]))
+
+
+def test_field_estimates_at_once_match_one_by_one(panda: Robot,
+                                                  mbm: dict[str, list[MbmProblem]]) -> None:
+    """The obstacle-aware list, joining late, estimates every open vertex in one go (hand
+    positions and field values of all at once): the values of asking one by one."""
+    from core.heuristics import ObstacleAwareDistance
+    from core.planner import _criterion, _StepSearch
+
+    problem = mbm["box"][0]
+    world = CollisionWorld(panda, problem.obstacles)
+    options = PlannerOptions()
+    distance = ObstacleAwareDistance(problem.goal_point, world.obstacles,
+                                     centre=np.zeros(3), radius_m=1.2)
+    rng = np.random.default_rng(0)
+    vertices = [tuple(int(i) for i in rng.integers(-5, 6, size=panda.dof)) for _ in range(80)]
+    answers = []
+    for batch in (True, False):
+        goal_set = GoalSet(world, problem.goal_point, problem.start, options,
+                           np.random.default_rng(0))
+        search = _StepSearch(world, problem.goal_point, problem.start, options,
+                             _criterion(world, options), options.step_rad, goal_set,
+                             field=lambda: (distance, 2.0), long_moves=options.long_moves)
+        queue = search.queues()[-1]
+        assert queue.estimate_many is not None
+        answers.append(queue.estimate_many(vertices) if batch
+                       else [queue.heuristic(v) for v in vertices])
+    np.testing.assert_allclose(answers[0], answers[1], rtol=0, atol=1e-9)
+    assert len(set(answers[0])) > 40  # the vertices read different values
