@@ -252,7 +252,6 @@ class GoalSet:
         self._data = robot.model.createData()
         self._lower, self._upper = robot.limits_around(start)
         self._seeds_used = 0
-        self._pending: Iterator[bool] | None = None  # the seed being worked through
         self._solutions: list[np.ndarray] = []  # goal configurations, for de-duplication
         self.targets: list[np.ndarray] = []
         self.approaches: list[np.ndarray] = []
@@ -297,20 +296,15 @@ class GoalSet:
 
     def ensure(self, n: int) -> int:
         """Make targets until there are ``n`` (at most ``goal_set_size``) or the seeds run
-        out; returns how many there are. A seed's solutions are made one at a time, as
-        asked for: the search pays only for the targets its open lists reach."""
+        out; returns how many there are."""
         n = min(n, self.options.goal_set_size)
-        while len(self.targets) < n:
-            if self._pending is None:
-                # Without any target the search has nothing to aim at: keep looking, four
-                # times longer.
-                if self._seeds_used >= self.options.goal_set_seeds * (1 if self.targets
-                                                                       else 4):
-                    break
-                self._pending = self._from_seed(self._seeds_used)
-                self._seeds_used += 1
-            if next(self._pending, False) is False:
-                self._pending = None  # this seed has given what it has
+        # Without any target the search has nothing to aim at: keep looking, four times longer.
+        limit = self.options.goal_set_seeds * (1 if self.targets else 4)
+        while len(self.targets) < n and self._seeds_used < limit:
+            self._from_seed(self._seeds_used)
+            self._seeds_used += 1
+            if not self.targets:
+                limit = self.options.goal_set_seeds * 4
         return len(self.targets)
 
     def _ik(self, seed: np.ndarray):
@@ -318,8 +312,7 @@ class GoalSet:
                                  tolerance_m=0.25 * self.options.tolerance_m,
                                  max_iterations=60, data=self._data)
 
-    def _from_seed(self, i: int) -> Iterator[bool]:
-        """The targets seed ``i`` gives, made one at a time: yields after each."""
+    def _from_seed(self, i: int) -> None:
         robot, rng, tol = self.world.robot, self.rng, self.options.tolerance_m
         # Seeds near the start first (the solutions in the start's own branch are the ones a
         # short path reaches), spreading out, then anywhere within the limits.
@@ -331,8 +324,7 @@ class GoalSet:
         ik = self._ik(seed)
         if ik.error_m > tol:
             return
-        if self._keep(ik.x):
-            yield True
+        self._keep(ik.x)
         # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
         J = np.asarray(pin.computeFrameJacobian(robot.model, self._data, robot.to_q(ik.x),
                                                 robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
@@ -341,19 +333,18 @@ class GoalSet:
         for _ in range(4):
             dx = null @ rng.normal(scale=1.0, size=robot.dof)
             varied = self._ik(np.clip(ik.x + dx, self._lower, self._upper))
-            if varied.error_m <= tol and self._keep(varied.x):
-                yield True
+            if varied.error_m <= tol:
+                self._keep(varied.x)
 
-    def _keep(self, x: np.ndarray) -> bool:
-        """Add goal configuration ``x`` as a target if it is new and free; was it added?"""
+    def _keep(self, x: np.ndarray) -> None:
         if len(self.targets) >= self.options.goal_set_size:
-            return False
+            return
         if len(self._solutions) and np.min(np.max(np.abs(np.array(self._solutions) - x),
                                                    axis=1)) <= 0.1:
-            return False
+            return
         self._solutions.append(x)
         if not self.world.is_free(x):
-            return False
+            return
         lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data)
                  if self.options.approach_m > 0 else iter(()))
         line = next(lines, None)
@@ -365,7 +356,6 @@ class GoalSet:
             self.approaches.append(line[1:])
         self._checked.append(line is None)
         self._lines.append(lines)
-        return True
 
 
 class _StepSearch:

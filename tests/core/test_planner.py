@@ -243,23 +243,6 @@ def test_a_blocked_approach_moves_its_target(panda: Robot,
     assert len(goal_set.approaches[1]) == 0 and goal_set.approach_ok(1)
 
 
-def test_targets_are_made_as_asked_for(panda: Robot,
-                                       mbm: dict[str, list[MbmProblem]]) -> None:
-    """A goal set asked for one target makes one (not every solution its first seed gives),
-    and asking one at a time gives the same targets, in the same order, as asking for all."""
-    problem = mbm["box"][0]  # its first seed gives five free goal configurations
-    world = CollisionWorld(panda, problem.obstacles)
-    options = PlannerOptions()
-    lazy = GoalSet(world, problem.goal_point, problem.start, options, np.random.default_rng(0))
-    assert lazy.ensure(1) == 1
-    for n in range(2, 7):
-        assert lazy.ensure(n) == n
-    eager = GoalSet(world, problem.goal_point, problem.start, options,
-                    np.random.default_rng(0))
-    assert eager.ensure(6) == 6
-    np.testing.assert_array_equal(lazy.target_array(), eager.target_array())
-
-
 def test_target_estimates_at_once_match_one_by_one(panda: Robot,
                                                    mbm: dict[str, list[MbmProblem]]) -> None:
     from core.planner import _criterion, _StepSearch
