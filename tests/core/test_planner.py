@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -243,22 +244,31 @@ def test_a_blocked_approach_moves_its_target(panda: Robot,
     assert len(goal_set.approaches[1]) == 0 and goal_set.approach_ok(1)
 
 
-def test_target_estimates_at_once_match_one_by_one(panda: Robot,
-                                                   mbm: dict[str, list[MbmProblem]]) -> None:
+def _fresh_search(panda: Robot, problem: MbmProblem, field: Any):
+    """A search at the default step on ``problem``, with nothing estimated yet."""
     from core.planner import _criterion, _StepSearch
 
-    problem = mbm["table_under_pick"][0]
     world = CollisionWorld(panda, problem.obstacles)
     options = PlannerOptions()
+    goal_set = GoalSet(world, problem.goal_point, problem.start, options,
+                       np.random.default_rng(0))
+    return _StepSearch(world, problem.goal_point, problem.start, options,
+                       _criterion(world, options), options.step_rad, goal_set, field=field,
+                       long_moves=options.long_moves)
+
+
+def _some_vertices(dof: int, count: int) -> list[tuple[int, ...]]:
     rng = np.random.default_rng(0)
-    vertices = [tuple(int(i) for i in rng.integers(-5, 6, size=panda.dof)) for _ in range(50)]
+    return [tuple(int(i) for i in rng.integers(-5, 6, size=dof)) for _ in range(count)]
+
+
+def test_target_estimates_at_once_match_one_by_one(panda: Robot,
+                                                   mbm: dict[str, list[MbmProblem]]) -> None:
+    problem = mbm["table_under_pick"][0]
+    vertices = _some_vertices(panda.dof, 50)
     answers = []
     for batch in (True, False):
-        goal_set = GoalSet(world, problem.goal_point, problem.start, options,
-                           np.random.default_rng(0))
-        search = _StepSearch(world, problem.goal_point, problem.start, options,
-                             _criterion(world, options), options.step_rad, goal_set,
-                             field=lambda: None, long_moves=options.long_moves)
+        search = _fresh_search(panda, problem, field=lambda: None)
         queues = [search.to_target(i) for i in range(3)]
         answers.append([q.estimate_many(vertices) if batch else [q.heuristic(v) for v in vertices]
                         for q in queues])
@@ -271,23 +281,14 @@ def test_field_estimates_at_once_match_one_by_one(panda: Robot,
     """The obstacle-aware list, joining late, estimates every open vertex in one go (hand
     positions and field values of all at once): the values of asking one by one."""
     from core.heuristics import ObstacleAwareDistance
-    from core.planner import _criterion, _StepSearch
 
     problem = mbm["box"][0]
-    world = CollisionWorld(panda, problem.obstacles)
-    options = PlannerOptions()
-    distance = ObstacleAwareDistance(problem.goal_point, world.obstacles,
+    distance = ObstacleAwareDistance(problem.goal_point, problem.obstacles,
                                      centre=np.zeros(3), radius_m=1.2)
-    rng = np.random.default_rng(0)
-    vertices = [tuple(int(i) for i in rng.integers(-5, 6, size=panda.dof)) for _ in range(80)]
+    vertices = _some_vertices(panda.dof, 80)
     answers = []
     for batch in (True, False):
-        goal_set = GoalSet(world, problem.goal_point, problem.start, options,
-                           np.random.default_rng(0))
-        search = _StepSearch(world, problem.goal_point, problem.start, options,
-                             _criterion(world, options), options.step_rad, goal_set,
-                             field=lambda: (distance, 2.0), long_moves=options.long_moves)
-        queue = search.queues()[-1]
+        queue = _fresh_search(panda, problem, field=lambda: (distance, 2.0)).queues()[-1]
         assert queue.estimate_many is not None
         answers.append(queue.estimate_many(vertices) if batch
                        else [queue.heuristic(v) for v in vertices])
