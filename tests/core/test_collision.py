@@ -18,6 +18,7 @@ from core.kinematics import cartesian_line
 from core.robot import Robot
 from core.scene import Box, Mesh, PointCloud, Pose, Sphere
 from robots.build import build_robot
+from robots.builtin import load_builtin
 from tests.robots_planar import THICK, link, planar_urdf
 
 
@@ -224,26 +225,29 @@ def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
     assert world.single_joint_motion_is_free(x, 0, -0.5, resolution_m=0.005)
 
 
-@settings(max_examples=8, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1))
-def test_direction_aware_measure_bounds_every_point(panda: Robot, mbm, seed: int) -> None:
-    """Between any two places on a straight joint motion, no point of the Panda's geometry
-    moves, and no self pair's moving geometry moves relative to the other, by more than the
-    direction-aware measure says; and it is never longer than the per-joint bound."""
-    world = CollisionWorld(panda, mbm["table_pick"][0].obstacles)
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["panda", "ur5", "xarm7"]))
+def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -> None:
+    """Between any two places on a straight joint motion, no point of a built-in arm's
+    geometry moves, and no self pair's moving geometry moves relative to the other, by more
+    than the direction-aware measure says; and it is never longer than the per-joint bound."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, mbm["table_pick"][0].obstacles)
+    assert world._direction_aware
     rng = np.random.default_rng(seed)
-    a = rng.uniform(panda.lower, panda.upper)
-    b = np.clip(a + rng.uniform(-1.2, 1.2, size=panda.dof), panda.lower, panda.upper)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    a = rng.uniform(lower, upper)
+    b = np.clip(a + rng.uniform(-1.2, 1.2, size=robot.dof), lower, upper)
     _, s, rows = world._arc(np.array([a, b]), np.array([True]))
     assert s[-1] <= float(np.abs(b - a) @ world.motion_radii) + 1e-12
     f = np.linspace(0.0, 1.0, 97)
     measure = np.interp(f, rows, s)
     samples = [_points_by_geometry(world, a + t * (b - a)) for t in f]
-    n_robot = panda.collision_model.ngeoms
+    n_robot = robot.collision_model.ngeoms
     moving = world._moving
     movers = [(moving[i] if i < len(moving) else None, moving[j])
               for i, j in world._self_cols]
-    assert len(movers) == len(panda.self_pairs)
+    assert len(movers) == len(robot.self_pairs)
 
     def relative(k: int) -> list[np.ndarray]:
         points, placements = samples[k]
