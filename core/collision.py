@@ -132,6 +132,7 @@ class CollisionWorld:
                 j = self.model.parents[j]
         self._sphere_radii = np.array([self._sphere_radius[g] for g in moving])
         self._carried = carried
+        self._carried_weights = carried.astype(float)  # for the twists' weighted sums
         # Self pairs by column in ``moving`` (base-fixed geometry: one past the last, a row
         # that never moves), for the relative speeds of the direction-aware bound.
         self_pairs = list(geom.collisionPairs)[: self._n_self]
@@ -176,12 +177,12 @@ class CollisionWorld:
                                         pin.BroadPhaseManager_DynamicAABBTreeCollisionManager,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = self._self_margin_factor()
-        # The direction-aware measure's curvature bound is derived for turning joints, and for
-        # self pairs whose relative motion is that of the joints between them (a serial chain:
-        # factor 1); other robots keep the per-joint bound.
-        self._direction_aware = self._self_factor == 1.0 and all(
-            kind is not JointKind.PRISMATIC for kind in robot.joint_kinds)
         self._chain = Chain.of(robot)
+        # The direction-aware measure's curvature bound is derived for turning joints (a
+        # chain: :class:`Chain`), and for self pairs whose relative motion is that of the
+        # joints between them (a serial chain: factor 1); other robots keep the per-joint
+        # bound.
+        self._direction_aware = self._self_factor == 1.0 and self._chain is not None
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -463,9 +464,8 @@ class CollisionWorld:
         J, centres = self._chain_kinematics(Y)
         J, centres = J[at], centres[at]
         # Each geometry's twist: (n, G, 3) linear and angular.
-        carried = self._carried.astype(float)
-        v = np.einsum("kg,nk,nik->ngi", carried, rates, J[:, :3])
-        w = np.einsum("kg,nk,nik->ngi", carried, rates, J[:, 3:])
+        v = np.einsum("kg,nk,nik->ngi", self._carried_weights, rates, J[:, :3])
+        w = np.einsum("kg,nk,nik->ngi", self._carried_weights, rates, J[:, 3:])
         best = np.zeros(n)
         if self._n_env and centres.shape[1]:
             best = np.max(np.linalg.norm(v + cross(w, centres), axis=2)
@@ -483,21 +483,11 @@ class CollisionWorld:
         return best
 
     def _chain_kinematics(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """At each configuration of ``Y`` ``(M, dof)``: the joint Jacobian ``(M, 6, dof)``
-        (world frame, linear part at the world origin, as Pinocchio's
-        ``computeJointJacobians``) and the moving geometries' sphere centres ``(M, G, 3)``.
-        Computed for all rows at once where the robot allows (:class:`Chain`), else row by
-        row with Pinocchio."""
-        dof = self.robot.dof
-        if self._chain is None:
-            J = np.empty((len(Y), 6, dof))
-            centres = np.empty((len(Y), len(self._moving), 3))
-            for k, y in enumerate(Y):
-                # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
-                jac = pin.computeJointJacobians(self.model, self.data, self.robot.to_q(y))
-                J[k] = np.asarray(jac).reshape(6, -1)[:, :dof]
-                centres[k] = self._world_sphere_centres()
-            return J, centres
+        """At each configuration of ``Y`` ``(M, dof)``, all at once (:class:`Chain`, which
+        the direction-aware measure needs): the joint Jacobian ``(M, 6, dof)`` (world frame,
+        linear part at the world origin, as Pinocchio's ``computeJointJacobians``) and the
+        moving geometries' sphere centres ``(M, G, 3)``."""
+        assert self._chain is not None
         R, o = self._chain.placements(Y)
         J = self._chain.jacobians(R, o)
         joint = np.array(self._sphere_joints)[self._sphere_slot]
@@ -521,7 +511,7 @@ class CollisionWorld:
         after = np.cumsum((a * R)[::-1])[::-1]
         return float(np.sum(a * (2.0 * R * before + after)))
 
-    def _arc(self, X: np.ndarray, tight: np.ndarray | None
+    def _arc(self, X: np.ndarray, loose: np.ndarray, tight: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The polyline ``X`` as rows ``Y``, a displacement bound ``s`` at each (m, from the
         first row) and each row's fractional index in ``X``: between two rows of ``Y`` no
@@ -532,12 +522,12 @@ class CollisionWorld:
         the direction-aware one: speeds from :meth:`_speed_bounds` at a few points of the
         segment, each holding within :meth:`_curvature_bound` times the distance to the
         point (between two points at speeds u0, u1, the speed is at most
-        ``(u0 + u1 + A h) / 2`` over the interval h), on the segments flagged ``tight``
-        (None: none); the others keep the per-joint bound.
+        ``(u0 + u1 + A h) / 2`` over the interval h), on the segments flagged ``tight``; the
+        others keep the per-joint bound ``loose`` (per segment), as every segment does on a
+        robot the direction-aware bound is not derived for.
         """
         rows = np.arange(len(X), dtype=float)
-        loose = np.abs(np.diff(X, axis=0)) @ self._motion_radii
-        if tight is None or not self._direction_aware or not np.any(tight):
+        if not self._direction_aware:
             return X, np.concatenate([[0.0], np.cumsum(loose)]), rows
         # Per segment: the points where speeds are bounded (both ends included, shared with
         # the neighbouring segments), their fractions along it, and the curvature bound.
@@ -588,12 +578,10 @@ class CollisionWorld:
             total = float(arc[-1][-1])
         return np.vstack(out), np.concatenate(arc), np.concatenate(where)
 
-    def _probe(self, X: np.ndarray, resolution_m: float) -> float | None:
+    def _probe(self, X: np.ndarray, loose: np.ndarray, resolution_m: float) -> float | None:
         """Plain checks of the polyline ``X`` at its middle, quarters and eighths (by the
-        per-joint measure), in that order: the fractional row index of the first one in
-        collision, or None. Paths shorter than eight resolutions get none."""
-        loose = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(X, axis=0))
-                                                 @ self._motion_radii)])
+        per-joint measure ``loose`` at its rows), in that order: the fractional row index of
+        the first one in collision, or None. Paths shorter than eight resolutions get none."""
         if loose[-1] <= 8.0 * resolution_m:
             return None
         rows = np.arange(len(X), dtype=float)
@@ -669,25 +657,20 @@ class CollisionWorld:
                     return float(k)
         if len(X) < 2:
             return None
-        if weights is None:
-            # The direction-aware measure costs a few Jacobians per segment, which only pays
-            # where the per-joint bound would need checks inside it: on segments longer than
-            # one ball of the largest margin by that bound. And before it is computed, a
-            # path that collides in the middle (most refused ones) is looked for by plain
-            # checks.
-            long = np.abs(np.diff(X, axis=0)) @ self._motion_radii > max(
-                resolution_m, 2.0 * max_margin_m)
-            if self._direction_aware and np.any(long):
-                hit = self._probe(X, resolution_m)
-                if hit is not None:
-                    return hit
-                X, s, rows = self._arc(X, long)
-            else:
-                X, s, rows = self._arc(X, None)
-        else:
-            rows = np.arange(len(X), dtype=float)
-            s = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(X, axis=0))
-                                                 @ np.asarray(weights, dtype=float))])
+        w = self._motion_radii if weights is None else np.asarray(weights, dtype=float)
+        per_segment = np.abs(np.diff(X, axis=0)) @ w
+        rows = np.arange(len(X), dtype=float)
+        s = np.concatenate([[0.0], np.cumsum(per_segment)])
+        # The direction-aware measure costs a few Jacobians per segment, which only pays where
+        # the per-joint bound would need checks inside it: on segments longer than one ball
+        # of the largest margin by that bound. And before it is computed, a path that
+        # collides in the middle (most refused ones) is looked for by plain checks.
+        tight = per_segment > max(resolution_m, 2.0 * max_margin_m)
+        if weights is None and self._direction_aware and np.any(tight):
+            hit = self._probe(X, s, resolution_m)
+            if hit is not None:
+                return hit
+            X, s, rows = self._arc(X, per_segment, tight)
         if s[-1] <= resolution_m:
             return None
 

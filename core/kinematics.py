@@ -189,8 +189,6 @@ class Chain:
         n = model.njoints
         if n - 1 != robot.dof or model.nv != robot.dof:
             return None
-        if any(kind is JointKind.PRISMATIC for kind in robot.joint_kinds):
-            return None
         axes = np.zeros((n, 3))
         column = np.zeros(n, dtype=int)
         data = model.createData()
@@ -199,21 +197,22 @@ class Chain:
             if model.joints[j].nv != 1:
                 return None
             column[j] = model.joints[j].idx_v
-            # A turning joint's own column of its local Jacobian: no linear part, the axis.
+            # A turning joint's own column of its local Jacobian: no linear part, the axis (a
+            # sliding joint has the linear part, and is refused here).
             local = np.asarray(pin.computeJointJacobian(model, data, q, j)).reshape(6, -1)
             motion = local[:, column[j]]
             if np.linalg.norm(motion[:3]) > 1e-12 or abs(np.linalg.norm(motion[3:]) - 1) > 1e-9:
                 return None
             axes[j] = motion[3:]
         frame = model.frames[robot.ee_frame_id]
+        skew = cross(axes[:, None, :], -np.eye(3))
         chain = cls(parents=np.array(model.parents, dtype=int),
                     rotation=np.array([model.jointPlacements[j].rotation for j in range(n)]),
                     translation=np.array([model.jointPlacements[j].translation
                                           for j in range(n)]),
-                    axes=axes, column=column, skew=cross(axes[:, None, :], -np.eye(3)),
-                    skew2=np.zeros((n, 3, 3)), frame_parent=int(frame.parentJoint),
+                    axes=axes, column=column, skew=skew, skew2=skew @ skew,
+                    frame_parent=int(frame.parentJoint),
                     frame_offset=np.array(frame.placement.translation, dtype=float))
-        chain.skew2[:] = chain.skew @ chain.skew
         X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
         R, o = chain.placements(X)
         hand = chain.ee_positions(X)

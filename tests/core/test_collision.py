@@ -238,8 +238,9 @@ def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -
     lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
     a = rng.uniform(lower, upper)
     b = np.clip(a + rng.uniform(-1.2, 1.2, size=robot.dof), lower, upper)
-    _, s, rows = world._arc(np.array([a, b]), np.array([True]))
-    assert s[-1] <= float(np.abs(b - a) @ world.motion_radii) + 1e-12
+    per_joint = float(np.abs(b - a) @ world.motion_radii)
+    _, s, rows = world._arc(np.array([a, b]), np.array([per_joint]), np.array([True]))
+    assert s[-1] <= per_joint + 1e-12
     f = np.linspace(0.0, 1.0, 97)
     measure = np.interp(f, rows, s)
     samples = [_points_by_geometry(world, a + t * (b - a)) for t in f]
@@ -304,8 +305,8 @@ def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
         a = np.zeros(robot.dof)
         b = a.copy()
         b[1], b[2] = 0.8, -0.8
-        _, s, _ = world._arc(np.array([a, b]), np.array([True]))
         per_joint = float(np.abs(b - a) @ world.motion_radii)
+        _, s, _ = world._arc(np.array([a, b]), np.array([per_joint]), np.array([True]))
         if name == "serial":
             assert s[-1] < 0.9 * per_joint
         else:
