@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -146,16 +147,9 @@ class ObstacleAwareDistance:
         inside = np.all((i >= 0) & (i < np.array(self.shape) - 1), axis=1)
         out = np.linalg.norm(P - self.goal, axis=1) + self.penalty
         if np.any(inside):
-            f = u[inside] - i[inside]
-            c = self._cells[i[inside, 0], i[inside, 1], i[inside, 2]]  # (M, 8) corners
-            fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
-            c00 = c[:, 0] * (1 - fx) + c[:, 4] * fx
-            c01 = c[:, 1] * (1 - fx) + c[:, 5] * fx
-            c10 = c[:, 2] * (1 - fx) + c[:, 6] * fx
-            c11 = c[:, 3] * (1 - fx) + c[:, 7] * fx
-            c0 = c00 * (1 - fy) + c10 * fy
-            c1 = c01 * (1 - fy) + c11 * fy
-            out[inside] = c0 * (1 - fz) + c1 * fz
+            f = (u[inside] - i[inside]).T
+            corners = self._cells[i[inside, 0], i[inside, 1], i[inside, 2]].T  # (8, M)
+            out[inside] = _trilinear(corners, f[0], f[1], f[2])
         return out
 
     def __call__(self, p: np.ndarray) -> float:
@@ -169,12 +163,17 @@ class ObstacleAwareDistance:
         if not (0 <= ix < nx - 1 and 0 <= iy < ny - 1 and 0 <= iz < nz - 1):
             d = p - self.goal
             return math.sqrt(float(d @ d)) + self.penalty
-        fx, fy, fz = ux - ix, uy - iy, uz - iz
-        c = self._cells[ix, iy, iz]  # the 8 corner values, precomputed
-        c00 = c[0] * (1 - fx) + c[4] * fx
-        c01 = c[1] * (1 - fx) + c[5] * fx
-        c10 = c[2] * (1 - fx) + c[6] * fx
-        c11 = c[3] * (1 - fx) + c[7] * fx
-        c0 = c00 * (1 - fy) + c10 * fy
-        c1 = c01 * (1 - fy) + c11 * fy
-        return float(c0 * (1 - fz) + c1 * fz)
+        # The 8 corner values, precomputed.
+        return float(_trilinear(self._cells[ix, iy, iz], ux - ix, uy - iy, uz - iz))
+
+
+def _trilinear(c: Any, fx: Any, fy: Any, fz: Any) -> Any:
+    """Trilinear blend of a cell's corner values ``c[0..7]`` (in (dx, dy, dz) binary order)
+    at fractions ``fx, fy, fz``: one point (floats) or many (arrays, ``c`` of shape (8, M))."""
+    c00 = c[0] * (1 - fx) + c[4] * fx
+    c01 = c[1] * (1 - fx) + c[5] * fx
+    c10 = c[2] * (1 - fx) + c[6] * fx
+    c11 = c[3] * (1 - fx) + c[7] * fx
+    c0 = c00 * (1 - fy) + c10 * fy
+    c1 = c01 * (1 - fy) + c11 * fy
+    return c0 * (1 - fz) + c1 * fz
