@@ -9,7 +9,7 @@ configuration, so the start is always a vertex.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,6 +64,11 @@ class Lattice:
     def config(self, v: Vertex) -> np.ndarray:
         """Joint coordinates ``(dof,)`` of vertex ``v``."""
         return self.origin + self.step_rad * np.asarray(v, dtype=float)
+
+    def configs(self, vertices: Sequence[Vertex]) -> np.ndarray:
+        """Joint coordinates ``(N, dof)`` of several vertices at once."""
+        return self.origin + self.step_rad * np.array(vertices, dtype=float).reshape(
+            len(vertices), self.dof)
 
     def contains(self, v: Vertex) -> bool:
         return all(lo <= i <= h for i, lo, h in zip(v, self.index_lo, self.index_hi,

@@ -416,7 +416,7 @@ class _StepSearch:
         fresh = [v for v in vertices if v not in self._geo]
         if chain is not None and fresh:
             distance, scale = self._field()
-            X = self.lattice.origin + self.step * np.array(fresh, dtype=float)
+            X = self.lattice.configs(fresh)
             values = scale * distance.many(chain.ee_positions(X))
             self._geo.update(zip(fresh, values.tolist(), strict=True))
         return [self.around_obstacles(v) for v in vertices]
@@ -451,7 +451,7 @@ class _StepSearch:
             if not vertices:
                 return []
             targets = self.goal_set.target_array()
-            X = self.lattice.origin + self.step * np.array(vertices, dtype=float)
+            X = self.lattice.configs(vertices)
             rows = self.criterion.edges(
                 (targets[None, :, :] - X[:, None, :]).reshape(-1, X.shape[1])
             ).reshape(len(vertices), len(targets)).tolist()
@@ -591,13 +591,12 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             if options.heuristic is Heuristic.COMBINED:
                 # Cost per metre of hand motion, from the start: to the nearest target if
                 # there is one, else the mean lattice step's cost over its hand motion.
-                d0 = distance(robot.ee_position(start))
+                d0 = distance(hand)
                 if len(goal_set) and d0 > 1e-3:
                     scale = float(criterion.edges(goal_set.target_array() - start).min()) / d0
                 else:
-                    p0 = robot.ee_position(start)
                     steps = np.eye(robot.dof) * options.step_rad
-                    moved = [np.linalg.norm(robot.ee_position(start + s) - p0) for s in steps]
+                    moved = [np.linalg.norm(robot.ee_position(start + s) - hand) for s in steps]
                     costs = criterion.edges(steps)
                     if sum(moved) > 1e-6:
                         scale = float(np.sum(costs) / np.sum(moved))
@@ -631,7 +630,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         expansions_left -= outcome.expanded
         last_status = outcome.status
         if outcome.status is SearchStatus.FOUND:
-            configs = np.array([search.lattice.config(v) for v in outcome.path])
+            configs = search.lattice.configs(outcome.path)
             # Long moves are split into lattice steps too: the smoothing bounds its
             # deviation at the nodes, so they keep one step apart along the whole plan.
             nodes = np.vstack([configs[:1], *(_split(a, b, step)
