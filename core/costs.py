@@ -60,11 +60,17 @@ class EnergyCriterion:
 
     def edge(self, dx: np.ndarray) -> float:
         """Work of one transition: sum_k |dx_k| F_k (J)."""
-        return float(np.dot(np.abs(dx), self.force))
+        return float(self.edges(np.asarray(dx, dtype=float)[None, :])[0])
 
     def edges(self, DX: np.ndarray) -> np.ndarray:
-        """:meth:`edge` for each row of ``DX`` ``(M, dof)``."""
-        return np.abs(DX) @ self.force
+        """:meth:`edge` for each row of ``DX`` ``(M, dof)``.
+
+        Each row's sum comes out the same to the last bit however many rows there are (a
+        matrix product's does not: its kernel depends on the shape). Lattice costs tie
+        exactly, so estimates made one vertex at a time and many at once must agree, or the
+        search's tie-break would depend on how they were batched.
+        """
+        return np.einsum("ij,j->i", np.abs(DX), self.force)
 
     def heuristic(self, r1_m: float) -> float:
         """R1 F_min / L (J): admissible, since the rest needs at least R1 / L rad of motion."""
