@@ -37,7 +37,13 @@ from core.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.errors import InvalidInputError
 from core.grid import Lattice, Vertex
 from core.heuristics import ObstacleAwareDistance, StraightLine
-from core.kinematics import cartesian_line, ee_levers, reach_radius, solve_position_ik
+from core.kinematics import (
+    cartesian_line,
+    ee_after_turns,
+    ee_levers,
+    reach_radius,
+    solve_position_ik,
+)
 from core.search import Queue, SearchBudget, SearchStatus, best_first
 
 __all__ = ["PlanResult", "PlanStatus", "PlannerOptions", "plan_path"]
@@ -384,9 +390,34 @@ class _StepSearch:
         self._target_costs: dict[Vertex, list[float]] = {}
         self._costs_version = goal_set.version
         self._geo: dict[Vertex, float] = {}
+        self._hands: dict[Vertex, np.ndarray] = {}
 
     def _ee(self, v: Vertex) -> np.ndarray:
-        return self.robot.ee_position(self.lattice.config(v), self.data)
+        hand = self._hands.get(v)
+        if hand is None:
+            hand = self._hands[v] = self.robot.ee_position(self.lattice.config(v), self.data)
+        return hand
+
+    def _hands_of(self, vertices: list[Vertex], parent: Vertex | None) -> np.ndarray:
+        """Hand positions ``(N, 3)`` of vertices not seen before: for an expansion's new
+        vertices (one joint's move from ``parent`` each), one Jacobian at the parent; for
+        many at once, the NumPy chain; else one by one. Kept for the straight-line R1."""
+        hands = None
+        if parent is not None:
+            x = self.lattice.config(parent)
+            moved = np.array(vertices) - np.array(parent)
+            joints = np.argmax(np.abs(moved), axis=1)
+            hands = ee_after_turns(self.robot, x, joints,
+                                   self.step * moved[np.arange(len(moved)), joints],
+                                   data=self.data)
+        if hands is None:
+            chain = self.world.chain
+            if chain is not None and len(vertices) >= 32:
+                hands = chain.ee_positions(self.lattice.configs(vertices))
+            else:
+                return np.array([self._ee(v) for v in vertices])
+        self._hands.update(zip(vertices, hands, strict=True))
+        return hands
 
     # -- the paper's R1 and the heuristics
     def distance(self, v: Vertex) -> float:
@@ -409,17 +440,18 @@ class _StepSearch:
             h = self._geo[v] = scale * distance(self._ee(v))
         return h
 
-    def around_obstacles_many(self, vertices: list[Vertex]) -> list[float]:
-        """``around_obstacles`` of every vertex open when the list joins (hundreds), with the
-        hand positions and field values of all at once where the robot allows."""
-        chain = self.world.chain
+    def around_obstacles_many(self, vertices: list[Vertex],
+                              parent: Vertex | None = None) -> list[float]:
+        """``around_obstacles`` of several vertices (the open ones when the list joins, or
+        an expansion's new ones: ``parent`` is then the expanded vertex), with the hand
+        positions and field values of all at once."""
         fresh = [v for v in vertices if v not in self._geo]
-        if chain is not None and fresh:
+        if fresh:
             distance, scale = self._field()
-            X = self.lattice.configs(fresh)
-            values = scale * distance.many(chain.ee_positions(X))
+            values = scale * distance.many(self._hands_of(fresh, parent))
             self._geo.update(zip(fresh, values.tolist(), strict=True))
-        return [self.around_obstacles(v) for v in vertices]
+        geo = self._geo
+        return [geo[v] for v in vertices]
 
     def _fresh_target_costs(self) -> None:
         if self._costs_version != self.goal_set.version:  # a target moved
@@ -443,20 +475,22 @@ class _StepSearch:
                     self.goal_set.target_array() - x).tolist()
             return costs[i]
 
-        def many(vertices: list[Vertex]) -> list[float]:
-            """``h`` of every vertex open when the list joins, as one array operation."""
+        def many(vertices: list[Vertex], parent: Vertex | None = None) -> list[float]:
+            """``h`` of several vertices: the costs to every target of those not known yet,
+            as one array operation (the other lists then read them)."""
             self._fresh_target_costs()
             if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
                 return [math.inf] * len(vertices)
-            if not vertices:
-                return []
-            targets = self.goal_set.target_array()
-            X = self.lattice.configs(vertices)
-            rows = self.criterion.edges(
-                (targets[None, :, :] - X[:, None, :]).reshape(-1, X.shape[1])
-            ).reshape(len(vertices), len(targets)).tolist()
-            self._target_costs.update(zip(vertices, rows, strict=True))
-            return [row[i] for row in rows]
+            known = self._target_costs
+            todo = [v for v in vertices if len(known.get(v, ())) <= i]
+            if todo:
+                targets = self.goal_set.target_array()
+                X = self.lattice.configs(todo)
+                rows = self.criterion.edges(
+                    (targets[None, :, :] - X[:, None, :]).reshape(-1, X.shape[1])
+                ).reshape(len(todo), len(targets)).tolist()
+                known.update(zip(todo, rows, strict=True))
+            return [known[v][i] for v in vertices]
 
         return Queue(h, start_after=i * self.options.target_stagger, estimate_many=many)
 

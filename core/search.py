@@ -59,14 +59,16 @@ class Queue(Generic[V]):
     """One open list of the search: its heuristic, and after how many expansions it joins.
 
     A heuristic that is expensive to build (a distance field, say) can wait until the cheap
-    ones have had their chance: on joining, the queue receives every vertex open so far
-    (estimated all at once by ``estimate_many`` where given: the same values as
-    ``heuristic``, one array operation instead of hundreds of calls).
+    ones have had their chance: on joining, the queue receives every vertex open so far.
+    ``estimate_many(vertices, parent)``, where given, gives the same values as ``heuristic``
+    for a list of vertices at once (one array operation instead of many calls): for the open
+    vertices when the queue joins (``parent`` None), and for the vertices an expansion
+    generates (``parent``: the expanded vertex, one move from each of them).
     """
 
     heuristic: Callable[[V], float]
     start_after: int = 0
-    estimate_many: Callable[[list[V]], list[float]] | None = None
+    estimate_many: Callable[[list[V], V | None], list[float]] | None = None
 
 
 def best_first(
@@ -112,8 +114,10 @@ def best_first(
     heaps: list[list[tuple[float, float, int, V, V | None, float]]] = [[] for _ in queues]
     active = [False] * len(queues)
 
-    # (heuristic, heap) of the queues that have joined: every generated vertex goes to each.
-    joined: list[tuple[Callable[[V], float], list[Any]]] = []
+    # (heuristic, batch estimate, heap) of the queues that have joined: every generated vertex
+    # goes to each.
+    joined: list[tuple[Callable[[V], float], Callable[[list[V], V | None], list[float]] | None,
+                       list[Any]]] = []
 
     def push(heap: list[Any], h: float, v: V, u: V | None, g: float) -> None:
         if h != math.inf:  # an infinite estimate marks a dead end for this queue
@@ -121,7 +125,7 @@ def best_first(
 
     def join(i: int) -> None:
         active[i] = True
-        joined.append((queues[i].heuristic, heaps[i]))
+        joined.append((queues[i].heuristic, queues[i].estimate_many, heaps[i]))
 
     best_g: dict[V, float] = {start: 0.0}
     parent: dict[V, V | None] = {}
@@ -161,7 +165,7 @@ def best_first(
                 waiting = [(v, u, g) for v, (u, g) in open_entries.items()
                            if v not in closed and g <= best_g.get(v, math.inf)]
                 vertices = [v for v, _, _ in waiting]
-                estimates = (q.estimate_many(vertices) if q.estimate_many is not None
+                estimates = (q.estimate_many(vertices, None) if q.estimate_many is not None
                              else [q.heuristic(v) for v in vertices])
                 for (v, u, g), h in zip(waiting, estimates, strict=True):
                     push(heaps[i], h, v, u, g)
@@ -196,6 +200,8 @@ def best_first(
             result = finish(v)
             if result is not None:
                 return done(SearchStatus.FOUND, v, g, result)
+        fresh: list[V] = []
+        fresh_g: list[float] = []
         for n, cost in neighbours(v):
             if n in closed or vertex_ok.get(n) is False or (v, n) in bad_edges:
                 continue
@@ -204,10 +210,17 @@ def best_first(
                 best_g[n] = gn
                 generated += 1
                 open_entries[n] = (v, gn)
-                # push() inlined: this runs for every generated vertex and every queue.
-                wg = weight * gn
-                for h_of, heap in joined:
-                    h = h_of(n)
-                    if h != math.inf:
-                        heapq.heappush(heap, (wg + (1 - weight) * h, h, next(counter), n, v,
-                                              gn))
+                fresh.append(n)
+                fresh_g.append(gn)
+        if not fresh:
+            continue
+        # Each queue estimates the new vertices together (one array operation where it
+        # can); within a heap the entries keep the generation order, so the search is the
+        # same as with one push per vertex. push() inlined: this runs for every generated
+        # vertex and every queue.
+        for h_of, many, heap in joined:
+            estimates = many(fresh, v) if many is not None else [h_of(n) for n in fresh]
+            for n, gn, h in zip(fresh, fresh_g, estimates, strict=True):
+                if h != math.inf:
+                    heapq.heappush(heap, (weight * gn + (1 - weight) * h, h, next(counter), n,
+                                          v, gn))

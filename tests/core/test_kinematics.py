@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.kinematics import _solve_spd3, solve_position_ik
+from core.kinematics import _solve_spd3, ee_after_turns, solve_position_ik
 from core.robot import Robot
+from robots.builtin import load_builtin
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -50,3 +51,19 @@ def test_ik_reports_the_error_it_ends_with_when_the_point_is_out_of_reach(panda:
         assert ik.error_m == pytest.approx(np.linalg.norm(panda.ee_position(ik.x) - target),
                                            abs=1e-12)
         assert ik.error_m > 1.5
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_hand_after_one_joint_turns_matches_forward_kinematics(name: str) -> None:
+    robot = load_builtin(name)
+    rng = np.random.default_rng(3)
+    x = rng.uniform(robot.lower, robot.upper)
+    joints = np.repeat(np.arange(robot.dof), 3)
+    angles = rng.uniform(-1.0, 1.0, size=len(joints))
+    hands = ee_after_turns(robot, x, joints, angles)
+    assert hands is not None
+    for k, angle, hand in zip(joints, angles, hands, strict=True):
+        y = x.copy()
+        y[k] += angle
+        np.testing.assert_allclose(hand, robot.ee_position(y), rtol=0, atol=1e-12)
+    assert np.max(np.linalg.norm(hands - robot.ee_position(x), axis=1)) > 0.05  # it moved

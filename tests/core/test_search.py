@@ -108,10 +108,12 @@ def test_second_queue_joins_later_and_still_finds_the_goal() -> None:
 
 def test_a_joining_queue_estimates_the_open_vertices_at_once() -> None:
     h = manhattan((6, 0))
-    batches: list[int] = []
+    batches: list[tuple[int, object]] = []
 
-    def many(vertices):
-        batches.append(len(vertices))
+    def many(vertices, parent):
+        batches.append((len(vertices), parent))
+        if parent is not None:  # an expansion's new vertices: each one move from the parent
+            assert all(sum(abs(a - b) for a, b in zip(v, parent)) == 1 for v in vertices)
         return [h(v) for v in vertices]
 
     def search(guided: Queue):
@@ -121,8 +123,10 @@ def test_a_joining_queue_estimates_the_open_vertices_at_once() -> None:
 
     one_by_one = search(Queue(h, start_after=10))
     at_once = search(Queue(h, start_after=10, estimate_many=many))
-    # Called once, on joining, with the open vertices; the search is the same step for step.
-    assert len(batches) == 1 and batches[0] > 5
+    # Called on joining with the open vertices, then once per expansion with its new ones;
+    # the search is the same step for step.
+    assert batches[0][0] > 5 and batches[0][1] is None
+    assert len(batches) > 1 and all(parent is not None for _, parent in batches[1:])
     assert at_once.path == one_by_one.path and at_once.expanded == one_by_one.expanded
     assert at_once.generated == one_by_one.generated
 
