@@ -68,52 +68,33 @@ def _check_limits(limits: np.ndarray, dof: int, field: str) -> np.ndarray:
     return limits
 
 
-def _acc_bounds(d1: np.ndarray, d2: np.ndarray, x: np.ndarray, a: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Range [lo, hi] of u'' at square speeds ``x`` ``(K,)`` (d1, d2: ``(K, dof)``)."""
-    lo = np.full(len(x), -np.inf)
-    hi = np.full(len(x), np.inf)
-    centrifugal = d2 * x[:, None]
-    moving = np.abs(d1) > 1e-12
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(moving, (a - centrifugal) / d1, np.inf)
-        down = np.where(moving, (-a - centrifugal) / d1, -np.inf)
-    # Dividing by a negative q' swaps the two bounds. A joint standing still (q' = 0, at a
-    # cusp of the path) leaves u'' free but still needs |q'' x| <= a.
-    still_ok = np.abs(centrifugal) <= a
-    upper = np.where(moving, np.where(d1 > 0, up, down),
-                     np.where(still_ok, np.inf, -np.inf))
-    lower = np.where(moving, np.where(d1 > 0, down, up),
-                     np.where(still_ok, -np.inf, np.inf))
-    hi = np.min(upper, axis=1)
-    lo = np.max(lower, axis=1)
-    return lo, hi
-
-
 def _max_speed_curve(d1: np.ndarray, d2: np.ndarray, v: np.ndarray, a: np.ndarray
                      ) -> np.ndarray:
-    """Largest square speed at each grid point that the velocity limits and the acceleration
-    limits (a non-empty range of u'') both allow."""
-    with np.errstate(divide="ignore"):
-        vel = np.min(np.where(np.abs(d1) > 1e-12, (v / np.abs(d1)) ** 2, np.inf), axis=1)
-    # Bisection on x, all grid points at once: feasibility is monotone in x.
-    lo_x = np.zeros(len(d1))
-    hi_x = np.minimum(vel, 1e12)
-    ok = _feasible(d1, d2, hi_x, a)
-    lo_x = np.where(ok, hi_x, lo_x)
-    for _ in range(60):
-        mid = 0.5 * (lo_x + hi_x)
-        feasible = _feasible(d1, d2, mid, a)
-        lo_x = np.where(feasible, mid, lo_x)
-        hi_x = np.where(feasible, hi_x, mid)
-        if np.all(hi_x - lo_x <= 1e-9 * np.maximum(1.0, hi_x)):
-            break
-    return lo_x
+    """Largest square speed x at each grid point that the velocity limits allow
+    (|q'_k| sqrt(x) <= v_k) and the acceleration limits leave room for: some u'' with
+    |q'_k u'' + q''_k x| <= a_k for every joint k.
 
-
-def _feasible(d1: np.ndarray, d2: np.ndarray, x: np.ndarray, a: np.ndarray) -> np.ndarray:
-    lo, hi = _acc_bounds(d1, d2, x, a)
-    return lo <= hi + 1e-12
+    A moving joint allows u'' in [-c_k - b_k x, c_k - b_k x] (c_k = a_k / |q'_k|,
+    b_k = q''_k / q'_k); two such intervals overlap while (b_j - b_i) x <= c_i + c_j, so the
+    largest x is the least (c_i + c_j) / |b_i - b_j| over pairs of moving joints, in closed
+    form. A joint standing still (a cusp: q' zero up to rounding, of either sign) leaves u''
+    free but needs |q''_k| x <= a_k.
+    """
+    moving = np.abs(d1) > 1e-12
+    safe = np.where(moving, d1, 1.0)
+    dof = d1.shape[1]
+    i, j = np.triu_indices(dof, 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vel = np.min(np.where(moving, (v / np.abs(safe)) ** 2, np.inf), axis=1)
+        c = a / np.abs(safe)
+        b = d2 / safe
+        spread = np.abs(b[:, i] - b[:, j])
+        pair = np.where(moving[:, i] & moving[:, j] & (spread > 0),
+                        (c[:, i] + c[:, j]) / spread, np.inf)
+        still = np.where(~moving & (np.abs(d2) > 0), a / np.abs(d2), np.inf)
+    return np.minimum(np.minimum(vel, 1e12),
+                      np.minimum(pair.min(axis=1, initial=np.inf),
+                                 still.min(axis=1, initial=np.inf)))
 
 
 @dataclass(frozen=True)
@@ -248,8 +229,10 @@ def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray
     bend = np.maximum(ratio[:-1], ratio[1:]) * 2.0 * (U / K0)
     parts = np.clip(np.ceil(bend / 0.25), 1, 64).astype(int)
     if np.any(parts > 1):
-        u = np.concatenate([np.linspace(u[i], u[i + 1], parts[i] + 1)[:-1]
-                            for i in range(K0)] + [u[-1:]])
+        # Interval i split into parts[i] equal pieces, all at once.
+        first = np.repeat(np.arange(K0), parts)
+        k = np.arange(len(first)) - np.repeat(np.cumsum(parts) - parts, parts)
+        u = np.concatenate([u[first] + k * (np.diff(u) / parts)[first], u[-1:]])
         d1 = path.evaluate(u, 1)
         d2 = path.evaluate(u, 2)
     K = len(u) - 1
@@ -286,11 +269,19 @@ def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray
         stall = np.where(moving[:-1] & (slope < 0), -2.0 * du[:, None] * alpha / -slope,
                          np.inf).min(axis=1)
     cap = np.minimum(mvc[:-1], stall)
-    reach = np.empty(K + 1)
-    reach[K] = 0.0
+    # The two passes carry one number from grid point to grid point: plain floats, since a
+    # NumPy call per step and joint costs more than the arithmetic.
+    gains, offsets, caps = gain.tolist(), offset.tolist(), cap.tolist()
+    reach_list = [0.0] * (K + 1)
+    after = 0.0
     for r in range(K - 1, -1, -1):
-        reach[r] = min(cap[r], float(np.min(reach[r + 1] * gain[r] + offset[r])))
-    reach[0] = 0.0
+        best = caps[r]
+        for g, o in zip(gains[r], offsets[r], strict=True):
+            value = after * g + o
+            if value < best:
+                best = value
+        reach_list[r] = after = best
+    reach_list[0] = 0.0
     # Forward: accelerate as hard as allowed, never leaving the controllable set. The largest
     # u'' at square speed x is min_k (A_k / |q'_k| + beta_k x) over the moving joints; a joint
     # standing still (a cusp) allows no x with |q''_k| x above its limit.
@@ -299,12 +290,21 @@ def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray
         still = np.where(~moving[:-1] & (np.abs(d2[:-1]) > 0), scaled / np.abs(d2[:-1]),
                          np.inf).min(axis=1)
     lean = np.where(moving[:-1], beta[:-1], 0.0)
-    x = np.empty(K + 1)
-    x[0] = 0.0
+    pushes, leans, stills, steps = push.tolist(), lean.tolist(), still.tolist(), du.tolist()
+    x_list = [0.0] * (K + 1)
+    xi = 0.0
     for i in range(K):
-        xi = x[i]
-        hi = -math.inf if xi > still[i] else float(np.min(push[i] + lean[i] * xi))
-        x[i + 1] = max(0.0, min(reach[i + 1], xi + 2.0 * du[i] * hi))
+        if xi > stills[i]:
+            hi = -math.inf
+        else:
+            hi = math.inf
+            for p, lean_k in zip(pushes[i], leans[i], strict=True):
+                value = p + lean_k * xi
+                if value < hi:
+                    hi = value
+        xi = max(0.0, min(reach_list[i + 1], xi + 2.0 * steps[i] * hi))
+        x_list[i + 1] = xi
+    x = np.array(x_list)
     speed = np.sqrt(np.maximum(x, 0.0))
     # Constant u'' between grid points: dt = 2 du / (speed_i + speed_{i+1}).
     dt = 2.0 * du / np.maximum(speed[:-1] + speed[1:], 1e-12)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -279,11 +280,44 @@ def test_the_curve_screen_agrees_with_the_verifier_on_a_corner_cut() -> None:
 def test_a_joint_standing_still_bounds_the_speed_whatever_the_sign_of_its_rounding() -> None:
     """At a cusp q' is zero up to rounding, of either sign; q'' x must stay within the limit
     all the same (a tiny positive q' once let the speed pass unbounded)."""
-    from core.timing import _feasible
+    from core.timing import _max_speed_curve
 
     for still in (2.8e-17, -2.8e-17, 0.0):
         d1 = np.array([[0.5, still]])
         d2 = np.array([[0.0, 0.2]])
-        a = np.array([3.0, 1.5])
-        assert _feasible(d1, d2, np.array([7.4]), a)[0]  # 0.2 * 7.4 <= 1.5
-        assert not _feasible(d1, d2, np.array([7.6]), a)[0]
+        v, a = np.array([100.0, 100.0]), np.array([3.0, 1.5])
+        assert _max_speed_curve(d1, d2, v, a)[0] == pytest.approx(7.5)  # 0.2 x <= 1.5
+
+
+def _room_for_acceleration(d1: np.ndarray, d2: np.ndarray, x: float, a: np.ndarray) -> bool:
+    """The definition: some u'' with |q'_k u'' + q''_k x| <= a_k for every joint k."""
+    lo, hi = -math.inf, math.inf
+    for q1, q2, limit in zip(d1, d2, a, strict=True):
+        if abs(q1) <= 1e-12:
+            if abs(q2 * x) > limit:
+                return False
+            continue
+        ends = sorted(((-limit - q2 * x) / q1, (limit - q2 * x) / q1))
+        lo, hi = max(lo, ends[0]), min(hi, ends[1])
+    return lo <= hi
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_speed_bound_is_the_largest_the_limits_leave_room_for(seed: int) -> None:
+    """The closed form: just below it every joint's acceleration range overlaps the others'
+    (and the velocity limits hold), just above it they do not."""
+    from core.timing import _max_speed_curve
+
+    rng = np.random.default_rng(seed)
+    d1 = rng.normal(size=(200, 7)) * rng.uniform(0.01, 1.0, size=(200, 1))
+    d1[::17, 3] = 0.0  # cusps of one joint
+    d2 = rng.normal(size=(200, 7)) * 3.0
+    v, a = rng.uniform(1.0, 3.0, size=7), rng.uniform(5.0, 15.0, size=7)
+    x = _max_speed_curve(d1, d2, v, a)
+    for k in range(len(x)):
+        moving = np.abs(d1[k]) > 1e-12
+        velocity_bound = float(np.min((v[moving] / np.abs(d1[k][moving])) ** 2))
+        assert x[k] <= velocity_bound * (1 + 1e-12)
+        assert _room_for_acceleration(d1[k], d2[k], x[k] * (1 - 1e-9), a)
+        if x[k] < velocity_bound * (1 - 1e-6):
+            assert not _room_for_acceleration(d1[k], d2[k], x[k] * (1 + 1e-6), a)
