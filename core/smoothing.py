@@ -30,6 +30,7 @@ differences of the nodes), so the path is continuous in position, velocity and a
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -102,17 +103,27 @@ class SmoothPath:
         return out
 
 
+@functools.lru_cache(maxsize=256)
+def _derivative_matrix(degree: int, derivative: int) -> np.ndarray:
+    """Column k: the Chebyshev coefficients of the ``derivative``-th derivative of T_k."""
+    out = cheb.chebder(np.eye(degree + 1), m=derivative, axis=0)
+    out.flags.writeable = False
+    return out
+
+
 def _basis(t: np.ndarray | float, degree: int, derivative: int = 0,
            scale: float = 1.0) -> np.ndarray:
-    """Chebyshev basis columns T_0..T_m (or their derivatives in u, with dt/du = scale)."""
-    eye = np.eye(degree + 1)
-    cols = []
-    for k in range(degree + 1):
-        c = eye[k]
-        if derivative:
-            c = cheb.chebder(c, m=derivative) * scale**derivative
-        cols.append(cheb.chebval(t, c))
-    return np.column_stack(cols) if np.ndim(t) else np.array(cols)
+    """Chebyshev basis columns T_0..T_m (or their derivatives in u, with dt/du = scale):
+    ``(N, m + 1)`` at points ``t`` ``(N,)``, a row ``(m + 1,)`` at a single ``t``."""
+    tt = np.atleast_1d(np.asarray(t, dtype=float))
+    if not derivative:
+        out = cheb.chebvander(tt, degree)
+    elif derivative > degree:
+        out = np.zeros((len(tt), degree + 1))
+    else:
+        out = (cheb.chebvander(tt, degree - derivative) @ _derivative_matrix(degree, derivative)
+               * scale**derivative)
+    return out if np.ndim(t) else out[0]
 
 
 def fit_piece(x: np.ndarray, degree: int, *, u0: float = 0.0,
