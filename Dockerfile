@@ -5,10 +5,13 @@
 # service/settings.py). Every package version is pinned by constraints.txt.
 FROM python:3.11.11-slim-bookworm
 
+# NUMBA_CACHE_DIR: the compiled kernels, made by the install step and readable (and, for a
+# different CPU, rewritable) by the service's user; the installed package itself is not.
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
-    PIP_DISABLE_PIP_VERSION_CHECK=1
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    NUMBA_CACHE_DIR=/opt/reachplan-cache/numba
 
 WORKDIR /src
 COPY pyproject.toml constraints.txt README.md ./
@@ -19,8 +22,9 @@ COPY scripts/install-service ./scripts/install-service
 RUN ./scripts/install-service /opt/reachplan /src
 
 RUN useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin reachplan \
-    && mkdir -p /data \
-    && chown reachplan /data
+    && mkdir -p /data /opt/reachplan-cache \
+    && chown reachplan /data \
+    && chown -R reachplan /opt/reachplan-cache
 USER 10001
 WORKDIR /data
 

@@ -316,7 +316,7 @@ class GoalSet:
     def _ik(self, seed: np.ndarray):
         return solve_position_ik(self.world.robot, self.goal, seed,
                                  tolerance_m=0.25 * self.options.tolerance_m,
-                                 max_iterations=60, data=self._data)
+                                 max_iterations=60, data=self._data, chain=self.world.chain)
 
     def _from_seed(self, i: int) -> None:
         robot, rng, tol = self.world.robot, self.rng, self.options.tolerance_m
@@ -564,7 +564,7 @@ class _StepSearch:
             ik = solve_position_ik(self.robot, self.goal, x,
                                    tolerance_m=0.25 * self.options.tolerance_m,
                                    max_iterations=self.options.snap_ik_iterations,
-                                   data=self.data)
+                                   data=self.data, chain=self.world.chain)
             if ik.error_m <= self.options.tolerance_m and self._connect(x, ik.x,
                                                                         target_free=False):
                 return _split(x, ik.x, self.step)

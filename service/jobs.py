@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from core.collision import CollisionWorld, ContactPair
 from core.errors import InvalidInputError, ReachplanError, ResourceLimitError
+from core.kinematics import solve_position_ik
 from core.pipeline import MotionOptions, MotionPlan, plan_motion
 from core.planner import PlanResult, PlanStatus
 from core.pointsweep import PointSweepChecker
@@ -306,7 +307,9 @@ class RegisterJob:
 
 @dataclass(frozen=True, kw_only=True)
 class SelfTestJob:
-    """What ``/readyz`` stands for: load a robot, one forward kinematics, one collision check."""
+    """What ``/readyz`` stands for: load a robot, one forward kinematics, one collision check,
+    one inverse kinematics (which also compiles, or loads, the compiled kernels before the
+    first request needs them)."""
 
     robot: str = "panda"
 
@@ -316,4 +319,7 @@ class SelfTestJob:
         world = CollisionWorld(robot)
         if not (np.all(np.isfinite(ee)) and world.is_free(robot.reference)):
             raise ReachplanError("self-test failed: the reference posture is not free")
+        ik = solve_position_ik(robot, ee, robot.reference, chain=world.chain)
+        if not ik.error_m <= 1e-3:
+            raise ReachplanError("self-test failed: inverse kinematics missed the reference")
         return {"robot": robot.name, "ee": ee.tolist()}

@@ -67,3 +67,30 @@ def test_hand_after_one_joint_turns_matches_forward_kinematics(name: str) -> Non
         y[k] += angle
         np.testing.assert_allclose(hand, robot.ee_position(y), rtol=0, atol=1e-12)
     assert np.max(np.linalg.norm(hands - robot.ee_position(x), axis=1)) > 0.05  # it moved
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_compiled_ik_takes_the_same_steps_as_the_pinocchio_loop(name: str) -> None:
+    from core.kinematics import Chain
+
+    robot = load_builtin(name)
+    chain = Chain.of(robot)
+    assert chain is not None
+    rng = np.random.default_rng(7)
+    data = robot.model.createData()
+    reached = 0
+    for _ in range(20):
+        target = robot.ee_position(rng.uniform(robot.lower, robot.upper))
+        seed = rng.uniform(robot.lower, robot.upper)
+        for iterations in (3, 60):
+            plain = solve_position_ik(robot, target, seed, tolerance_m=1e-3,
+                                      max_iterations=iterations, data=data)
+            fast = solve_position_ik(robot, target, seed, tolerance_m=1e-3,
+                                     max_iterations=iterations, chain=chain)
+            assert fast.iterations == plain.iterations
+            np.testing.assert_allclose(fast.x, plain.x, rtol=0, atol=1e-9)
+            assert fast.error_m == pytest.approx(plain.error_m, abs=1e-9)
+            assert fast.error_m == pytest.approx(np.linalg.norm(robot.ee_position(fast.x)
+                                                                - target), abs=1e-12)
+        reached += fast.error_m <= 1e-3
+    assert reached >= 12  # most random reachable points are reached

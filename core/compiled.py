@@ -1,0 +1,147 @@
+"""Compiled loops (Numba) for work that runs many times on a few numbers each: iterations
+that NumPy cannot batch, where one Python call per step costs far more than its arithmetic.
+
+Every function here has a plain counterpart it is tested against (the same algorithm, the
+same results up to rounding). Compiled code is cached on disk beside this file, or where
+``NUMBA_CACHE_DIR`` points, so a process pays the compilation (a second or two) only the
+first time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["chain_position_ik", "warm_up"]
+
+
+@njit(cache=True)
+def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                       translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                       frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
+                       o: np.ndarray, J: np.ndarray) -> tuple[float, float, float]:
+    """Forward kinematics of a chain of turning joints (see :class:`core.kinematics.Chain`):
+    every joint's world rotation ``R`` and origin ``o`` (filled in place, joint 0 the base),
+    the end-effector point's Jacobian ``J`` ``(3, dof)`` (filled in place) and the point."""
+    n = parents.shape[0]
+    for j in range(1, n):
+        p = parents[j]
+        th = x[column[j]]
+        s = math.sin(th)
+        c = 1.0 - math.cos(th)
+        ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
+        # The turn about a unit axis a: I + sin K + (1 - cos) K K, K v = a x v.
+        t00 = 1.0 + c * (ax * ax - 1.0)
+        t01 = -s * az + c * ax * ay
+        t02 = s * ay + c * ax * az
+        t10 = s * az + c * ay * ax
+        t11 = 1.0 + c * (ay * ay - 1.0)
+        t12 = -s * ax + c * ay * az
+        t20 = -s * ay + c * az * ax
+        t21 = s * ax + c * az * ay
+        t22 = 1.0 + c * (az * az - 1.0)
+        for r in range(3):
+            m0 = (R[p, r, 0] * rotation[j, 0, 0] + R[p, r, 1] * rotation[j, 1, 0]
+                  + R[p, r, 2] * rotation[j, 2, 0])
+            m1 = (R[p, r, 0] * rotation[j, 0, 1] + R[p, r, 1] * rotation[j, 1, 1]
+                  + R[p, r, 2] * rotation[j, 2, 1])
+            m2 = (R[p, r, 0] * rotation[j, 0, 2] + R[p, r, 1] * rotation[j, 1, 2]
+                  + R[p, r, 2] * rotation[j, 2, 2])
+            R[j, r, 0] = m0 * t00 + m1 * t10 + m2 * t20
+            R[j, r, 1] = m0 * t01 + m1 * t11 + m2 * t21
+            R[j, r, 2] = m0 * t02 + m1 * t12 + m2 * t22
+            o[j, r] = (o[p, r] + R[p, r, 0] * translation[j, 0] + R[p, r, 1] * translation[j, 1]
+                       + R[p, r, 2] * translation[j, 2])
+    f = frame_parent
+    hx = (o[f, 0] + R[f, 0, 0] * frame_offset[0] + R[f, 0, 1] * frame_offset[1]
+          + R[f, 0, 2] * frame_offset[2])
+    hy = (o[f, 1] + R[f, 1, 0] * frame_offset[0] + R[f, 1, 1] * frame_offset[1]
+          + R[f, 1, 2] * frame_offset[2])
+    hz = (o[f, 2] + R[f, 2, 0] * frame_offset[0] + R[f, 2, 1] * frame_offset[1]
+          + R[f, 2, 2] * frame_offset[2])
+    for k in range(J.shape[1]):
+        J[0, k] = J[1, k] = J[2, k] = 0.0
+    for j in range(1, n):
+        # Joints that do not carry the end effector leave the point where it is.
+        a = f
+        while a > 0 and a != j:
+            a = parents[a]
+        if a != j:
+            continue
+        zx = R[j, 0, 0] * axes[j, 0] + R[j, 0, 1] * axes[j, 1] + R[j, 0, 2] * axes[j, 2]
+        zy = R[j, 1, 0] * axes[j, 0] + R[j, 1, 1] * axes[j, 1] + R[j, 1, 2] * axes[j, 2]
+        zz = R[j, 2, 0] * axes[j, 0] + R[j, 2, 1] * axes[j, 1] + R[j, 2, 2] * axes[j, 2]
+        dx, dy, dz = hx - o[j, 0], hy - o[j, 1], hz - o[j, 2]
+        k = column[j]
+        J[0, k] = zy * dz - zz * dy
+        J[1, k] = zz * dx - zx * dz
+        J[2, k] = zx * dy - zy * dx
+    return hx, hy, hz
+
+
+@njit(cache=True)
+def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
+                      upper: np.ndarray, tolerance: float, max_iterations: int, damping: float,
+                      parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
+                      axes: np.ndarray, column: np.ndarray, frame_parent: int,
+                      frame_offset: np.ndarray) -> tuple[np.ndarray, float, int]:
+    """:func:`core.kinematics.solve_position_ik`'s damped least squares for a chain, step for
+    step: ``(x, error, iterations)``."""
+    n = parents.shape[0]
+    dof = seed.shape[0]
+    R = np.zeros((n, 3, 3))
+    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
+    o = np.zeros((n, 3))
+    J = np.zeros((3, dof))
+    x = np.empty(dof)
+    for k in range(dof):
+        x[k] = min(max(seed[k], lower[k]), upper[k])
+    dx = np.empty(dof)
+    for it in range(1, max_iterations + 1):
+        hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column,
+                                        frame_parent, frame_offset, R, o, J)
+        e0, e1, e2 = target[0] - hx, target[1] - hy, target[2] - hz
+        error = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        if error <= tolerance:
+            return x, error, it
+        # (J J^T + damping I) y = e by cofactors, then dx = J^T y.
+        a, b01, b02, d, e, f = damping, 0.0, 0.0, damping, 0.0, damping
+        for k in range(dof):
+            a += J[0, k] * J[0, k]
+            b01 += J[0, k] * J[1, k]
+            b02 += J[0, k] * J[2, k]
+            d += J[1, k] * J[1, k]
+            e += J[1, k] * J[2, k]
+            f += J[2, k] * J[2, k]
+        c00, c01, c02 = d * f - e * e, b02 * e - b01 * f, b01 * e - b02 * d
+        c11, c12, c22 = a * f - b02 * b02, b01 * b02 - a * e, a * d - b01 * b01
+        det = a * c00 + b01 * c01 + b02 * c02
+        y0 = (c00 * e0 + c01 * e1 + c02 * e2) / det
+        y1 = (c01 * e0 + c11 * e1 + c12 * e2) / det
+        y2 = (c02 * e0 + c12 * e1 + c22 * e2) / det
+        step = 0.0
+        for k in range(dof):
+            dx[k] = J[0, k] * y0 + J[1, k] * y1 + J[2, k] * y2
+            step = max(step, abs(dx[k]))
+        scale = 0.2 / step if step > 0.2 else 1.0  # the linearisation holds for 0.2 rad
+        for k in range(dof):
+            x[k] = min(max(x[k] + dx[k] * scale, lower[k]), upper[k])
+    error = math.inf
+    if max_iterations > 0:  # the error of the last step's result, not of the one before
+        hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column,
+                                        frame_parent, frame_offset, R, o, J)
+        error = math.sqrt((target[0] - hx) ** 2 + (target[1] - hy) ** 2
+                          + (target[2] - hz) ** 2)
+    return x, error, max_iterations
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel here, with the argument types the
+    callers use: an install step or a worker's start pays for it, not the first request."""
+    chain = (np.array([0, 0], dtype=np.int64), np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)),
+             np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), np.array([0, 0], dtype=np.int64),
+             1, np.array([1.0, 0.0, 0.0]))
+    chain_position_ik(np.array([0.1]), np.array([0.0, 1.0, 0.0]), np.array([-3.0]),
+                      np.array([3.0]), 1e-6, 60, 1e-3, *chain)
