@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.compiled import brake_reach, push_speed
 from core.errors import InvalidInputError, ReachplanError
 from core.smoothing import SmoothPath
 
@@ -269,19 +270,10 @@ def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray
         stall = np.where(moving[:-1] & (slope < 0), -2.0 * du[:, None] * alpha / -slope,
                          np.inf).min(axis=1)
     cap = np.minimum(mvc[:-1], stall)
-    # The two passes carry one number from grid point to grid point: plain floats, since a
-    # NumPy call per step and joint costs more than the arithmetic.
-    gains, offsets, caps = gain.tolist(), offset.tolist(), cap.tolist()
-    reach_list = [0.0] * (K + 1)
-    after = 0.0
-    for r in range(K - 1, -1, -1):
-        best = caps[r]
-        for g, o in zip(gains[r], offsets[r], strict=True):
-            value = after * g + o
-            if value < best:
-                best = value
-        reach_list[r] = after = best
-    reach_list[0] = 0.0
+    # The two passes carry one number from grid point to grid point: compiled loops
+    # (core.compiled), since a NumPy call per step costs more than the arithmetic.
+    reach = brake_reach(np.ascontiguousarray(gain), np.ascontiguousarray(offset),
+                        np.ascontiguousarray(cap))
     # Forward: accelerate as hard as allowed, never leaving the controllable set. The largest
     # u'' at square speed x is min_k (A_k / |q'_k| + beta_k x) over the moving joints; a joint
     # standing still (a cusp) allows no x with |q''_k| x above its limit.
@@ -290,21 +282,8 @@ def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray
         still = np.where(~moving[:-1] & (np.abs(d2[:-1]) > 0), scaled / np.abs(d2[:-1]),
                          np.inf).min(axis=1)
     lean = np.where(moving[:-1], beta[:-1], 0.0)
-    pushes, leans, stills, steps = push.tolist(), lean.tolist(), still.tolist(), du.tolist()
-    x_list = [0.0] * (K + 1)
-    xi = 0.0
-    for i in range(K):
-        if xi > stills[i]:
-            hi = -math.inf
-        else:
-            hi = math.inf
-            for p, lean_k in zip(pushes[i], leans[i], strict=True):
-                value = p + lean_k * xi
-                if value < hi:
-                    hi = value
-        xi = max(0.0, min(reach_list[i + 1], xi + 2.0 * steps[i] * hi))
-        x_list[i + 1] = xi
-    x = np.array(x_list)
+    x = push_speed(np.ascontiguousarray(push), np.ascontiguousarray(lean),
+                   np.ascontiguousarray(still), np.ascontiguousarray(du), reach)
     speed = np.sqrt(np.maximum(x, 0.0))
     # Constant u'' between grid points: dt = 2 du / (speed_i + speed_{i+1}).
     dt = 2.0 * du / np.maximum(speed[:-1] + speed[1:], 1e-12)
