@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from core.compiled import chain_single_joint_radii
 from core.errors import InvalidInputError
 from core.kinematics import Chain, cross
 from core.robot import JointKind, Robot
@@ -183,6 +184,11 @@ class CollisionWorld:
         # joints between them (a serial chain: factor 1); other robots keep the per-joint
         # bound.
         self._direction_aware = self._self_factor == 1.0 and self._chain is not None
+        # The spheres as the compiled single-joint radii take them (chains only).
+        self._radii_arrays = None if self._chain is None else (
+            np.array(np.array(self._sphere_joints)[self._sphere_slot], dtype=np.int64),
+            np.array(self._sphere_local, dtype=float), np.array(self._sphere_radii, dtype=float),
+            np.array(self._carried, dtype=np.bool_))
 
     # ----------------------------------------------------------------- construction helpers
     def _configure(self, gdata: pin.GeometryData) -> None:
@@ -416,6 +422,9 @@ class CollisionWorld:
         motion, not only at ``x``. Each geometry is bounded by its local bounding sphere.
         """
         robot = self.robot
+        if self._radii_arrays is not None and self._chain is not None:
+            return chain_single_joint_radii(np.array(self._check_dof(x), dtype=float),
+                                            *self._chain.arrays, *self._radii_arrays)
         q = robot.to_q(self._check_dof(x))
         J = np.asarray(pin.computeJointJacobians(self.model, self.data, q)).reshape(6, -1)
         # (6, nv) (Pinocchio returns a vector when nv = 1), world frame:

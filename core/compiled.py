@@ -14,7 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["brake_reach", "chain_position_ik", "push_speed", "warm_up"]
+__all__ = ["brake_reach", "chain_position_ik", "chain_single_joint_radii", "push_speed",
+           "warm_up"]
 
 
 @njit(cache=True)
@@ -138,6 +139,49 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
 
 
 @njit(cache=True)
+def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                             translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                             frame_parent: int, frame_offset: np.ndarray,
+                             sphere_joint: np.ndarray, sphere_local: np.ndarray,
+                             sphere_radius: np.ndarray, carried: np.ndarray) -> np.ndarray:
+    """:meth:`core.collision.CollisionWorld.single_joint_radii` for a chain: per joint k,
+    the largest distance from its axis of any bounding sphere it carries (centre's distance
+    plus radius; spheres by joint ``sphere_joint``, centre ``sphere_local`` in that joint's
+    frame; ``carried[k, g]``), ``(dof,)``."""
+    n = parents.shape[0]
+    dof = x.shape[0]
+    R = np.zeros((n, 3, 3))
+    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
+    o = np.zeros((n, 3))
+    J = np.zeros((3, dof))
+    _hand_and_jacobian(x, parents, rotation, translation, axes, column, frame_parent,
+                       frame_offset, R, o, J)
+    G = sphere_joint.shape[0]
+    centres = np.empty((G, 3))
+    for g in range(G):
+        j = sphere_joint[g]
+        for r in range(3):
+            centres[g, r] = (o[j, r] + R[j, r, 0] * sphere_local[g, 0]
+                             + R[j, r, 1] * sphere_local[g, 1] + R[j, r, 2] * sphere_local[g, 2])
+    out = np.zeros(dof)
+    for j in range(1, n):
+        k = j - 1
+        zx = R[j, 0, 0] * axes[j, 0] + R[j, 0, 1] * axes[j, 1] + R[j, 0, 2] * axes[j, 2]
+        zy = R[j, 1, 0] * axes[j, 0] + R[j, 1, 1] * axes[j, 1] + R[j, 1, 2] * axes[j, 2]
+        zz = R[j, 2, 0] * axes[j, 0] + R[j, 2, 1] * axes[j, 1] + R[j, 2, 2] * axes[j, 2]
+        turn = math.sqrt(zx * zx + zy * zy + zz * zz)
+        for g in range(G):
+            if not carried[k, g]:
+                continue
+            dx, dy, dz = centres[g, 0] - o[j, 0], centres[g, 1] - o[j, 1], centres[g, 2] - o[j, 2]
+            cx, cy, cz = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
+            bound = math.sqrt(cx * cx + cy * cy + cz * cz) + turn * sphere_radius[g]
+            if bound > out[k]:
+                out[k] = bound
+    return out
+
+
+@njit(cache=True)
 def brake_reach(gain: np.ndarray, offset: np.ndarray, cap: np.ndarray) -> np.ndarray:
     """The timing's backward pass (:func:`core.timing._profile`): from rest at the end, the
     largest square speed at each grid point from which the motion can still brake,
@@ -188,6 +232,8 @@ def warm_up() -> None:
              1, np.array([1.0, 0.0, 0.0]))
     chain_position_ik(np.array([0.1]), np.array([0.0, 1.0, 0.0]), np.array([-3.0]),
                       np.array([3.0]), 1e-6, 60, 1e-3, *chain)
+    chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
+                             np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))
     push_speed(grid, grid, np.ones(2), np.ones(2), reach)

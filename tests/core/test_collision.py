@@ -212,6 +212,21 @@ def test_single_joint_radius_bounds_every_point(panda: Robot, seed: int, joint: 
     assert radii[joint] <= world.motion_radii[joint] + 1e-9
 
 
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_compiled_single_joint_radii_match_pinocchios(name: str) -> None:
+    """Chains get the radii from compiled code; the Pinocchio path (kept for other robots)
+    gives the same figures."""
+    robot = load_builtin(name)
+    fast, plain = CollisionWorld(robot), CollisionWorld(robot)
+    assert fast._radii_arrays is not None
+    plain._radii_arrays = None
+    rng = np.random.default_rng(4)
+    for x in rng.uniform(robot.lower, robot.upper, size=(20, robot.dof)):
+        expected = plain.single_joint_radii(x)
+        np.testing.assert_allclose(fast.single_joint_radii(x), expected, rtol=0, atol=1e-12)
+        assert np.all(expected > 0)
+
+
 def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
     # A 1 cm wall on the arm's sweep between two free end postures: only inner samples see it.
     wall = Box(name="wall", pose=Pose(position=[0.8 * math.cos(0.25), 0.8 * math.sin(0.25),
