@@ -27,6 +27,7 @@ from bench.report import emit  # noqa: E402
 from bench.toppra_timing import toppra_table  # noqa: E402
 from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
+from core.compiled import warm_up  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
@@ -41,6 +42,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     panda = load_builtin("panda")
+    warm_up()  # the compiled kernels, as a service worker loads them before its first job
     lines = ["# Motion benchmark: plan, smooth, time, verify", "",
              f"First {args.problems} MotionBenchMaker problems per scene class, Panda. "
              "Cells are median / worst.", "",

@@ -44,6 +44,7 @@ from bench.report import emit, nearest_rank  # noqa: E402
 from bench.toppra_timing import toppra_table  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
+from core.compiled import warm_up  # noqa: E402
 from core.dynamics import mechanical_energy, torques  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
 from core.planner import PlannerOptions  # noqa: E402
@@ -180,6 +181,7 @@ def main() -> None:
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(1)
     panda = load_builtin("panda")
+    warm_up()  # the compiled kernels, as a service worker loads them before its first job
     results: dict[str, dict[str, list[Outcome]]] = {}
     keys = ("seconds", "duration_s", "energy_j", "path_rad")
     ratios = {peer: {k: [] for k in keys} for peer in PEERS}

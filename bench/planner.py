@@ -31,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 from bench.report import emit  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
+from core.compiled import warm_up  # noqa: E402
 from core.planner import PlannerOptions, plan_path  # noqa: E402
 from core.robot import Robot  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
@@ -105,6 +106,7 @@ def main() -> None:
         ou.setLogLevel(ou.LOG_NONE)
         ou.RNG.setSeed(1)
     panda = load_builtin("panda")
+    warm_up()  # the compiled kernels, as a service worker loads them before its first job
     options = PlannerOptions(timeout_s=args.timeout)
     lines = [
         "# Planner success rate (reachplan only)" if args.no_ompl else
