@@ -10,22 +10,27 @@ first time.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any, cast
 
 import numpy as np
 from numba import njit
 
-__all__ = ["brake_reach", "chain_position_ik", "chain_single_joint_radii", "push_speed",
-           "warm_up"]
+#: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
+_compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
+
+__all__ = ["brake_reach", "chain_hands", "chain_position_ik", "chain_single_joint_radii",
+           "field_values", "push_speed", "warm_up"]
 
 
-@njit(cache=True)
-def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
-                       translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                       frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
-                       o: np.ndarray, J: np.ndarray) -> tuple[float, float, float]:
+@_compiled
+def _placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
+                o: np.ndarray) -> tuple[float, float, float]:
     """Forward kinematics of a chain of turning joints (see :class:`core.kinematics.Chain`):
-    every joint's world rotation ``R`` and origin ``o`` (filled in place, joint 0 the base),
-    the end-effector point's Jacobian ``J`` ``(3, dof)`` (filled in place) and the point."""
+    every joint's world rotation ``R`` and origin ``o`` (filled in place, joint 0 the base)
+    and the end-effector point."""
     n = parents.shape[0]
     for j in range(1, n):
         p = parents[j]
@@ -62,6 +67,20 @@ def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
           + R[f, 1, 2] * frame_offset[2])
     hz = (o[f, 2] + R[f, 2, 0] * frame_offset[0] + R[f, 2, 1] * frame_offset[1]
           + R[f, 2, 2] * frame_offset[2])
+    return hx, hy, hz
+
+
+@_compiled
+def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                       translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                       frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
+                       o: np.ndarray, J: np.ndarray) -> tuple[float, float, float]:
+    """:func:`_placements`, and the end-effector point's Jacobian ``J`` ``(3, dof)`` (filled
+    in place)."""
+    hx, hy, hz = _placements(x, parents, rotation, translation, axes, column, frame_parent,
+                             frame_offset, R, o)
+    n = parents.shape[0]
+    f = frame_parent
     for k in range(J.shape[1]):
         J[0, k] = J[1, k] = J[2, k] = 0.0
     for j in range(1, n):
@@ -82,7 +101,7 @@ def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
     return hx, hy, hz
 
 
-@njit(cache=True)
+@_compiled
 def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
                       upper: np.ndarray, tolerance: float, max_iterations: int, damping: float,
                       parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
@@ -138,7 +157,53 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
     return x, error, max_iterations
 
 
-@njit(cache=True)
+@_compiled
+def chain_hands(X: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                frame_parent: int, frame_offset: np.ndarray) -> np.ndarray:
+    """End-effector positions ``(N, 3)`` at the configurations ``X`` ``(N, dof)``."""
+    n = parents.shape[0]
+    R = np.zeros((n, 3, 3))
+    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
+    o = np.zeros((n, 3))
+    out = np.empty((X.shape[0], 3))
+    for i in range(X.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = _placements(
+            X[i], parents, rotation, translation, axes, column, frame_parent, frame_offset, R, o)
+    return out
+
+
+@_compiled
+def field_values(P: np.ndarray, cells: np.ndarray, origin: np.ndarray, voxel: float,
+                 goal: np.ndarray, penalty: float) -> np.ndarray:
+    """:class:`core.heuristics.ObstacleAwareDistance` at the points ``P`` ``(N, 3)``: the
+    trilinear blend of the corner values ``cells`` ``(nx - 1, ny - 1, nz - 1, 8)`` (in (dx,
+    dy, dz) binary order) of the voxel-centred grid from ``origin``; off the grid, the
+    straight distance to ``goal`` plus ``penalty``."""
+    out = np.empty(P.shape[0])
+    for i in range(P.shape[0]):
+        ux = (P[i, 0] - origin[0]) / voxel - 0.5
+        uy = (P[i, 1] - origin[1]) / voxel - 0.5
+        uz = (P[i, 2] - origin[2]) / voxel - 0.5
+        ix, iy, iz = math.floor(ux), math.floor(uy), math.floor(uz)
+        if not (0 <= ix < cells.shape[0] and 0 <= iy < cells.shape[1]
+                and 0 <= iz < cells.shape[2]):
+            dx, dy, dz = P[i, 0] - goal[0], P[i, 1] - goal[1], P[i, 2] - goal[2]
+            out[i] = math.sqrt(dx * dx + dy * dy + dz * dz) + penalty
+            continue
+        c = cells[ix, iy, iz]
+        fx, fy, fz = ux - ix, uy - iy, uz - iz
+        c00 = c[0] * (1 - fx) + c[4] * fx
+        c01 = c[1] * (1 - fx) + c[5] * fx
+        c10 = c[2] * (1 - fx) + c[6] * fx
+        c11 = c[3] * (1 - fx) + c[7] * fx
+        c0 = c00 * (1 - fy) + c10 * fy
+        c1 = c01 * (1 - fy) + c11 * fy
+        out[i] = c0 * (1 - fz) + c1 * fz
+    return out
+
+
+@_compiled
 def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                              translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
                              frame_parent: int, frame_offset: np.ndarray,
@@ -181,7 +246,7 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
     return out
 
 
-@njit(cache=True)
+@_compiled
 def brake_reach(gain: np.ndarray, offset: np.ndarray, cap: np.ndarray) -> np.ndarray:
     """The timing's backward pass (:func:`core.timing._profile`): from rest at the end, the
     largest square speed at each grid point from which the motion can still brake,
@@ -201,7 +266,7 @@ def brake_reach(gain: np.ndarray, offset: np.ndarray, cap: np.ndarray) -> np.nda
     return reach
 
 
-@njit(cache=True)
+@_compiled
 def push_speed(push: np.ndarray, lean: np.ndarray, still: np.ndarray, du: np.ndarray,
                reach: np.ndarray) -> np.ndarray:
     """The timing's forward pass: from rest, the square speed x accelerating as hard as
@@ -234,6 +299,8 @@ def warm_up() -> None:
                       np.array([3.0]), 1e-6, 60, 1e-3, *chain)
     chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
                              np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
+    chain_hands(np.array([[0.1]]), *chain)
+    field_values(np.zeros((1, 3)), np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0)
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))
     push_speed(grid, grid, np.ones(2), np.ones(2), reach)

@@ -14,11 +14,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from core.compiled import field_values
 from core.errors import InvalidInputError
 from core.pointsweep import surface_points
 from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
@@ -137,43 +137,12 @@ class ObstacleAwareDistance:
         # Corner values of every interpolation cell, in (dx, dy, dz) binary order.
         self._cells = np.stack([f[a:nx - 1 + a, b:ny - 1 + b, c:nz - 1 + c]
                                 for a in (0, 1) for b in (0, 1) for c in (0, 1)], axis=-1)
-        self._o = tuple(float(x) for x in self.origin)
 
     def many(self, P: np.ndarray) -> np.ndarray:
-        """The distance at each point of ``P`` ``(N, 3)``: :meth:`__call__` for all at once."""
-        P = np.asarray(P, dtype=float).reshape(-1, 3)
-        u = (P - self.origin) / self.voxel_m - 0.5
-        i = np.floor(u).astype(int)
-        inside = np.all((i >= 0) & (i < np.array(self.shape) - 1), axis=1)
-        out = np.linalg.norm(P - self.goal, axis=1) + self.penalty
-        if np.any(inside):
-            f = (u[inside] - i[inside]).T
-            corners = self._cells[i[inside, 0], i[inside, 1], i[inside, 2]].T  # (8, M)
-            out[inside] = _trilinear(corners, f[0], f[1], f[2])
-        return out
+        """The distance at each point of ``P`` ``(N, 3)`` (compiled: :mod:`core.compiled`)."""
+        P = np.ascontiguousarray(np.asarray(P, dtype=float).reshape(-1, 3))
+        return field_values(P, self._cells, self.origin, float(self.voxel_m), self.goal,
+                            float(self.penalty))
 
     def __call__(self, p: np.ndarray) -> float:
-        # Scalar arithmetic: this runs for every vertex the search generates.
-        v = self.voxel_m
-        ux = (float(p[0]) - self._o[0]) / v - 0.5
-        uy = (float(p[1]) - self._o[1]) / v - 0.5
-        uz = (float(p[2]) - self._o[2]) / v - 0.5
-        ix, iy, iz = math.floor(ux), math.floor(uy), math.floor(uz)
-        nx, ny, nz = self.shape
-        if not (0 <= ix < nx - 1 and 0 <= iy < ny - 1 and 0 <= iz < nz - 1):
-            d = p - self.goal
-            return math.sqrt(float(d @ d)) + self.penalty
-        # The 8 corner values, precomputed.
-        return float(_trilinear(self._cells[ix, iy, iz], ux - ix, uy - iy, uz - iz))
-
-
-def _trilinear(c: Any, fx: Any, fy: Any, fz: Any) -> Any:
-    """Trilinear blend of a cell's corner values ``c[0..7]`` (in (dx, dy, dz) binary order)
-    at fractions ``fx, fy, fz``: one point (floats) or many (arrays, ``c`` of shape (8, M))."""
-    c00 = c[0] * (1 - fx) + c[4] * fx
-    c01 = c[1] * (1 - fx) + c[5] * fx
-    c10 = c[2] * (1 - fx) + c[6] * fx
-    c11 = c[3] * (1 - fx) + c[7] * fx
-    c0 = c00 * (1 - fy) + c10 * fy
-    c1 = c01 * (1 - fy) + c11 * fy
-    return c0 * (1 - fz) + c1 * fz
+        return float(self.many(np.asarray(p, dtype=float).reshape(1, 3))[0])

@@ -17,8 +17,7 @@ import pinocchio as pin
 from core.compiled import chain_position_ik
 from core.robot import JointKind, Robot
 
-__all__ = ["Chain", "IkResult", "cross", "ee_after_turns", "ee_levers", "reach_radius",
-           "solve_position_ik"]
+__all__ = ["Chain", "IkResult", "cross", "ee_levers", "reach_radius", "solve_position_ik"]
 
 
 def ee_levers(robot: Robot) -> np.ndarray:
@@ -165,30 +164,6 @@ def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: 
             return None
         path.append(x.copy())
     return np.array(path)
-
-
-def ee_after_turns(robot: Robot, x: np.ndarray, joints: np.ndarray, angles: np.ndarray, *,
-                   data: pin.Data | None = None) -> np.ndarray | None:
-    """End-effector positions ``(N, 3)`` after turning, from ``x``, joint ``joints[n]`` alone
-    by ``angles[n]`` (rad): such as a lattice vertex's neighbours. ``None`` for a robot with
-    a sliding joint.
-
-    Turning one joint turns the end effector rigidly about that joint's axis, so one Jacobian
-    at ``x`` gives every result exactly (Rodrigues' formula): a joint's column holds its
-    axis ``z`` and, at the world origin, the velocity ``o x z`` of a turn about an axis
-    through ``o``, so ``z x (o x z)`` is a point of the axis.
-    """
-    if robot.model.nv != robot.dof or any(k is JointKind.PRISMATIC for k in robot.joint_kinds):
-        return None
-    data = data if data is not None else robot.model.createData()
-    J = np.asarray(pin.computeJointJacobians(robot.model, data, robot.to_q(x))).reshape(6, -1)
-    hand = pin.updateFramePlacement(robot.model, data, robot.ee_frame_id).translation
-    z = J[3:, joints].T
-    r = hand - cross(z, J[:3, joints].T)  # from a point of each axis to the hand
-    angles = np.asarray(angles, dtype=float)[:, None]
-    c, s = np.cos(angles), np.sin(angles)
-    along = np.einsum("ij,ij->i", z, r)[:, None] * z
-    return hand + (c - 1.0) * (r - along) + s * cross(z, r)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

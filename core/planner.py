@@ -33,13 +33,13 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld, ContactPair
+from core.compiled import chain_hands
 from core.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.errors import InvalidInputError
 from core.grid import Lattice, Vertex
 from core.heuristics import ObstacleAwareDistance, StraightLine
 from core.kinematics import (
     cartesian_line,
-    ee_after_turns,
     ee_levers,
     reach_radius,
     solve_position_ik,
@@ -398,28 +398,16 @@ class _StepSearch:
             hand = self._hands[v] = self.robot.ee_position(self.lattice.config(v), self.data)
         return hand
 
-    def _hands_of(self, vertices: list[Vertex], parent: Vertex | None) -> np.ndarray:
-        """Hand positions ``(N, 3)`` of vertices not seen before: for an expansion's new
-        vertices (one joint's move from ``parent`` each), one Jacobian at the parent; for
-        many at once, the NumPy chain; else one by one. Kept for the straight-line R1."""
-        hands = None
-        if parent is not None:
-            x = self.lattice.config(parent)
-            moved = np.array(vertices) - np.array(parent)
-            joints = np.argmax(np.abs(moved), axis=1)
-            hands = ee_after_turns(self.robot, x, joints,
-                                   self.step * moved[np.arange(len(moved)), joints],
-                                   data=self.data)
-        if hands is None:
-            chain = self.world.chain
-            if chain is not None and len(vertices) >= 32:
-                hands = chain.ee_positions(self.lattice.configs(vertices))
-            else:
-                return np.array([self._ee(v) for v in vertices])
+    def _hands_of(self, vertices: list[Vertex]) -> np.ndarray:
+        """Hand positions ``(N, 3)`` of vertices not seen before (compiled forward kinematics
+        where the robot is a chain, else one by one), kept for the straight-line R1."""
+        chain = self.world.chain
+        if chain is None:
+            return np.array([self._ee(v) for v in vertices])
+        hands = chain_hands(self.lattice.configs(vertices), *chain.arrays)
         self._hands.update(zip(vertices, hands, strict=True))
         return hands
 
-    # -- the paper's R1 and the heuristics
     def distance(self, v: Vertex) -> float:
         d = self._r1.get(v)
         if d is None:
@@ -443,12 +431,11 @@ class _StepSearch:
     def around_obstacles_many(self, vertices: list[Vertex],
                               parent: Vertex | None = None) -> list[float]:
         """``around_obstacles`` of several vertices (the open ones when the list joins, or
-        an expansion's new ones: ``parent`` is then the expanded vertex), with the hand
-        positions and field values of all at once."""
+        an expansion's new ones), with the hand positions and field values of all at once."""
         fresh = [v for v in vertices if v not in self._geo]
         if fresh:
             distance, scale = self._field()
-            values = scale * distance.many(self._hands_of(fresh, parent))
+            values = scale * distance.many(self._hands_of(fresh))
             self._geo.update(zip(fresh, values.tolist(), strict=True))
         geo = self._geo
         return [geo[v] for v in vertices]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.kinematics import _solve_spd3, ee_after_turns, solve_position_ik
+from core.kinematics import _solve_spd3, solve_position_ik
 from core.robot import Robot
 from robots.builtin import load_builtin
 
@@ -54,22 +54,6 @@ def test_ik_reports_the_error_it_ends_with_when_the_point_is_out_of_reach(panda:
 
 
 @pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
-def test_hand_after_one_joint_turns_matches_forward_kinematics(name: str) -> None:
-    robot = load_builtin(name)
-    rng = np.random.default_rng(3)
-    x = rng.uniform(robot.lower, robot.upper)
-    joints = np.repeat(np.arange(robot.dof), 3)
-    angles = rng.uniform(-1.0, 1.0, size=len(joints))
-    hands = ee_after_turns(robot, x, joints, angles)
-    assert hands is not None
-    for k, angle, hand in zip(joints, angles, hands, strict=True):
-        y = x.copy()
-        y[k] += angle
-        np.testing.assert_allclose(hand, robot.ee_position(y), rtol=0, atol=1e-12)
-    assert np.max(np.linalg.norm(hands - robot.ee_position(x), axis=1)) > 0.05  # it moved
-
-
-@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
 def test_compiled_ik_takes_the_same_steps_as_the_pinocchio_loop(name: str) -> None:
     from core.kinematics import Chain
 
@@ -94,3 +78,16 @@ def test_compiled_ik_takes_the_same_steps_as_the_pinocchio_loop(name: str) -> No
                                                                 - target), abs=1e-12)
         reached += fast.error_m <= 1e-3
     assert reached >= 12  # most random reachable points are reached
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_compiled_hands_match_forward_kinematics(name: str) -> None:
+    from core.compiled import chain_hands
+    from core.kinematics import Chain
+
+    robot = load_builtin(name)
+    chain = Chain.of(robot)
+    assert chain is not None
+    X = np.random.default_rng(3).uniform(robot.lower, robot.upper, size=(30, robot.dof))
+    np.testing.assert_allclose(chain_hands(X, *chain.arrays), robot.ee_positions(X),
+                               rtol=0, atol=1e-12)

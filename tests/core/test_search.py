@@ -113,7 +113,8 @@ def test_a_joining_queue_estimates_the_open_vertices_at_once() -> None:
     def many(vertices, parent):
         batches.append((len(vertices), parent))
         if parent is not None:  # an expansion's new vertices: each one move from the parent
-            assert all(sum(abs(a - b) for a, b in zip(v, parent)) == 1 for v in vertices)
+            assert all(sum(abs(a - b) for a, b in zip(v, parent, strict=True)) == 1
+                       for v in vertices)
         return [h(v) for v in vertices]
 
     def search(guided: Queue):
