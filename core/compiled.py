@@ -19,8 +19,8 @@ from numba import njit
 #: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
-__all__ = ["brake_reach", "chain_hands", "chain_position_ik", "chain_single_joint_radii",
-           "field_values", "push_speed", "warm_up"]
+__all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_position_ik",
+           "chain_single_joint_radii", "field_values", "log3", "push_speed", "warm_up"]
 
 
 @_compiled
@@ -155,6 +155,100 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
         error = math.sqrt((target[0] - hx) ** 2 + (target[1] - hy) ** 2
                           + (target[2] - hz) ** 2)
     return x, error, max_iterations
+
+
+@_compiled
+def log3(R: np.ndarray) -> np.ndarray:
+    """The rotation vector (axis times angle, ``(3,)``) of the rotation matrix ``R``, as
+    Pinocchio's ``log3``: series near 0, the diagonal near pi."""
+    c = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = math.acos(c)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if theta < 1e-4:
+        return (0.5 + theta * theta / 12.0) * v  # theta / (2 sin theta) by its series
+    if theta < math.pi - 1e-3:
+        return theta / (2.0 * math.sin(theta)) * v
+    # Near pi, sin theta is too small to divide by: the axis from the diagonal,
+    # R = c I + (1 - c) a a^T + sin K, its signs from the largest component.
+    a = np.empty(3)
+    for i in range(3):
+        a[i] = math.sqrt(max(0.0, (R[i, i] - c) / (1.0 - c)))
+    k = 0
+    for i in range(1, 3):
+        if a[i] > a[k]:
+            k = i
+    for i in range(3):
+        if i != k:
+            a[i] = math.copysign(a[i], R[k, i] + R[i, k])
+    if v[k] < 0.0:
+        a = -a
+    return theta * a
+
+
+@_compiled
+def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
+                         upper: np.ndarray, step_m: float, tolerance: float, iterations: int,
+                         frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                         translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                         frame_parent: int, frame_offset: np.ndarray
+                         ) -> tuple[np.ndarray, bool]:
+    """:func:`core.kinematics.cartesian_line` for a chain, step for step: the configurations
+    ``(m + 1, dof)`` and whether the arm followed the whole line (the rows are then valid)."""
+    n = parents.shape[0]
+    dof = x0.shape[0]
+    R = np.zeros((n, 3, 3))
+    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
+    o = np.zeros((n, 3))
+    J = np.zeros((3, dof))
+    x = x0.copy()
+    f = frame_parent
+    hx, hy, hz = _placements(x, parents, rotation, translation, axes, column, f,
+                             frame_offset, R, o)
+    R0 = R[f] @ frame_rotation
+    p0 = np.array([hx, hy, hz])
+    length = math.sqrt(np.sum((target - p0) ** 2))
+    m = max(1, math.ceil(length / step_m))
+    path = np.empty((m + 1, dof))
+    path[0] = x
+    J6 = np.zeros((6, dof))
+    err = np.zeros(6)
+    A = np.zeros((6, 6))
+    for i in range(1, m + 1):
+        p_i = p0 + (i / m) * (target - p0)
+        position_error = 0.0
+        for it in range(iterations + 1):
+            hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column, f,
+                                            frame_offset, R, o, J)
+            err[0], err[1], err[2] = p_i[0] - hx, p_i[1] - hy, p_i[2] - hz
+            position_error = math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)
+            if it == iterations:
+                break
+            turn = log3(R0 @ (R[f] @ frame_rotation).T)
+            err[3], err[4], err[5] = turn[0], turn[1], turn[2]
+            if (position_error < 0.25 * tolerance
+                    and math.sqrt(turn[0] ** 2 + turn[1] ** 2 + turn[2] ** 2) < 1e-3):
+                break
+            # The frame's Jacobian in the world frame at its origin: J (linear), axes.
+            J6[:3] = J
+            for j in range(1, n):
+                k = column[j]
+                a = f  # joints that do not carry the frame do not turn it
+                while a > 0 and a != j:
+                    a = parents[a]
+                for r in range(3):
+                    if a != j:
+                        J6[3 + r, k] = 0.0
+                        continue
+                    J6[3 + r, k] = (R[j, r, 0] * axes[j, 0] + R[j, r, 1] * axes[j, 1]
+                                    + R[j, r, 2] * axes[j, 2])
+            A[:, :] = J6 @ J6.T
+            for r in range(6):
+                A[r, r] += 1e-4
+            x = np.minimum(np.maximum(x + J6.T @ np.linalg.solve(A, err), lower), upper)
+        if position_error > tolerance:
+            return path, False
+        path[i] = x
+    return path, True
 
 
 @_compiled
@@ -300,6 +394,8 @@ def warm_up() -> None:
     chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
                              np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
     chain_hands(np.array([[0.1]]), *chain)
+    chain_cartesian_line(np.array([0.1]), np.array([1.0, 0.1, 0.0]), np.array([-3.0]),
+                         np.array([3.0]), 0.01, 2e-3, 8, np.eye(3), *chain)
     field_values(np.zeros((1, 3)), np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0)
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from core.compiled import chain_position_ik
+from core.compiled import chain_cartesian_line, chain_position_ik
 from core.robot import JointKind, Robot
 
 __all__ = ["Chain", "IkResult", "cross", "ee_levers", "reach_radius", "solve_position_ik"]
@@ -125,17 +125,25 @@ def _solve_spd3(A: np.ndarray, damping: float, b: np.ndarray) -> np.ndarray:
 
 def cartesian_line(robot: Robot, x0: np.ndarray, target: np.ndarray, *, step_m: float = 0.01,
                    tolerance_m: float = 2e-3, iterations: int = 8,
-                   data: pin.Data | None = None) -> np.ndarray | None:
+                   data: pin.Data | None = None, chain: Chain | None = None
+                   ) -> np.ndarray | None:
     """Configurations ``(m + 1, dof)`` that move the end effector from its place at ``x0`` along
     the straight line to ``target`` (m) with its orientation held, ``step_m`` apart; ``None``
     when the arm cannot follow the line (joint limits, singularity) within ``tolerance_m``.
 
     Each point of the line is reached by damped least squares on the 6-D error (position and
-    orientation), seeded with the previous configuration.
+    orientation), seeded with the previous configuration. With the robot's ``chain`` the same
+    iterations run compiled (:mod:`core.compiled`).
     """
+    lower, upper = robot.limits_around(x0)
+    if chain is not None:
+        path, ok = chain_cartesian_line(
+            np.array(x0, dtype=float), np.array(target, dtype=float), lower, upper,
+            float(step_m), float(tolerance_m), int(iterations), chain.frame_rotation,
+            *chain.arrays)
+        return path if ok else None
     data = data if data is not None else robot.model.createData()
     model, fid = robot.model, robot.ee_frame_id
-    lower, upper = robot.limits_around(x0)
     x = np.asarray(x0, dtype=float).copy()
     pin.framesForwardKinematics(model, data, robot.to_q(x))
     start = data.oMf[fid].copy()
@@ -190,8 +198,9 @@ class Chain:
     column: np.ndarray
     skew: np.ndarray  # per joint K with K v = axis x v, and K K: Rodrigues' formula
     skew2: np.ndarray
-    frame_parent: int  # the end-effector frame's joint, and its position in that joint's frame
+    frame_parent: int  # the end-effector frame's joint, and its placement in that joint's frame
     frame_offset: np.ndarray
+    frame_rotation: np.ndarray
 
     @classmethod
     def of(cls, robot: Robot) -> Chain | None:
@@ -224,7 +233,8 @@ class Chain:
                                           for j in range(n)]),
                     axes=axes, column=column, skew=skew, skew2=skew @ skew,
                     frame_parent=int(frame.parentJoint),
-                    frame_offset=np.array(frame.placement.translation, dtype=float))
+                    frame_offset=np.array(frame.placement.translation, dtype=float),
+                    frame_rotation=np.array(frame.placement.rotation, dtype=float))
         X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
         R, o = chain.placements(X)
         hand = chain.ee_positions(X)

@@ -229,7 +229,8 @@ def _retreat_lines(world: CollisionWorld, x: np.ndarray, goal: np.ndarray,
     tool_z = data.oMf[robot.ee_frame_id].rotation[:, 2].copy()
     for length in (options.approach_m, 0.5 * options.approach_m):
         for direction in (-tool_z, np.array([0.0, 0.0, 1.0])):
-            line = cartesian_line(robot, x, goal + length * direction, data=data)
+            line = cartesian_line(robot, x, goal + length * direction, data=data,
+                                  chain=world.chain)
             if line is not None and world.is_free(line[-1], validate=False):
                 yield line[::-1]
 

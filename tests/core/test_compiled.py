@@ -47,3 +47,46 @@ def test_timing_passes_match_their_plain_statement(seed: int) -> None:
     x = push_speed(push, lean, still, du, reach)
     np.testing.assert_array_equal(x, _plain_speed(push, lean, still, du, reach))
     assert np.all(x <= np.maximum(reach, 0.0)) and np.any(x > 0)
+
+
+def test_log3_matches_pinocchio_small_large_and_near_half_turns() -> None:
+    import pinocchio as pin
+
+    from core.compiled import log3
+
+    rng = np.random.default_rng(2)
+    angles = [1e-9, 1e-5, 1e-3, 0.3, 1.5, 3.0, math.pi - 1e-4, math.pi - 1e-7, math.pi]
+    for angle in angles:
+        for _ in range(5):
+            axis = rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            R = pin.exp3(angle * axis)
+            expected = pin.log3(R)
+            got = log3(np.ascontiguousarray(R))
+            if angle > math.pi - 1e-3:  # axis and -axis are the same turn at pi
+                assert np.linalg.norm(got) == pytest.approx(np.linalg.norm(expected), abs=1e-6)
+                np.testing.assert_allclose(pin.exp3(got), R, atol=1e-6)
+            else:
+                np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_compiled_cartesian_line_takes_the_same_steps(name: str) -> None:
+    from core.kinematics import Chain, cartesian_line
+    from robots.builtin import load_builtin
+
+    robot = load_builtin(name)
+    chain = Chain.of(robot)
+    assert chain is not None
+    rng = np.random.default_rng(9)
+    followed = 0
+    for _ in range(25):
+        x = rng.uniform(robot.lower, robot.upper)
+        target = robot.ee_position(x) + rng.normal(scale=0.06, size=3)
+        plain = cartesian_line(robot, x, target)
+        fast = cartesian_line(robot, x, target, chain=chain)
+        assert (plain is None) == (fast is None)
+        if plain is not None and fast is not None:
+            followed += 1
+            np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-8)
+    assert followed >= 10
