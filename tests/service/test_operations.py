@@ -154,9 +154,10 @@ def test_others_in_flight_are_unaffected_by_a_crash(tmp_path: Path) -> None:
 
 
 def test_a_worker_stays_within_its_memory_limit(tmp_path: Path) -> None:
-    """A 450 MB address-space limit (a worker starts at about 310 MB): a point sweep that
-    needs more is refused as too_large, and the same worker goes on serving."""
-    with Server(tmp_path, REACHPLAN_WORKERS="1", REACHPLAN_WORKER_MEMORY_MB="450") as server:
+    """A 720 MB address-space limit (a worker starts at about 600 MB, a third of it the
+    kernel compiler's libraries): a point sweep that needs more is refused as too_large, and
+    the same worker goes on serving."""
+    with Server(tmp_path, REACHPLAN_WORKERS="1", REACHPLAN_WORKER_MEMORY_MB="720") as server:
         (pid,) = worker_pids(server)
         hungry = {"configurations": [[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]],
                   "method": "point_sweep", "spacing_m": 0.0025,
