@@ -24,6 +24,15 @@ __all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_position
 
 
 @_compiled
+def _workspace(n: int, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Room for a chain's ``n`` joint rotations (the base's the identity) and origins, and
+    for an end-effector point's Jacobian."""
+    R = np.zeros((n, 3, 3))
+    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
+    return R, np.zeros((n, 3)), np.zeros((3, dof))
+
+
+@_compiled
 def _placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                 translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
                 frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
@@ -111,10 +120,7 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
     step: ``(x, error, iterations)``."""
     n = parents.shape[0]
     dof = seed.shape[0]
-    R = np.zeros((n, 3, 3))
-    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
-    o = np.zeros((n, 3))
-    J = np.zeros((3, dof))
+    R, o, J = _workspace(n, dof)
     x = np.empty(dof)
     for k in range(dof):
         x[k] = min(max(seed[k], lower[k]), upper[k])
@@ -196,10 +202,7 @@ def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
     ``(m + 1, dof)`` and whether the arm followed the whole line (the rows are then valid)."""
     n = parents.shape[0]
     dof = x0.shape[0]
-    R = np.zeros((n, 3, 3))
-    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
-    o = np.zeros((n, 3))
-    J = np.zeros((3, dof))
+    R, o, J = _workspace(n, dof)
     x = x0.copy()
     f = frame_parent
     hx, hy, hz = _placements(x, parents, rotation, translation, axes, column, f,
@@ -257,9 +260,7 @@ def chain_hands(X: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                 frame_parent: int, frame_offset: np.ndarray) -> np.ndarray:
     """End-effector positions ``(N, 3)`` at the configurations ``X`` ``(N, dof)``."""
     n = parents.shape[0]
-    R = np.zeros((n, 3, 3))
-    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
-    o = np.zeros((n, 3))
+    R, o, _ = _workspace(n, X.shape[1])
     out = np.empty((X.shape[0], 3))
     for i in range(X.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = _placements(
@@ -309,10 +310,7 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
     frame; ``carried[k, g]``), ``(dof,)``."""
     n = parents.shape[0]
     dof = x.shape[0]
-    R = np.zeros((n, 3, 3))
-    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
-    o = np.zeros((n, 3))
-    J = np.zeros((3, dof))
+    R, o, J = _workspace(n, dof)
     _hand_and_jacobian(x, parents, rotation, translation, axes, column, frame_parent,
                        frame_offset, R, o, J)
     G = sphere_joint.shape[0]

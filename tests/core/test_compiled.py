@@ -7,7 +7,19 @@ import math
 import numpy as np
 import pytest
 
-from core.compiled import brake_reach, push_speed
+from core.compiled import brake_reach, chain_hands, log3, push_speed
+from core.kinematics import Chain, cartesian_line, solve_position_ik
+from core.robot import Robot
+from robots.builtin import load_builtin
+
+ARMS = ["panda", "ur5", "xarm7"]
+
+
+def _arm(name: str) -> tuple[Robot, Chain]:
+    robot = load_builtin(name)
+    chain = Chain.of(robot)
+    assert chain is not None
+    return robot, chain
 
 
 def _plain_reach(gain: np.ndarray, offset: np.ndarray, cap: np.ndarray) -> list[float]:
@@ -52,8 +64,6 @@ def test_timing_passes_match_their_plain_statement(seed: int) -> None:
 def test_log3_matches_pinocchio_small_large_and_near_half_turns() -> None:
     import pinocchio as pin
 
-    from core.compiled import log3
-
     rng = np.random.default_rng(2)
     angles = [1e-9, 1e-5, 1e-3, 0.3, 1.5, 3.0, math.pi - 1e-4, math.pi - 1e-7, math.pi]
     for angle in angles:
@@ -70,14 +80,9 @@ def test_log3_matches_pinocchio_small_large_and_near_half_turns() -> None:
                 np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+@pytest.mark.parametrize("name", ARMS)
 def test_compiled_cartesian_line_takes_the_same_steps(name: str) -> None:
-    from core.kinematics import Chain, cartesian_line
-    from robots.builtin import load_builtin
-
-    robot = load_builtin(name)
-    chain = Chain.of(robot)
-    assert chain is not None
+    robot, chain = _arm(name)
     rng = np.random.default_rng(9)
     followed = 0
     for _ in range(25):
@@ -90,3 +95,34 @@ def test_compiled_cartesian_line_takes_the_same_steps(name: str) -> None:
             followed += 1
             np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-8)
     assert followed >= 10
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_compiled_ik_takes_the_same_steps_as_the_pinocchio_loop(name: str) -> None:
+    robot, chain = _arm(name)
+    rng = np.random.default_rng(7)
+    data = robot.model.createData()
+    reached = 0
+    for _ in range(20):
+        target = robot.ee_position(rng.uniform(robot.lower, robot.upper))
+        seed = rng.uniform(robot.lower, robot.upper)
+        for iterations in (3, 60):
+            plain = solve_position_ik(robot, target, seed, tolerance_m=1e-3,
+                                      max_iterations=iterations, data=data)
+            fast = solve_position_ik(robot, target, seed, tolerance_m=1e-3,
+                                     max_iterations=iterations, chain=chain)
+            assert fast.iterations == plain.iterations
+            np.testing.assert_allclose(fast.x, plain.x, rtol=0, atol=1e-9)
+            assert fast.error_m == pytest.approx(plain.error_m, abs=1e-9)
+            assert fast.error_m == pytest.approx(np.linalg.norm(robot.ee_position(fast.x)
+                                                                - target), abs=1e-12)
+        reached += fast.error_m <= 1e-3
+    assert reached >= 12  # most random reachable points are reached
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_compiled_hands_match_forward_kinematics(name: str) -> None:
+    robot, chain = _arm(name)
+    X = np.random.default_rng(3).uniform(robot.lower, robot.upper, size=(30, robot.dof))
+    np.testing.assert_allclose(chain_hands(X, *chain.arrays), robot.ee_positions(X),
+                               rtol=0, atol=1e-12)

@@ -7,7 +7,6 @@ import pytest
 
 from core.kinematics import _solve_spd3, solve_position_ik
 from core.robot import Robot
-from robots.builtin import load_builtin
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -51,43 +50,3 @@ def test_ik_reports_the_error_it_ends_with_when_the_point_is_out_of_reach(panda:
         assert ik.error_m == pytest.approx(np.linalg.norm(panda.ee_position(ik.x) - target),
                                            abs=1e-12)
         assert ik.error_m > 1.5
-
-
-@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
-def test_compiled_ik_takes_the_same_steps_as_the_pinocchio_loop(name: str) -> None:
-    from core.kinematics import Chain
-
-    robot = load_builtin(name)
-    chain = Chain.of(robot)
-    assert chain is not None
-    rng = np.random.default_rng(7)
-    data = robot.model.createData()
-    reached = 0
-    for _ in range(20):
-        target = robot.ee_position(rng.uniform(robot.lower, robot.upper))
-        seed = rng.uniform(robot.lower, robot.upper)
-        for iterations in (3, 60):
-            plain = solve_position_ik(robot, target, seed, tolerance_m=1e-3,
-                                      max_iterations=iterations, data=data)
-            fast = solve_position_ik(robot, target, seed, tolerance_m=1e-3,
-                                     max_iterations=iterations, chain=chain)
-            assert fast.iterations == plain.iterations
-            np.testing.assert_allclose(fast.x, plain.x, rtol=0, atol=1e-9)
-            assert fast.error_m == pytest.approx(plain.error_m, abs=1e-9)
-            assert fast.error_m == pytest.approx(np.linalg.norm(robot.ee_position(fast.x)
-                                                                - target), abs=1e-12)
-        reached += fast.error_m <= 1e-3
-    assert reached >= 12  # most random reachable points are reached
-
-
-@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
-def test_compiled_hands_match_forward_kinematics(name: str) -> None:
-    from core.compiled import chain_hands
-    from core.kinematics import Chain
-
-    robot = load_builtin(name)
-    chain = Chain.of(robot)
-    assert chain is not None
-    X = np.random.default_rng(3).uniform(robot.lower, robot.upper, size=(30, robot.dof))
-    np.testing.assert_allclose(chain_hands(X, *chain.arrays), robot.ee_positions(X),
-                               rtol=0, atol=1e-12)
