@@ -38,12 +38,7 @@ from core.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.errors import InvalidInputError
 from core.grid import Lattice, Vertex
 from core.heuristics import ObstacleAwareDistance, StraightLine
-from core.kinematics import (
-    cartesian_line,
-    ee_levers,
-    reach_radius,
-    solve_position_ik,
-)
+from core.kinematics import cartesian_line, ee_levers, reach_radius, solve_position_ik
 from core.search import Queue, SearchBudget, SearchStatus, best_first
 
 __all__ = ["PlanResult", "PlanStatus", "PlannerOptions", "plan_path"]
@@ -409,6 +404,7 @@ class _StepSearch:
         self._hands.update(zip(vertices, hands, strict=True))
         return hands
 
+    # -- the paper's R1 and the heuristics
     def distance(self, v: Vertex) -> float:
         d = self._r1.get(v)
         if d is None:
@@ -429,8 +425,7 @@ class _StepSearch:
             h = self._geo[v] = scale * distance(self._ee(v))
         return h
 
-    def around_obstacles_many(self, vertices: list[Vertex],
-                              parent: Vertex | None = None) -> list[float]:
+    def around_obstacles_many(self, vertices: list[Vertex]) -> list[float]:
         """``around_obstacles`` of several vertices (the open ones when the list joins, or
         an expansion's new ones), with the hand positions and field values of all at once."""
         fresh = [v for v in vertices if v not in self._geo]
@@ -463,7 +458,7 @@ class _StepSearch:
                     self.goal_set.target_array() - x).tolist()
             return costs[i]
 
-        def many(vertices: list[Vertex], parent: Vertex | None = None) -> list[float]:
+        def many(vertices: list[Vertex]) -> list[float]:
             """``h`` of several vertices: the costs to every target of those not known yet,
             as one array operation (the other lists then read them)."""
             self._fresh_target_costs()

@@ -60,15 +60,14 @@ class Queue(Generic[V]):
 
     A heuristic that is expensive to build (a distance field, say) can wait until the cheap
     ones have had their chance: on joining, the queue receives every vertex open so far.
-    ``estimate_many(vertices, parent)``, where given, gives the same values as ``heuristic``
-    for a list of vertices at once (one array operation instead of many calls): for the open
-    vertices when the queue joins (``parent`` None), and for the vertices an expansion
-    generates (``parent``: the expanded vertex, one move from each of them).
+    ``estimate_many``, where given, gives the same values as ``heuristic`` for a list of
+    vertices at once (one array operation instead of many calls): for the open vertices when
+    the queue joins, and for the vertices each expansion generates.
     """
 
     heuristic: Callable[[V], float]
     start_after: int = 0
-    estimate_many: Callable[[list[V], V | None], list[float]] | None = None
+    estimate_many: Callable[[list[V]], list[float]] | None = None
 
 
 def best_first(
@@ -116,7 +115,7 @@ def best_first(
 
     # (heuristic, batch estimate, heap) of the queues that have joined: every generated vertex
     # goes to each.
-    joined: list[tuple[Callable[[V], float], Callable[[list[V], V | None], list[float]] | None,
+    joined: list[tuple[Callable[[V], float], Callable[[list[V]], list[float]] | None,
                        list[Any]]] = []
 
     def push(heap: list[Any], h: float, v: V, u: V | None, g: float) -> None:
@@ -165,7 +164,7 @@ def best_first(
                 waiting = [(v, u, g) for v, (u, g) in open_entries.items()
                            if v not in closed and g <= best_g.get(v, math.inf)]
                 vertices = [v for v, _, _ in waiting]
-                estimates = (q.estimate_many(vertices, None) if q.estimate_many is not None
+                estimates = (q.estimate_many(vertices) if q.estimate_many is not None
                              else [q.heuristic(v) for v in vertices])
                 for (v, u, g), h in zip(waiting, estimates, strict=True):
                     push(heaps[i], h, v, u, g)
@@ -219,7 +218,7 @@ def best_first(
         # same as with one push per vertex. push() inlined: this runs for every generated
         # vertex and every queue.
         for h_of, many, heap in joined:
-            estimates = many(fresh, v) if many is not None else [h_of(n) for n in fresh]
+            estimates = many(fresh) if many is not None else [h_of(n) for n in fresh]
             for n, gn, h in zip(fresh, fresh_g, estimates, strict=True):
                 if h != math.inf:
                     heapq.heappush(heap, (weight * gn + (1 - weight) * h, h, next(counter), n,

@@ -108,13 +108,10 @@ def test_second_queue_joins_later_and_still_finds_the_goal() -> None:
 
 def test_a_joining_queue_estimates_the_open_vertices_at_once() -> None:
     h = manhattan((6, 0))
-    batches: list[tuple[int, object]] = []
+    batches: list[int] = []
 
-    def many(vertices, parent):
-        batches.append((len(vertices), parent))
-        if parent is not None:  # an expansion's new vertices: each one move from the parent
-            assert all(sum(abs(a - b) for a, b in zip(v, parent, strict=True)) == 1
-                       for v in vertices)
+    def many(vertices):
+        batches.append(len(vertices))
         return [h(v) for v in vertices]
 
     def search(guided: Queue):
@@ -124,10 +121,9 @@ def test_a_joining_queue_estimates_the_open_vertices_at_once() -> None:
 
     one_by_one = search(Queue(h, start_after=10))
     at_once = search(Queue(h, start_after=10, estimate_many=many))
-    # Called on joining with the open vertices, then once per expansion with its new ones;
-    # the search is the same step for step.
-    assert batches[0][0] > 5 and batches[0][1] is None
-    assert len(batches) > 1 and all(parent is not None for _, parent in batches[1:])
+    # Called on joining with the open vertices, then once per expansion with its new ones
+    # (at most four on this grid); the search is the same step for step.
+    assert batches[0] > 5 and len(batches) > 1 and max(batches[1:]) <= 4
     assert at_once.path == one_by_one.path and at_once.expanded == one_by_one.expanded
     assert at_once.generated == one_by_one.generated
 
