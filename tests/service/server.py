@@ -44,6 +44,15 @@ class Server:
         self.process = subprocess.Popen(self.command, cwd=self.cwd, env=self.env,
                                         stdout=self._log_file, stderr=subprocess.STDOUT)
         self.client = httpx.Client(base_url=self.url, timeout=120.0)
+        try:
+            self._wait_started()
+        except BaseException:
+            self.__exit__()  # a server that never came up is stopped all the same
+            raise
+        return self
+
+    def _wait_started(self) -> None:
+        assert self.process is not None
         deadline = time.monotonic() + 120.0
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
@@ -63,7 +72,6 @@ class Server:
         else:
             if self.wait_ready:
                 raise RuntimeError("the server did not become ready")
-        return self
 
     def wait_until_ready(self, timeout_s: float = 60.0) -> None:
         deadline = time.monotonic() + timeout_s
