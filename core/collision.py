@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from core.compiled import chain_single_joint_radii
+from core.compiled import chain_single_joint_radii, chain_speed_bounds
 from core.errors import InvalidInputError
 from core.kinematics import Chain, cross
 from core.robot import JointKind, Robot
@@ -133,7 +133,6 @@ class CollisionWorld:
                 j = self.model.parents[j]
         self._sphere_radii = np.array([self._sphere_radius[g] for g in moving])
         self._carried = carried
-        self._carried_weights = carried.astype(float)  # for the twists' weighted sums
         # Self pairs by column in ``moving`` (base-fixed geometry: one past the last, a row
         # that never moves), for the relative speeds of the direction-aware bound.
         self_pairs = list(geom.collisionPairs)[: self._n_self]
@@ -468,40 +467,14 @@ class CollisionWorld:
         ``|v + w x c| + r |w|`` within its bounding sphere (centre c, radius r); for a self
         pair the same with the difference of the two links' twists. Joints moving against
         each other cancel here, which the per-joint bound (:attr:`motion_radii`) cannot see.
+        Compiled on the chain (:func:`core.compiled.chain_speed_bounds`).
         """
-        n = len(at)
-        J, centres = self._chain_kinematics(Y)
-        J, centres = J[at], centres[at]
-        # Each geometry's twist: (n, G, 3) linear and angular.
-        v = np.einsum("kg,nk,nik->ngi", self._carried_weights, rates, J[:, :3])
-        w = np.einsum("kg,nk,nik->ngi", self._carried_weights, rates, J[:, 3:])
-        best = np.zeros(n)
-        if self._n_env and centres.shape[1]:
-            best = np.max(np.linalg.norm(v + cross(w, centres), axis=2)
-                          + self._sphere_radii * np.linalg.norm(w, axis=2), axis=1)
-        if len(self._self_cols):
-            zero = np.zeros((n, 1, 3))
-            v, w = np.concatenate([v, zero], axis=1), np.concatenate([w, zero], axis=1)
-            c = np.concatenate([centres, zero], axis=1)
-            r = np.append(self._sphere_radii, 0.0)
-            a, b = self._self_cols[:, 0], self._self_cols[:, 1]
-            dv, dw = v[:, b] - v[:, a], w[:, b] - w[:, a]
-            speed = (np.linalg.norm(dv + cross(dw, c[:, b]), axis=2)
-                     + r[b] * np.linalg.norm(dw, axis=2))
-            best = np.maximum(best, np.max(speed, axis=1))
-        return best
-
-    def _chain_kinematics(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """At each configuration of ``Y`` ``(M, dof)``, all at once (:class:`Chain`, which
-        the direction-aware measure needs): the joint Jacobian ``(M, 6, dof)`` (world frame,
-        linear part at the world origin, as Pinocchio's ``computeJointJacobians``) and the
-        moving geometries' sphere centres ``(M, G, 3)``."""
-        assert self._chain is not None
-        R, o = self._chain.placements(Y)
-        J = self._chain.jacobians(R, o)
-        joint = np.array(self._sphere_joints)[self._sphere_slot]
-        centres = np.einsum("ngab,gb->nga", R[:, joint], self._sphere_local) + o[:, joint]
-        return J, centres
+        assert self._chain is not None and self._radii_arrays is not None
+        return chain_speed_bounds(np.ascontiguousarray(Y, dtype=float),
+                                  np.asarray(at, dtype=np.int64),
+                                  np.ascontiguousarray(rates, dtype=float), bool(self._n_env),
+                                  *self._chain.arrays, *self._radii_arrays,
+                                  np.ascontiguousarray(self._self_cols, dtype=np.int64))
 
     def _curvature_bound(self, rates: np.ndarray) -> float:
         """A bound on how fast any of :meth:`_speed_bounds`' speeds can change along the

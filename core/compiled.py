@@ -20,7 +20,8 @@ from numba import njit
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
 __all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_position_ik",
-           "chain_single_joint_radii", "field_values", "log3", "push_speed", "warm_up"]
+           "chain_single_joint_radii", "chain_speed_bounds", "field_values", "log3",
+           "push_speed", "warm_up"]
 
 
 @_compiled
@@ -339,6 +340,91 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
 
 
 @_compiled
+def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_env: bool,
+                       parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
+                       axes: np.ndarray, column: np.ndarray, frame_parent: int,
+                       frame_offset: np.ndarray, sphere_joint: np.ndarray,
+                       sphere_local: np.ndarray, sphere_radius: np.ndarray,
+                       carried: np.ndarray, self_cols: np.ndarray) -> np.ndarray:
+    """:meth:`core.collision.CollisionWorld._speed_bounds` for a chain: at configuration
+    ``Y[at[i]]`` with the joints moving at ``rates[i]``, a bound on every robot point's speed
+    (``with_env``) and on every self pair's mover relative to the other geometry, ``(N,)``.
+
+    A geometry's twist is the sum over the joints carrying it of rate times (o x z, z) (a
+    turn about the axis z through o, linear part at the world origin); within its bounding
+    sphere (centre c, radius r) a point moves at most ``|v + w x c| + r |w|``. Self pairs
+    use the difference of the two twists; column G of ``self_cols`` is the base (no twist).
+    """
+    n = parents.shape[0]
+    dof = Y.shape[1]
+    G = sphere_joint.shape[0]
+    R, o, _ = _workspace(n, dof)
+    centres = np.zeros((Y.shape[0], G, 3))
+    lin = np.zeros((Y.shape[0], dof, 3))  # per joint: o x z, and the axis z
+    ang = np.zeros((Y.shape[0], dof, 3))
+    for m in range(Y.shape[0]):
+        _placements(Y[m], parents, rotation, translation, axes, column, frame_parent,
+                    frame_offset, R, o)
+        for g in range(G):
+            j = sphere_joint[g]
+            for r in range(3):
+                centres[m, g, r] = (o[j, r] + R[j, r, 0] * sphere_local[g, 0]
+                                    + R[j, r, 1] * sphere_local[g, 1]
+                                    + R[j, r, 2] * sphere_local[g, 2])
+        for j in range(1, n):
+            k = j - 1
+            zx = R[j, 0, 0] * axes[j, 0] + R[j, 0, 1] * axes[j, 1] + R[j, 0, 2] * axes[j, 2]
+            zy = R[j, 1, 0] * axes[j, 0] + R[j, 1, 1] * axes[j, 1] + R[j, 1, 2] * axes[j, 2]
+            zz = R[j, 2, 0] * axes[j, 0] + R[j, 2, 1] * axes[j, 1] + R[j, 2, 2] * axes[j, 2]
+            ang[m, k, 0], ang[m, k, 1], ang[m, k, 2] = zx, zy, zz
+            lin[m, k, 0] = o[j, 1] * zz - o[j, 2] * zy
+            lin[m, k, 1] = o[j, 2] * zx - o[j, 0] * zz
+            lin[m, k, 2] = o[j, 0] * zy - o[j, 1] * zx
+    out = np.zeros(at.shape[0])
+    v = np.zeros((G + 1, 3))
+    w = np.zeros((G + 1, 3))
+    for i in range(at.shape[0]):
+        m = at[i]
+        v[:, :] = 0.0
+        w[:, :] = 0.0
+        for g in range(G):
+            for k in range(dof):
+                if carried[k, g]:
+                    d = rates[i, k]
+                    for r in range(3):
+                        v[g, r] += d * lin[m, k, r]
+                        w[g, r] += d * ang[m, k, r]
+        best = 0.0
+        if with_env:
+            for g in range(G):
+                c = centres[m, g]
+                px = v[g, 0] + w[g, 1] * c[2] - w[g, 2] * c[1]
+                py = v[g, 1] + w[g, 2] * c[0] - w[g, 0] * c[2]
+                pz = v[g, 2] + w[g, 0] * c[1] - w[g, 1] * c[0]
+                speed = (math.sqrt(px * px + py * py + pz * pz) + sphere_radius[g]
+                         * math.sqrt(w[g, 0] ** 2 + w[g, 1] ** 2 + w[g, 2] ** 2))
+                if speed > best:
+                    best = speed
+        for q in range(self_cols.shape[0]):
+            a, b = self_cols[q, 0], self_cols[q, 1]
+            dvx, dvy, dvz = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1], v[b, 2] - v[a, 2]
+            dwx, dwy, dwz = w[b, 0] - w[a, 0], w[b, 1] - w[a, 1], w[b, 2] - w[a, 2]
+            cx = cy = cz = rb = 0.0
+            if b < G:
+                cx, cy, cz = centres[m, b, 0], centres[m, b, 1], centres[m, b, 2]
+                rb = sphere_radius[b]
+            px = dvx + dwy * cz - dwz * cy
+            py = dvy + dwz * cx - dwx * cz
+            pz = dvz + dwx * cy - dwy * cx
+            speed = (math.sqrt(px * px + py * py + pz * pz)
+                     + rb * math.sqrt(dwx * dwx + dwy * dwy + dwz * dwz))
+            if speed > best:
+                best = speed
+        out[i] = best
+    return out
+
+
+@_compiled
 def brake_reach(gain: np.ndarray, offset: np.ndarray, cap: np.ndarray) -> np.ndarray:
     """The timing's backward pass (:func:`core.timing._profile`): from rest at the end, the
     largest square speed at each grid point from which the motion can still brake,
@@ -395,6 +481,10 @@ def warm_up() -> None:
     chain_cartesian_line(np.array([0.1]), np.array([1.0, 0.1, 0.0]), np.array([-3.0]),
                          np.array([3.0]), 0.01, 2e-3, 8, np.eye(3), *chain)
     field_values(np.zeros((1, 3)), np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0)
+    chain_speed_bounds(np.array([[0.1]]), np.array([0], dtype=np.int64), np.array([[1.0]]),
+                       True, *chain, np.array([1], dtype=np.int64), np.zeros((1, 3)),
+                       np.ones(1), np.ones((1, 1), dtype=np.bool_),
+                       np.array([[0, 1]], dtype=np.int64))
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))
     push_speed(grid, grid, np.ones(2), np.ones(2), reach)

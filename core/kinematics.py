@@ -183,9 +183,10 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Chain:
-    """Forward kinematics in NumPy for many configurations at once, for robots whose every
-    joint turns about one axis (revolute or continuous): reading Pinocchio's placements back
-    into Python costs more per configuration than computing them all together here.
+    """A robot whose every joint turns about one axis (revolute or continuous), as arrays:
+    the compiled kernels (:mod:`core.compiled`) run its kinematics (:attr:`arrays`), and
+    :meth:`placements` computes them in NumPy for many configurations at once (the check
+    against Pinocchio when a chain is made).
 
     Per joint: its parent, placement in the parent (rotation, translation), axis in its own
     frame and coordinate. Built by :meth:`of`, which checks the result against Pinocchio.
@@ -265,16 +266,6 @@ class Chain:
             o[:, j] = o[:, p] + R[:, p] @ self.translation[j]
             R[:, j] = (R[:, p] @ self.rotation[j]) @ turn
         return R, o
-
-    def jacobians(self, R: np.ndarray, o: np.ndarray) -> np.ndarray:
-        """The joint Jacobians ``(N, 6, dof)`` from :meth:`placements`: world frame, linear
-        part at the world origin (as Pinocchio's ``computeJointJacobians``); a turn keeps its
-        own axis, and a unit turn about an axis through o moves the origin at ``o x axis``."""
-        world_axes = np.einsum("njab,jb->nja", R[:, 1:], self.axes[1:])
-        J = np.empty((len(R), 6, len(self.parents) - 1))
-        J[:, 3:, self.column[1:]] = world_axes.transpose(0, 2, 1)
-        J[:, :3, self.column[1:]] = cross(o[:, 1:], world_axes).transpose(0, 2, 1)
-        return J
 
     @functools.cached_property
     def arrays(self) -> tuple[Any, ...]:

@@ -329,21 +329,37 @@ def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
 
 
 @pytest.mark.parametrize("name", ["panda", "planar_continuous"])
-def test_chain_kinematics_match_pinocchio(panda: Robot, name: str) -> None:
-    """The measure's own forward kinematics (all configurations at once) gives Pinocchio's
-    joint Jacobians, sphere centres and hand positions, continuous joints included."""
+def test_compiled_speed_bounds_match_pinocchios_twists(panda: Robot, name: str) -> None:
+    """The direction-aware measure's speeds, compiled on the chain, against the same bound
+    computed from Pinocchio's joint Jacobians and sphere centres (continuous joints
+    included): each geometry's twist summed over the joints that carry it, a point of its
+    bounding sphere at most |v + w x c| + r |w|, self pairs by the twists' difference."""
     robot = panda if name == "panda" else build_robot(planar_urdf(joint3="continuous"),
                                                       name=name, ee_frame="tip")
-    world = CollisionWorld(robot)
+    world = CollisionWorld(robot, [Box(name="far", pose=Pose(position=np.array([3.0, 0, 0])),
+                                       size=np.array([0.1, 0.1, 0.1]))])
     assert world._chain is not None
     rng = np.random.default_rng(11)
     Y = rng.uniform(-3.0, 3.0, size=(6, robot.dof))
-    J, centres = world._chain_kinematics(Y)
-    for k, y in enumerate(Y):
-        expected = np.asarray(pin.computeJointJacobians(robot.model, world.data,
-                                                        robot.to_q(y))).reshape(6, -1)
-        np.testing.assert_allclose(J[k], expected[:, :robot.dof], atol=1e-12)
-        np.testing.assert_allclose(centres[k], world._world_sphere_centres(), atol=1e-12)
+    rates = rng.normal(size=(6, robot.dof))
+    got = world._speed_bounds(Y, np.arange(6), rates)
+    carried = world._carried.astype(float)
+    for k, (y, d) in enumerate(zip(Y, rates, strict=True)):
+        J = np.asarray(pin.computeJointJacobians(robot.model, world.data,
+                                                 robot.to_q(y))).reshape(6, -1)[:, :robot.dof]
+        centres = world._world_sphere_centres()
+        v = (carried * d[:, None]).T @ J[:3].T  # (G, 3): each geometry's twist
+        w = (carried * d[:, None]).T @ J[3:].T
+        r = world._sphere_radii
+        best = np.max(np.linalg.norm(v + np.cross(w, centres), axis=1)
+                      + r * np.linalg.norm(w, axis=1))
+        v, w = np.vstack([v, np.zeros(3)]), np.vstack([w, np.zeros(3)])
+        c, r = np.vstack([centres, np.zeros(3)]), np.append(r, 0.0)
+        for a, b in world._self_cols:
+            dv, dw = v[b] - v[a], w[b] - w[a]
+            best = max(best, np.linalg.norm(dv + np.cross(dw, c[b])) + r[b] * np.linalg.norm(dw))
+        assert got[k] == pytest.approx(best, rel=1e-12, abs=1e-12)
+        assert got[k] > 0
     np.testing.assert_allclose(world.chain.ee_positions(Y), robot.ee_positions(Y), atol=1e-12)
 
 
