@@ -242,7 +242,10 @@ class Chain:
         for k, x in enumerate(X):
             pin.forwardKinematics(model, data, robot.to_q(x))
             pin.updateFramePlacement(model, data, robot.ee_frame_id)
-            if not np.allclose(hand[k], data.oMf[robot.ee_frame_id].translation, atol=1e-9):
+            placed = data.oMf[robot.ee_frame_id]
+            if not (np.allclose(hand[k], placed.translation, atol=1e-9)
+                    and np.allclose(R[k, chain.frame_parent] @ chain.frame_rotation,
+                                    placed.rotation, atol=1e-9)):
                 return None
             for j in range(1, n):
                 if not (np.allclose(R[k, j], data.oMi[j].rotation, atol=1e-9)
