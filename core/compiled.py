@@ -81,6 +81,34 @@ def _placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
 
 
 @_compiled
+def _axis(R: np.ndarray, axes: np.ndarray, j: int) -> tuple[float, float, float]:
+    """Joint ``j``'s axis in the world, from its rotation in ``R``."""
+    return (R[j, 0, 0] * axes[j, 0] + R[j, 0, 1] * axes[j, 1] + R[j, 0, 2] * axes[j, 2],
+            R[j, 1, 0] * axes[j, 0] + R[j, 1, 1] * axes[j, 1] + R[j, 1, 2] * axes[j, 2],
+            R[j, 2, 0] * axes[j, 0] + R[j, 2, 1] * axes[j, 1] + R[j, 2, 2] * axes[j, 2])
+
+
+@_compiled
+def _carries(parents: np.ndarray, joint: int, frame_joint: int) -> bool:
+    """Does ``joint`` carry what ``frame_joint`` carries (is it on the way to the base)?"""
+    a = frame_joint
+    while a > 0 and a != joint:
+        a = parents[a]
+    return a == joint
+
+
+@_compiled
+def _sphere_centres(R: np.ndarray, o: np.ndarray, sphere_joint: np.ndarray,
+                    sphere_local: np.ndarray, out: np.ndarray) -> None:
+    """World centres ``out`` ``(G, 3)`` of spheres placed in their joints' frames."""
+    for g in range(sphere_joint.shape[0]):
+        j = sphere_joint[g]
+        for r in range(3):
+            out[g, r] = (o[j, r] + R[j, r, 0] * sphere_local[g, 0]
+                         + R[j, r, 1] * sphere_local[g, 1] + R[j, r, 2] * sphere_local[g, 2])
+
+
+@_compiled
 def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                        translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
                        frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
@@ -94,15 +122,9 @@ def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
     for k in range(J.shape[1]):
         J[0, k] = J[1, k] = J[2, k] = 0.0
     for j in range(1, n):
-        # Joints that do not carry the end effector leave the point where it is.
-        a = f
-        while a > 0 and a != j:
-            a = parents[a]
-        if a != j:
+        if not _carries(parents, j, f):  # the point stays where it is
             continue
-        zx = R[j, 0, 0] * axes[j, 0] + R[j, 0, 1] * axes[j, 1] + R[j, 0, 2] * axes[j, 2]
-        zy = R[j, 1, 0] * axes[j, 0] + R[j, 1, 1] * axes[j, 1] + R[j, 1, 2] * axes[j, 2]
-        zz = R[j, 2, 0] * axes[j, 0] + R[j, 2, 1] * axes[j, 1] + R[j, 2, 2] * axes[j, 2]
+        zx, zy, zz = _axis(R, axes, j)
         dx, dy, dz = hx - o[j, 0], hy - o[j, 1], hz - o[j, 2]
         k = column[j]
         J[0, k] = zy * dz - zz * dy
@@ -236,15 +258,9 @@ def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
             J6[:3] = J
             for j in range(1, n):
                 k = column[j]
-                a = f  # joints that do not carry the frame do not turn it
-                while a > 0 and a != j:
-                    a = parents[a]
-                for r in range(3):
-                    if a != j:
-                        J6[3 + r, k] = 0.0
-                        continue
-                    J6[3 + r, k] = (R[j, r, 0] * axes[j, 0] + R[j, r, 1] * axes[j, 1]
-                                    + R[j, r, 2] * axes[j, 2])
+                # Joints that do not carry the frame do not turn it.
+                z = _axis(R, axes, j) if _carries(parents, j, f) else (0.0, 0.0, 0.0)
+                J6[3, k], J6[4, k], J6[5, k] = z
             A[:, :] = J6 @ J6.T
             for r in range(6):
                 A[r, r] += 1e-4
@@ -311,22 +327,16 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
     frame; ``carried[k, g]``), ``(dof,)``."""
     n = parents.shape[0]
     dof = x.shape[0]
-    R, o, J = _workspace(n, dof)
-    _hand_and_jacobian(x, parents, rotation, translation, axes, column, frame_parent,
-                       frame_offset, R, o, J)
+    R, o, _ = _workspace(n, dof)
+    _placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
+                R, o)
     G = sphere_joint.shape[0]
     centres = np.empty((G, 3))
-    for g in range(G):
-        j = sphere_joint[g]
-        for r in range(3):
-            centres[g, r] = (o[j, r] + R[j, r, 0] * sphere_local[g, 0]
-                             + R[j, r, 1] * sphere_local[g, 1] + R[j, r, 2] * sphere_local[g, 2])
+    _sphere_centres(R, o, sphere_joint, sphere_local, centres)
     out = np.zeros(dof)
     for j in range(1, n):
         k = j - 1
-        zx = R[j, 0, 0] * axes[j, 0] + R[j, 0, 1] * axes[j, 1] + R[j, 0, 2] * axes[j, 2]
-        zy = R[j, 1, 0] * axes[j, 0] + R[j, 1, 1] * axes[j, 1] + R[j, 1, 2] * axes[j, 2]
-        zz = R[j, 2, 0] * axes[j, 0] + R[j, 2, 1] * axes[j, 1] + R[j, 2, 2] * axes[j, 2]
+        zx, zy, zz = _axis(R, axes, j)
         turn = math.sqrt(zx * zx + zy * zy + zz * zz)
         for g in range(G):
             if not carried[k, g]:
@@ -365,17 +375,10 @@ def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_en
     for m in range(Y.shape[0]):
         _placements(Y[m], parents, rotation, translation, axes, column, frame_parent,
                     frame_offset, R, o)
-        for g in range(G):
-            j = sphere_joint[g]
-            for r in range(3):
-                centres[m, g, r] = (o[j, r] + R[j, r, 0] * sphere_local[g, 0]
-                                    + R[j, r, 1] * sphere_local[g, 1]
-                                    + R[j, r, 2] * sphere_local[g, 2])
+        _sphere_centres(R, o, sphere_joint, sphere_local, centres[m])
         for j in range(1, n):
             k = j - 1
-            zx = R[j, 0, 0] * axes[j, 0] + R[j, 0, 1] * axes[j, 1] + R[j, 0, 2] * axes[j, 2]
-            zy = R[j, 1, 0] * axes[j, 0] + R[j, 1, 1] * axes[j, 1] + R[j, 1, 2] * axes[j, 2]
-            zz = R[j, 2, 0] * axes[j, 0] + R[j, 2, 1] * axes[j, 1] + R[j, 2, 2] * axes[j, 2]
+            zx, zy, zz = _axis(R, axes, j)
             ang[m, k, 0], ang[m, k, 1], ang[m, k, 2] = zx, zy, zz
             lin[m, k, 0] = o[j, 1] * zz - o[j, 2] * zy
             lin[m, k, 1] = o[j, 2] * zx - o[j, 0] * zz
