@@ -235,7 +235,7 @@ class Chain:
                     axes=axes, column=column, skew=skew, skew2=skew @ skew,
                     frame_parent=int(frame.parentJoint),
                     frame_offset=np.array(frame.placement.translation, dtype=float),
-                    frame_rotation=np.array(frame.placement.rotation, dtype=float))
+                    frame_rotation=np.ascontiguousarray(frame.placement.rotation, dtype=float))
         X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
         R, o = chain.placements(X)
         hand = chain.ee_positions(X)
