@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld, ContactPair
+from core.compiled import warm_up
 from core.errors import InvalidInputError, ReachplanError, ResourceLimitError
 from core.kinematics import solve_position_ik
 from core.pipeline import MotionOptions, MotionPlan, plan_motion
@@ -307,13 +308,14 @@ class RegisterJob:
 
 @dataclass(frozen=True, kw_only=True)
 class SelfTestJob:
-    """What ``/readyz`` stands for: load a robot, one forward kinematics, one collision check,
-    one inverse kinematics (which also compiles, or loads, the compiled kernels before the
-    first request needs them)."""
+    """What ``/readyz`` stands for: every compiled kernel compiled or loaded (so no request
+    pays for it), then load a robot, one forward kinematics, one collision check, one
+    inverse kinematics."""
 
     robot: str = "panda"
 
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        warm_up()
         robot = registry.get(self.robot)
         ee = robot.ee_position(robot.reference)
         world = CollisionWorld(robot)
