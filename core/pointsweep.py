@@ -39,7 +39,7 @@ from core.errors import InvalidInputError, ResourceLimitError
 from core.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Sphere
 
 __all__ = ["MAX_COMPONENT_POINTS", "Component", "PointSweepChecker", "SweepStats",
-           "bvh_triangles", "surface_points"]
+           "mesh_triangles", "surface_points"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,12 +146,17 @@ def _surface(vertices: np.ndarray, triangles: np.ndarray, spacing: float,
     return Component(name, points, cells.contains, radius)
 
 
-def bvh_triangles(geometry: coal.BVHModelBase) -> tuple[np.ndarray, np.ndarray]:
-    """A Coal mesh's vertices ``(V, 3)`` (its own frame, m) and triangles ``(T, 3)``."""
-    vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
-    triangles = np.array([[t[0], t[1], t[2]] for t in
-                          (geometry.tri_indices(i) for i in range(geometry.num_tris))],
-                         dtype=np.int64).reshape(-1, 3)
+def mesh_triangles(geometry: coal.BVHModelBase | coal.ConvexBase
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """A Coal mesh's (or triangulated convex shape's) vertices ``(V, 3)`` (its own frame, m)
+    and triangles ``(T, 3)``."""
+    if isinstance(geometry, coal.ConvexBase):
+        vertices = np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
+        faces = (geometry.polygons(i) for i in range(geometry.num_polygons))
+    else:
+        vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
+        faces = (geometry.tri_indices(i) for i in range(geometry.num_tris))
+    triangles = np.array([[t[0], t[1], t[2]] for t in faces], dtype=np.int64).reshape(-1, 3)
     return vertices, triangles
 
 
@@ -168,8 +173,8 @@ def _from_coal(geometry: coal.CollisionGeometry, spacing: float, name: str) -> C
         shape_type = Cylinder if isinstance(geometry, coal.Cylinder) else Capsule
         shape = shape_type(radius=float(geometry.radius), length=2 * float(geometry.halfLength))
         return _from_shape(shape, spacing, name)
-    if isinstance(geometry, coal.BVHModelBase):
-        return _surface(*bvh_triangles(geometry), spacing, name)
+    if isinstance(geometry, coal.BVHModelBase | coal.ConvexBase):
+        return _surface(*mesh_triangles(geometry), spacing, name)
     raise InvalidInputError(f"the point sweep has no sampler for {type(geometry).__name__}",
                             field=name)
 

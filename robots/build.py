@@ -2,8 +2,8 @@
 
 One path serves the built-in robots and uploaded ones: pre-parse and validate (``robots.urdf``),
 build the Pinocchio model and Coal geometry, check that every ``<collision>`` element became a
-geometry, lock the joints that are not planned, set the self-collision pairs and check the
-reference posture.
+geometry, lock the joints that are not planned, give Coal the convex meshes as convex shapes,
+set the self-collision pairs and check the reference posture.
 """
 
 from __future__ import annotations
@@ -11,10 +11,13 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Mapping, Sequence
 
+import coal
 import numpy as np
 import pinocchio as pin
+from scipy.spatial import ConvexHull, QhullError
 
 from core.errors import InvalidRobotError
+from core.pointsweep import mesh_triangles
 from core.robot import JointKind, Robot
 from robots.urdf import (
     DEFAULT_URDF_LIMITS,
@@ -121,6 +124,77 @@ def _self_pairs(geom: pin.GeometryModel, links: list[str], info: UrdfInfo,
     return pairs
 
 
+#: A triangle mesh becomes its convex hull when every point of every triangle lies within this
+#: distance (m) of the hull's boundary: the convex shape then adds at most this much to the
+#: surface. (The Panda's meshes are convex, triangulated a little differently from their hulls:
+#: within 0.7 mm.)
+CONVEX_TOLERANCE_M = 1e-3
+#: Point-facet tests (triangles times hull facets) allowed per mesh for that decision; larger
+#: meshes stay triangle meshes.
+CONVEX_TEST_BUDGET = 50_000_000
+
+
+def _is_convex(vertices: np.ndarray, triangles: np.ndarray) -> bool:
+    """Does every triangle lie within :data:`CONVEX_TOLERANCE_M` of the boundary of the
+    vertices' convex hull?
+
+    A point's depth in the hull is the least of its distances to the facets' planes. At a
+    triangle's centroid let facet f give the least, d; each corner is at a distance >= 0 from
+    f's plane and the three average to d, so none is farther than 3 d, and neither is any
+    point of the triangle (its distances are weighted averages of the corners'): every point
+    of the triangle is within 3 d of the boundary.
+    """
+    if len(vertices) < 4 or len(triangles) < 4:
+        return False
+    if len(np.unique(triangles)) != len(vertices):
+        return False  # a vertex no triangle uses would widen the hull
+    centred = vertices - vertices.mean(axis=0)
+    singular = np.linalg.svd(centred, compute_uv=False)
+    if singular[2] <= 1e-9 * max(singular[0], 1e-300):
+        return False  # flat or thinner: no solid to stand for it (and Coal's qhull would crash)
+    try:
+        hull = ConvexHull(vertices)
+    except QhullError:
+        return False
+    centroids = vertices[triangles].mean(axis=1)
+    if len(centroids) * len(hull.equations) > CONVEX_TEST_BUDGET:
+        return False
+    normals, offsets = hull.equations[:, :3], hull.equations[:, 3]
+    chunk = max(1, CONVEX_TEST_BUDGET // (20 * len(hull.equations)))
+    for i in range(0, len(centroids), chunk):
+        # Signed distances to the facets' planes (<= 0 inside): minus the largest is the depth.
+        depth = -(centroids[i:i + chunk] @ normals.T + offsets).max(axis=1)
+        if np.any(3.0 * depth > CONVEX_TOLERANCE_M):
+            return False
+    return True
+
+
+def _convex_shapes(geom: pin.GeometryModel) -> int:
+    """Give Coal each convex triangle mesh as its convex hull (in place); returns how many.
+
+    Coal checks a triangle mesh triangle by triangle, a convex shape by GJK on its support
+    points: the latter is several times cheaper per pair (more with security margins, where
+    many triangles come near), and it treats the shape as the solid the mesh bounds, so a
+    geometry wholly inside another (the Panda's finger inside its link 5 at some postures)
+    collides, where triangle tests find no crossing. Meshes that are not convex keep their
+    triangles: their hull would add volume the link does not have.
+    """
+    converted = 0
+    for obj in geom.geometryObjects:
+        shape = obj.geometry
+        if not isinstance(shape, coal.BVHModelBase):
+            continue
+        vertices, triangles = mesh_triangles(shape)
+        if not _is_convex(vertices, triangles):
+            continue
+        shape.buildConvexHull(True, "Qt")
+        convex = shape.convex
+        convex.computeLocalAABB()
+        obj.geometry = convex
+        converted += 1
+    return converted
+
+
 def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                 mesh_resolver: Callable[[str], str] | None = None,
                 planning_joints: Sequence[str] | None = None,
@@ -173,6 +247,7 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                                     field="planning_joints")
         planning = order
     links = [model.frames[g.parentFrame].name for g in geom.geometryObjects]
+    _convex_shapes(geom)
     geom.removeAllCollisionPairs()
     for i, j in _self_pairs(geom, links, info, srdf_info):
         geom.addCollisionPair(pin.CollisionPair(i, j))

@@ -9,7 +9,7 @@ import math
 import coal
 import numpy as np
 
-from core.pointsweep import bvh_triangles
+from core.pointsweep import mesh_triangles
 from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
 
 __all__ = ["MAX_DRAWN_CELLS", "box_mesh", "coal_mesh", "obstacle_mesh"]
@@ -60,8 +60,8 @@ def _capsule(radius: float, half_length: float) -> tuple[np.ndarray, np.ndarray]
 
 def coal_mesh(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]:
     """A robot geometry (Coal) in its own frame."""
-    if isinstance(geometry, coal.BVHModelBase):
-        return bvh_triangles(geometry)
+    if isinstance(geometry, coal.BVHModelBase | coal.ConvexBase):
+        return mesh_triangles(geometry)
     if isinstance(geometry, coal.Box):
         return box_mesh(np.asarray(geometry.halfSide))
     if isinstance(geometry, coal.Sphere):

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from core.collision import CollisionWorld, PairKind
 from core.errors import InvalidInputError
 from core.kinematics import cartesian_line
+from core.pointsweep import mesh_triangles
 from core.robot import Robot
 from core.scene import Box, Mesh, PointCloud, Pose, Sphere
 from robots.build import build_robot
@@ -157,8 +158,8 @@ def _points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.n
     points = []
     for k, obj in enumerate(robot.collision_model.geometryObjects):
         g = obj.geometry
-        if isinstance(g, coal.BVHModelBase):
-            local = np.asarray(g.vertices(), dtype=float).reshape(-1, 3)
+        if isinstance(g, coal.BVHModelBase | coal.ConvexBase):
+            local = mesh_triangles(g)[0]
         else:
             h = np.asarray(g.halfSide)
             local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
@@ -171,6 +172,19 @@ def _points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.n
 def _geometry_points(world: CollisionWorld, x: np.ndarray) -> np.ndarray:
     """World positions of points of every robot geometry at x: mesh vertices, box corners."""
     return np.vstack(_points_by_geometry(world, x)[0])
+
+
+def test_a_finger_folded_into_link5_collides(panda: Robot) -> None:
+    """With joint 6 near 0 the hand folds back onto link 5 and a finger can lie wholly inside
+    the link's mesh, where no triangles cross: the link is checked as the convex solid its
+    mesh bounds, so this is a collision."""
+    x = np.array([-2.533, -1.143, 0.874, -2.467, -0.731, 0.009, 2.391])
+    world = CollisionWorld(panda)
+    assert not world.is_free(x)
+    pairs = {(p.first_link, p.second_link) for p in world.colliding_pairs(x)}
+    assert ("panda_link5", "panda_leftfinger") in pairs
+    # A little further out the finger is clear of the link again.
+    assert world.is_free(x + np.array([0, 0, 0, 0, 0, 0.5, 0]))
 
 
 @settings(max_examples=25, deadline=None)

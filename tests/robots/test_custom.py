@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 
+import coal
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -12,7 +13,7 @@ import pytest
 from core.collision import CollisionWorld
 from core.errors import InvalidRobotError, ResourceLimitError, UnknownRobotError
 from core.robot import JointKind
-from robots.build import build_robot
+from robots.build import CONVEX_TOLERANCE_M, _is_convex, build_robot
 from robots.builtin import _share_dir
 from robots.registry import CustomRobotSpec, RobotRegistry
 from tests.robots_planar import planar_urdf
@@ -208,7 +209,9 @@ class TestRegistry:
         assert robot_id.startswith("sha256:") and len(robot_id) == 7 + 64
         robot = registry.get(robot_id)
         assert registry.register(spec) == robot_id and registry.get(robot_id) is robot
-        assert type(robot.collision_model.geometryObjects[0].geometry).__name__.startswith("BVH")
+        # The Panda's link mesh is convex: Coal gets its hull, with the mesh's vertices.
+        shape = robot.collision_model.geometryObjects[0].geometry
+        assert isinstance(shape, coal.Convex) and shape.num_points == 152
         # The mesh landed in the registry's own folder, named by the id.
         mesh_path = robot.collision_model.geometryObjects[0].meshPath
         assert mesh_path.startswith(str(tmp_path)) and robot_id[7:] in mesh_path
@@ -242,3 +245,48 @@ class TestStoredUploads:
     def test_an_id_that_is_not_hex_is_unknown(self, tmp_path) -> None:
         with pytest.raises(UnknownRobotError):
             RobotRegistry(data_dir=str(tmp_path)).get("sha256:../../etc/passwd")
+
+
+def _cube(half: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """A closed cube's corners ``(8, 3)`` and its twelve outward triangles."""
+    v = np.array([[x, y, z] for x in (-half, half) for y in (-half, half)
+                  for z in (-half, half)])
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    t = np.array([tri for a, b, c, d in quads for tri in ((a, b, c), (a, c, d))])
+    return v, t
+
+
+class TestConvexMeshes:
+    def test_a_cube_is_convex(self) -> None:
+        assert _is_convex(*_cube())
+
+    def test_a_dent_deeper_than_the_tolerance_is_not(self) -> None:
+        v, t = _cube()
+        # The +z face's centre pushed in, its two triangles split into four around it.
+        centre = len(v)
+        dented = np.vstack([v, [0.0, 0.0, 0.05 - 4 * CONVEX_TOLERANCE_M]])
+        top = [tri for tri in t.tolist() if all(dented[i, 2] > 0 for i in tri)]
+        rest = [tri for tri in t.tolist() if tri not in top]
+        ring = (1, 5, 7, 3)  # the +z face's corners, counter-clockwise from outside
+        fan = [(ring[k], ring[(k + 1) % 4], centre) for k in range(4)]
+        assert not _is_convex(dented, np.array(rest + fan))
+        # The same fan with the centre on the face is convex again.
+        flat = np.vstack([v, [0.0, 0.0, 0.05]])
+        assert _is_convex(flat, np.array(rest + fan))
+
+    def test_degenerate_or_padded_meshes_stay_meshes(self) -> None:
+        v, t = _cube()
+        flat = v.copy()
+        flat[:, 2] = 0.0
+        assert not _is_convex(flat, t)  # no volume (Coal's qhull would crash on it)
+        assert not _is_convex(np.vstack([v, [1.0, 0.0, 0.0]]), t)  # an unused far vertex
+        assert not _is_convex(v, t[:3])
+
+    def test_builtin_meshes_become_convex_only_where_they_are(self) -> None:
+        registry = RobotRegistry()
+        panda = registry.get("panda")
+        kinds = {type(g.geometry) for g in panda.collision_model.geometryObjects}
+        assert kinds == {coal.Convex, coal.Box}  # link meshes, finger boxes
+        ur5 = registry.get("ur5")  # detailed, non-convex meshes keep their triangles
+        assert any(isinstance(g.geometry, coal.BVHModelBase)
+                   for g in ur5.collision_model.geometryObjects)
