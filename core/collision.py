@@ -19,6 +19,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -105,11 +106,10 @@ class CollisionWorld:
         self.geometry_model = geom
         self.data = self.model.createData()
         self.geometry_data = self._make_geometry_data()
-        # Broad phase (a dynamic AABB tree, AABBs inflated by the margin) in front of the narrow
-        # phase: most of a scene's pairs are far apart, and skipping them in C++ makes a Panda
-        # check in a MotionBenchMaker scene about six times cheaper than visiting every pair.
-        self._broadphase = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
-            self.model, geom, self.geometry_data)
+        # Broad phase (AABBs inflated by the margin) in front of the narrow phase: most of a
+        # scene's pairs are far apart, and skipping them in C++ makes a Panda check in a
+        # MotionBenchMaker scene several times cheaper than visiting every pair.
+        self._broadphase = self._manager(self.geometry_data)
         self._callback = pin.CollisionCallBackDefault(geom, self.geometry_data, True)
         self._pool: pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager | None = None
         self.static_collisions = self._check_static(fixed, obstacle_ids)
@@ -173,8 +173,7 @@ class CollisionWorld:
                 np.asarray(obj.geometry.aabb_center, dtype=float))
             self._obstacle_radii[k] = float(obj.geometry.aabb_radius)
         self.checks = 0
-        self._levels: dict[float, tuple[pin.GeometryData,
-                                        pin.BroadPhaseManager_DynamicAABBTreeCollisionManager,
+        self._levels: dict[float, tuple[pin.GeometryData, Any,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = self._self_margin_factor()
         self._chain = Chain.of(robot)
@@ -189,7 +188,21 @@ class CollisionWorld:
             np.array(self._sphere_local, dtype=float), np.array(self._sphere_radii, dtype=float),
             np.array(self._carried, dtype=np.bool_))
 
+    #: Up to this many geometries (robot and obstacles), the broad phase tests every AABB pair;
+    #: beyond, it keeps a dynamic AABB tree. Rebuilding the tree after each placement update
+    #: costs ~18 us on its own: a Panda check among 10 small boxes took 8.5 us with every pair
+    #: tested against 24 us with the tree, among 60 boxes 22 against 29, among 100 41 against
+    #: 37, among 200 141 against 55 (quadratic).
+    ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES = 80
+
     # ----------------------------------------------------------------- construction helpers
+    def _manager(self, gdata: pin.GeometryData) -> Any:
+        """A broad-phase manager over this world's geometries, reading ``gdata``."""
+        kind = (pin.BroadPhaseManager_NaiveCollisionManager
+                if self.geometry_model.ngeoms <= self.ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES
+                else pin.BroadPhaseManager_DynamicAABBTreeCollisionManager)
+        return kind(self.model, self.geometry_model, gdata)
+
     def _configure(self, gdata: pin.GeometryData) -> None:
         """Request settings every geometry data of this world gets.
 
@@ -585,8 +598,7 @@ class CollisionWorld:
             # The data is kept beside the manager and callback that point into it.
             checker = self._levels[margin] = (
                 gdata,
-                pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
-                    self.model, self.geometry_model, gdata),
+                self._manager(gdata),
                 pin.CollisionCallBackDefault(self.geometry_model, gdata, True))
         self.checks += 1
         return not pin.computeCollisions(self.model, self.data, checker[1], checker[2],
