@@ -19,7 +19,8 @@ from numba import njit
 #: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
-__all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_position_ik",
+__all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_placements",
+           "chain_position_ik",
            "chain_single_joint_radii", "chain_speed_bounds", "field_values", "log3",
            "push_speed", "warm_up"]
 
@@ -286,6 +287,20 @@ def chain_hands(X: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
 
 
 @_compiled
+def chain_placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                     translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                     frame_parent: int, frame_offset: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every joint's world rotation ``(njoints, 3, 3)`` and origin ``(njoints, 3)`` at the
+    configuration ``x``, and the end-effector point ``(3,)``: what every kernel here builds
+    on, for :meth:`core.kinematics.Chain.of` to check against Pinocchio."""
+    R, o, _ = _workspace(parents.shape[0], x.shape[0])
+    hx, hy, hz = _placements(x, parents, rotation, translation, axes, column, frame_parent,
+                             frame_offset, R, o)
+    return R, o, np.array([hx, hy, hz])
+
+
+@_compiled
 def field_values(P: np.ndarray, cells: np.ndarray, origin: np.ndarray, voxel: float,
                  goal: np.ndarray, penalty: float) -> np.ndarray:
     """:class:`core.heuristics.ObstacleAwareDistance` at the points ``P`` ``(N, 3)``: the
@@ -481,6 +496,7 @@ def warm_up() -> None:
     chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
                              np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
     chain_hands(np.array([[0.1]]), *chain)
+    chain_placements(np.array([0.1]), *chain)
     chain_cartesian_line(np.array([0.1]), np.array([1.0, 0.1, 0.0]), np.array([-3.0]),
                          np.array([3.0]), 0.01, 2e-3, 8, np.eye(3), *chain)
     field_values(np.zeros((1, 3)), np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0)

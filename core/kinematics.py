@@ -1,5 +1,5 @@
 """Kinematic helpers beyond forward kinematics: reach bounds, position-only inverse kinematics,
-and forward kinematics of many configurations at once for chains of turning joints.
+and chains of turning joints as the compiled kernels take them.
 
 All work in joint coordinates (see :mod:`core.robot`).
 """
@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from core.compiled import chain_cartesian_line, chain_position_ik
+from core.compiled import chain_cartesian_line, chain_placements, chain_position_ik
 from core.robot import JointKind, Robot
 
 __all__ = ["Chain", "IkResult", "cross", "ee_levers", "reach_radius", "solve_position_ik"]
@@ -184,12 +184,11 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class Chain:
     """A robot whose every joint turns about one axis (revolute or continuous), as arrays:
-    the compiled kernels (:mod:`core.compiled`) run its kinematics (:attr:`arrays`), and
-    :meth:`placements` computes them in NumPy for many configurations at once (the check
-    against Pinocchio when a chain is made).
+    the compiled kernels (:mod:`core.compiled`) run its kinematics (:attr:`arrays`).
 
     Per joint: its parent, placement in the parent (rotation, translation), axis in its own
-    frame and coordinate. Built by :meth:`of`, which checks the result against Pinocchio.
+    frame and coordinate. Built by :meth:`of`, which checks the kernels' placements against
+    Pinocchio.
     """
 
     parents: np.ndarray
@@ -197,8 +196,6 @@ class Chain:
     translation: np.ndarray
     axes: np.ndarray
     column: np.ndarray
-    skew: np.ndarray  # per joint K with K v = axis x v, and K K: Rodrigues' formula
-    skew2: np.ndarray
     frame_parent: int  # the end-effector frame's joint, and its placement in that joint's frame
     frame_offset: np.ndarray
     frame_rotation: np.ndarray
@@ -206,7 +203,7 @@ class Chain:
     @classmethod
     def of(cls, robot: Robot) -> Chain | None:
         """The robot's chain, or None where a joint is not a one-coordinate turning joint or
-        the placements differ from Pinocchio's (checked at two configurations)."""
+        the compiled placements differ from Pinocchio's (checked at two configurations)."""
         model = robot.model
         n = model.njoints
         if n - 1 != robot.dof or model.nv != robot.dof:
@@ -227,48 +224,28 @@ class Chain:
                 return None
             axes[j] = motion[3:]
         frame = model.frames[robot.ee_frame_id]
-        skew = cross(axes[:, None, :], -np.eye(3))
         chain = cls(parents=np.array(model.parents, dtype=int),
                     rotation=np.array([model.jointPlacements[j].rotation for j in range(n)]),
                     translation=np.array([model.jointPlacements[j].translation
                                           for j in range(n)]),
-                    axes=axes, column=column, skew=skew, skew2=skew @ skew,
-                    frame_parent=int(frame.parentJoint),
+                    axes=axes, column=column, frame_parent=int(frame.parentJoint),
                     frame_offset=np.array(frame.placement.translation, dtype=float),
                     frame_rotation=np.ascontiguousarray(frame.placement.rotation, dtype=float))
         X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
-        R, o = chain.placements(X)
-        hand = chain.ee_positions(X)
-        for k, x in enumerate(X):
+        for x in X:
+            R, o, hand = chain_placements(x, *chain.arrays)
             pin.forwardKinematics(model, data, robot.to_q(x))
             pin.updateFramePlacement(model, data, robot.ee_frame_id)
             placed = data.oMf[robot.ee_frame_id]
-            if not (np.allclose(hand[k], placed.translation, atol=1e-9)
-                    and np.allclose(R[k, chain.frame_parent] @ chain.frame_rotation,
+            if not (np.allclose(hand, placed.translation, atol=1e-9)
+                    and np.allclose(R[chain.frame_parent] @ chain.frame_rotation,
                                     placed.rotation, atol=1e-9)):
                 return None
             for j in range(1, n):
-                if not (np.allclose(R[k, j], data.oMi[j].rotation, atol=1e-9)
-                        and np.allclose(o[k, j], data.oMi[j].translation, atol=1e-9)):
+                if not (np.allclose(R[j], data.oMi[j].rotation, atol=1e-9)
+                        and np.allclose(o[j], data.oMi[j].translation, atol=1e-9)):
                     return None
         return chain
-
-    def placements(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Every joint's world rotation ``(N, njoints, 3, 3)`` and origin ``(N, njoints, 3)``
-        at the configurations ``X`` ``(N, dof)``: each joint is its parent's placement, then
-        its own, then a turn about its axis (Rodrigues' formula), for all rows at once."""
-        n, count = len(X), len(self.parents)
-        R = np.empty((n, count, 3, 3))
-        o = np.empty((n, count, 3))
-        R[:, 0], o[:, 0] = np.eye(3), 0.0
-        eye = np.eye(3)
-        sin, cos = np.sin(X)[:, :, None, None], 1.0 - np.cos(X)[:, :, None, None]
-        for j in range(1, count):
-            p, k = self.parents[j], self.column[j]
-            turn = eye + sin[:, k] * self.skew[j] + cos[:, k] * self.skew2[j]
-            o[:, j] = o[:, p] + R[:, p] @ self.translation[j]
-            R[:, j] = (R[:, p] @ self.rotation[j]) @ turn
-        return R, o
 
     @functools.cached_property
     def arrays(self) -> tuple[Any, ...]:
@@ -278,9 +255,3 @@ class Chain:
                 np.array(self.translation, dtype=float), np.array(self.axes, dtype=float),
                 np.array(self.column, dtype=np.int64), int(self.frame_parent),
                 np.array(self.frame_offset, dtype=float))
-
-    def ee_positions(self, X: np.ndarray) -> np.ndarray:
-        """End-effector positions ``(N, 3)`` at the configurations ``X`` ``(N, dof)``."""
-        R, o = self.placements(X)
-        j = self.frame_parent
-        return o[:, j] + R[:, j] @ self.frame_offset

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from core.collision import CollisionWorld, PairKind
+from core.compiled import chain_hands
 from core.errors import InvalidInputError
 from core.kinematics import cartesian_line
 from core.pointsweep import mesh_triangles
@@ -374,7 +375,8 @@ def test_compiled_speed_bounds_match_pinocchios_twists(panda: Robot, name: str) 
             best = max(best, np.linalg.norm(dv + np.cross(dw, c[b])) + r[b] * np.linalg.norm(dw))
         assert got[k] == pytest.approx(best, rel=1e-12, abs=1e-12)
         assert got[k] > 0
-    np.testing.assert_allclose(world.chain.ee_positions(Y), robot.ee_positions(Y), atol=1e-12)
+    np.testing.assert_allclose(chain_hands(Y, *world.chain.arrays), robot.ee_positions(Y),
+                               atol=1e-12)
 
 
 def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.ndarray:

@@ -5,9 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
-from core.compiled import brake_reach, chain_hands, log3, push_speed
+from core.compiled import brake_reach, chain_hands, chain_placements, log3, push_speed
 from core.kinematics import Chain, cartesian_line, solve_position_ik
 from core.robot import Robot
 from robots.builtin import load_builtin
@@ -126,3 +127,17 @@ def test_compiled_hands_match_forward_kinematics(name: str) -> None:
     X = np.random.default_rng(3).uniform(robot.lower, robot.upper, size=(30, robot.dof))
     np.testing.assert_allclose(chain_hands(X, *chain.arrays), robot.ee_positions(X),
                                rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_compiled_placements_match_pinocchio(name: str) -> None:
+    robot, chain = _arm(name)
+    data = robot.model.createData()
+    for x in np.random.default_rng(4).uniform(robot.lower, robot.upper, size=(10, robot.dof)):
+        R, o, hand = chain_placements(x, *chain.arrays)
+        pin.framesForwardKinematics(robot.model, data, robot.to_q(x))
+        for j in range(1, robot.model.njoints):
+            np.testing.assert_allclose(R[j], data.oMi[j].rotation, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(o[j], data.oMi[j].translation, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(hand, data.oMf[robot.ee_frame_id].translation, rtol=0,
+                                   atol=1e-12)
