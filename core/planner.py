@@ -445,22 +445,10 @@ class _StepSearch:
         """The open list towards target i; its estimate is infinite (the list stays empty)
         if the target cannot be made. The target is made when the list first asks."""
 
-        def h(v: Vertex) -> float:
-            self._fresh_target_costs()
-            costs = self._target_costs.get(v)
-            if costs is None or len(costs) <= i:
-                if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
-                    return math.inf
-                # All targets at once: one array operation serves every open list (a list,
-                # since every queue reads one element of it).
-                x = self.lattice.config(v)
-                costs = self._target_costs[v] = self.criterion.edges(
-                    self.goal_set.target_array() - x).tolist()
-            return costs[i]
-
         def many(vertices: list[Vertex]) -> list[float]:
-            """``h`` of several vertices: the costs to every target of those not known yet,
-            as one array operation (the other lists then read them)."""
+            """The estimates of several vertices: the costs to every target of those not
+            known yet, as one array operation (the other lists then read them; a row's cost
+            is the same however many are asked together: :meth:`EnergyCriterion.edges`)."""
             self._fresh_target_costs()
             if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
                 return [math.inf] * len(vertices)
@@ -474,6 +462,9 @@ class _StepSearch:
                 ).reshape(len(todo), len(targets)).tolist()
                 known.update(zip(todo, rows, strict=True))
             return [known[v][i] for v in vertices]
+
+        def h(v: Vertex) -> float:
+            return many([v])[0]
 
         return Queue(h, start_after=i * self.options.target_stagger, estimate_many=many)
 

@@ -169,8 +169,8 @@ def _is_convex(vertices: np.ndarray, triangles: np.ndarray) -> bool:
     return True
 
 
-def _convex_shapes(geom: pin.GeometryModel) -> int:
-    """Give Coal each convex triangle mesh as its convex hull (in place); returns how many.
+def _convex_shapes(geom: pin.GeometryModel) -> None:
+    """Give Coal each convex triangle mesh as its convex hull (in place).
 
     Coal checks a triangle mesh triangle by triangle, a convex shape by GJK on its support
     points: the latter is several times cheaper per pair (more with security margins, where
@@ -179,7 +179,6 @@ def _convex_shapes(geom: pin.GeometryModel) -> int:
     collides, where triangle tests find no crossing. Meshes that are not convex keep their
     triangles: their hull would add volume the link does not have.
     """
-    converted = 0
     for obj in geom.geometryObjects:
         shape = obj.geometry
         if not isinstance(shape, coal.BVHModelBase):
@@ -191,8 +190,6 @@ def _convex_shapes(geom: pin.GeometryModel) -> int:
         convex = shape.convex
         convex.computeLocalAABB()
         obj.geometry = convex
-        converted += 1
-    return converted
 
 
 def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,

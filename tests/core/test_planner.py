@@ -276,9 +276,14 @@ def test_target_estimates_at_once_match_one_by_one(panda: Robot,
     answers = []
     for batch in (True, False):
         search = _fresh_search(panda, problem, field=lambda: None)
-        queues = [search.to_target(i) for i in range(3)]
-        answers.append([q.estimate_many(vertices) if batch else [q.heuristic(v) for v in vertices]
-                        for q in queues])
+        if batch:
+            queues = [search.to_target(i) for i in range(3)]
+            answers.append([q.estimate_many(vertices) for q in queues])
+        else:  # the criterion's cost from each vertex to each target, one at a time
+            assert search.goal_set.ensure(3) == 3
+            targets = search.goal_set.target_array()
+            answers.append([[float(search.criterion.edge(targets[i] - search.lattice.config(v)))
+                             for v in vertices] for i in range(3)])
     np.testing.assert_allclose(answers[0], answers[1], rtol=1e-12)
     assert np.all(np.isfinite(answers[0]))
 
