@@ -13,7 +13,9 @@ make it finish in clutter:
   at half the step; when it runs out of its share of the budget instead, it starts again with
   single steps only (if it had long moves), then at 1.5 times the step with freshly drawn goal
   targets (the forbidden states found so far are not reused: the new lattice has other
-  vertices).
+  vertices). An attempt's share is counted in expansions (``restart_expansions``, doubling
+  from one attempt to the next), so when a search restarts does not depend on the machine's
+  speed.
 
 Every transition of the plan, lattice steps and the final snap alike, is checked as a motion:
 no robot point moves more than ``motion_resolution_m`` between two checked configurations.
@@ -77,6 +79,12 @@ class PlannerOptions:
         refinements: how many restarts a failed search may get (finer when the lattice was
             exhausted; when the budget share ran out, first the same lattice without long
             moves, then coarser ones with new goal targets).
+        restart_expansions: the first attempt's share of the budget in expansions; each
+            restart may expand twice as many as the attempt before, the last one all that is
+            left (0: every attempt an equal share of what is left). A search that needs more
+            than a few hundred expansions is mostly stuck in a basin or aims at targets it
+            cannot reach, and a restart with new targets gets out sooner (measured in
+            ``docs/planner-success.md``).
         snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
         second_queue_after: expansions before the obstacle-aware open list joins (COMBINED).
         long_moves: motion primitives beyond +-1 step, in steps: with (5,), a joint may also
@@ -96,7 +104,8 @@ class PlannerOptions:
     motion_resolution_m: float = 0.01
     max_expansions: int = 20_000
     timeout_s: float = 10.0
-    refinements: int = 2
+    refinements: int = 4
+    restart_expansions: int = 500
     snap_ik_iterations: int = 60
     heuristic: Heuristic = Heuristic.COMBINED
     second_queue_after: int = 20
@@ -121,6 +130,8 @@ class PlannerOptions:
              "must lie in [1, 2000000]"),
             ("timeout_s", 0.0 < self.timeout_s <= 600.0, "must lie in (0, 600] s"),
             ("refinements", 0 <= self.refinements <= 4, "must lie in [0, 4]"),
+            ("restart_expansions", 0 <= self.restart_expansions <= 2_000_000,
+             "must lie in [0, 2000000]"),
             ("snap_ik_iterations", 0 <= self.snap_ik_iterations <= 1000,
              "must lie in [0, 1000]"),
             ("second_queue_after", 0 <= self.second_queue_after <= 2_000_000,
@@ -622,9 +633,13 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     for attempt in range(options.refinements + 1):
         search = _StepSearch(world, goal, start, options, criterion, step, goal_set, field,
                              long_moves)
-        # Each step gets an equal share of what is left of the budget.
+        # Each step gets an equal share of what is left of the budget, and no more than its
+        # share of expansions, unless it is the last.
         share = options.refinements + 1 - attempt
-        budget = SearchBudget(max_expansions=max(1, expansions_left // share),
+        expansions = expansions_left // share
+        if options.restart_expansions and share > 1:
+            expansions = min(expansions, options.restart_expansions << attempt)
+        budget = SearchBudget(max_expansions=max(1, expansions),
                               timeout_s=max(0.0, (deadline - clock()) / share))
         outcome = best_first(tuple([0] * robot.dof), neighbours=search.neighbours,
                              heuristic=search.queues(), weight=options.weight,

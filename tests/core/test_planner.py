@@ -169,11 +169,30 @@ def test_out_of_budget_retries_without_long_moves_before_coarsening(
     assert result.step_rad == pytest.approx(last_step)
 
 
+def test_an_attempt_restarts_after_its_share_of_expansions(arm: Robot) -> None:
+    # A* needs some 1300 expansions at step 0.1 here. Without the cap the first of two
+    # attempts has half of 10000 and solves at that step; with a first share of 1000 it
+    # stops, and the last attempt, 1.5 times coarser, solves with the rest: the same plan
+    # every time, whatever the machine's speed.
+    goal, start = np.array([math.cos(2.5), math.sin(2.5), 0.0]), np.zeros(2)
+    base = dict(ASTAR, step_rad=0.1, refinements=1, max_expansions=10_000)
+    world = CollisionWorld(arm)
+    uncapped = plan_path(world, goal, start, PlannerOptions(**base, restart_expansions=0))
+    assert uncapped.solved and uncapped.step_rad == pytest.approx(0.1)
+    assert 1000 < uncapped.expanded <= 5000
+    capped = [plan_path(world, goal, start, PlannerOptions(**base, restart_expansions=1000))
+              for _ in range(2)]
+    assert all(r.solved for r in capped)
+    assert capped[0].step_rad == pytest.approx(0.15) and capped[0].expanded > 1000
+    np.testing.assert_array_equal(capped[0].waypoints, capped[1].waypoints)
+
+
 def test_bad_options_name_the_field() -> None:
     for field, value in (("weight", 0.0), ("weight", 1.0), ("step_rad", 0.0),
                          ("tolerance_m", float("nan")), ("max_expansions", 0),
                          ("timeout_s", -1.0), ("long_moves", (1,)), ("long_moves", (3.5,)),
-                         ("field_pad_m", -0.1), ("second_queue_after", -1)):
+                         ("field_pad_m", -0.1), ("second_queue_after", -1),
+                         ("restart_expansions", -1)):
         with pytest.raises(InvalidInputError) as err:
             PlannerOptions(**{field: value})
         assert err.value.field == field
