@@ -265,7 +265,9 @@ class GoalSet:
         self._data = robot.model.createData()
         self._lower, self._upper = robot.limits_around(start)
         self._seeds_used = 0
-        self._solutions: list[np.ndarray] = []  # goal configurations, for de-duplication
+        # The goal configurations found, for de-duplication: the first _n_solutions rows.
+        self._solutions = np.empty((16, robot.dof))
+        self._n_solutions = 0
         self.targets: list[np.ndarray] = []
         self.approaches: list[np.ndarray] = []
         # Per target: whether its approach is checked, and the retreats not tried yet.
@@ -352,10 +354,13 @@ class GoalSet:
     def _keep(self, x: np.ndarray) -> None:
         if len(self.targets) >= self.options.goal_set_size:
             return
-        if len(self._solutions) and np.min(np.max(np.abs(np.array(self._solutions) - x),
-                                                   axis=1)) <= 0.1:
+        n = self._n_solutions
+        if n and np.min(np.max(np.abs(self._solutions[:n] - x), axis=1)) <= 0.1:
             return
-        self._solutions.append(x)
+        if n == len(self._solutions):  # room for twice as many
+            self._solutions = np.vstack([self._solutions, np.empty_like(self._solutions)])
+        self._solutions[n] = x
+        self._n_solutions = n + 1
         if not self.world.is_free(x):
             return
         lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data)
