@@ -20,9 +20,8 @@ from numba import njit
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
 __all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_placements",
-           "chain_position_ik",
-           "chain_single_joint_radii", "chain_speed_bounds", "field_values", "log3",
-           "push_speed", "warm_up"]
+           "chain_position_ik", "chain_single_joint_radii", "chain_speed_bounds",
+           "energy_costs", "field_values", "log3", "push_speed", "time_costs", "warm_up"]
 
 
 @_compiled
@@ -485,6 +484,32 @@ def push_speed(push: np.ndarray, lean: np.ndarray, still: np.ndarray, du: np.nda
     return x
 
 
+
+@_compiled
+def energy_costs(DX: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """Equation (1)'s cost of each row of ``DX`` ``(M, dof)``: sum_k |dx_k| F_k, summed in
+    joint order (so every row's sum has the same bits wherever and however it is asked)."""
+    out = np.empty(DX.shape[0])
+    for i in range(DX.shape[0]):
+        s = 0.0
+        for k in range(DX.shape[1]):
+            s += abs(DX[i, k]) * force[k]
+        out[i] = s
+    return out
+
+
+@_compiled
+def time_costs(DX: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """Equation (2)'s cost of each row of ``DX`` ``(M, dof)``: max_k |dx_k| / V_k."""
+    out = np.empty(DX.shape[0])
+    for i in range(DX.shape[0]):
+        s = 0.0
+        for k in range(DX.shape[1]):
+            s = max(s, abs(DX[i, k]) / velocity[k])
+        out[i] = s
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the argument types the
     callers use: an install step or a worker's start pays for it, not the first request."""
@@ -507,3 +532,10 @@ def warm_up() -> None:
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))
     push_speed(grid, grid, np.ones(2), np.ones(2), reach)
+    weights = np.ones(2)
+    weights.flags.writeable = False  # as the criteria keep them
+    energy_costs(np.ones((1, 2)), weights)
+    time_costs(np.ones((1, 2)), np.ones(2))
+    from core.lattice_search import warm_up as search_warm_up  # it builds on these kernels
+
+    search_warm_up(chain)

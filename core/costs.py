@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.compiled import energy_costs
 from core.errors import InvalidInputError
 
 __all__ = ["Criterion", "EnergyCriterion", "TimeCriterion", "weighted_f"]
@@ -65,12 +66,14 @@ class EnergyCriterion:
     def edges(self, DX: np.ndarray) -> np.ndarray:
         """:meth:`edge` for each row of ``DX`` ``(M, dof)``.
 
-        Each row's sum comes out the same to the last bit however many rows there are (a
-        matrix product's does not: its kernel depends on the shape). Lattice costs tie
-        exactly, so estimates made one vertex at a time and many at once must agree, or the
-        search's tie-break would depend on how they were batched.
+        Each row is summed in joint order (:func:`core.compiled.energy_costs`), so its sum
+        comes out the same to the last bit however many rows there are, on any machine, and
+        in the compiled search (a matrix product's kernel depends on the shape, NumPy's
+        einsum on the processor's vector width). Lattice costs tie exactly, so estimates made
+        one vertex at a time and many at once must agree, or the search's tie-break would
+        depend on how they were batched.
         """
-        return np.einsum("ij,j->i", np.abs(DX), self.force)
+        return energy_costs(np.ascontiguousarray(DX, dtype=float), self.force)
 
     def heuristic(self, r1_m: float) -> float:
         """R1 F_min / L (J): admissible, since the rest needs at least R1 / L rad of motion."""

@@ -138,6 +138,11 @@ class ObstacleAwareDistance:
         self._cells = np.stack([f[a:nx - 1 + a, b:ny - 1 + b, c:nz - 1 + c]
                                 for a in (0, 1) for b in (0, 1) for c in (0, 1)], axis=-1)
 
+    @property
+    def cells(self) -> np.ndarray:
+        """Corner values of every interpolation cell ``(nx - 1, ny - 1, nz - 1, 8)``."""
+        return self._cells
+
     def many(self, P: np.ndarray) -> np.ndarray:
         """The distance at each point of ``P`` ``(N, 3)`` (compiled: :mod:`core.compiled`)."""
         P = np.ascontiguousarray(np.asarray(P, dtype=float).reshape(-1, 3))

@@ -41,7 +41,17 @@ from core.errors import InvalidInputError
 from core.grid import Lattice, Vertex
 from core.heuristics import ObstacleAwareDistance, StraightLine
 from core.kinematics import cartesian_line, ee_levers, reach_radius, solve_position_ik
-from core.search import Queue, SearchBudget, SearchStatus, best_first
+from core.lattice_search import (
+    ENERGY,
+    FIELD,
+    TARGET,
+    TIME,
+    FieldArrays,
+    OpenList,
+    fits,
+    lattice_best_first,
+)
+from core.search import Queue, SearchBudget, SearchOutcome, SearchStatus, best_first
 
 __all__ = ["PlanResult", "PlanStatus", "PlannerOptions", "plan_path"]
 
@@ -95,6 +105,9 @@ class PlannerOptions:
             the goal, this much larger on every side (0: the whole reach).
         force: F_k per joint for the energy criterion (default: URDF effort limits).
         velocity: V_k per joint for the time criterion (default: URDF velocity limits).
+        compiled_search: run the search with its open lists compiled
+            (:mod:`core.lattice_search`) where it can; off, the general search runs, with
+            the same result, several times slower.
     """
 
     criterion: Criterion = Criterion.ENERGY
@@ -118,6 +131,7 @@ class PlannerOptions:
     seed: int = 0
     force: tuple[float, ...] | None = None
     velocity: tuple[float, ...] | None = None
+    compiled_search: bool = True
 
     def __post_init__(self) -> None:
         checks: list[tuple[str, bool, str]] = [
@@ -407,7 +421,7 @@ class _StepSearch:
     def _ee(self, v: Vertex) -> np.ndarray:
         hand = self._hands.get(v)
         if hand is None:
-            hand = self._hands[v] = self.robot.ee_position(self.lattice.config(v), self.data)
+            hand = self._hands_of([v])[0]
         return hand
 
     def _hands_of(self, vertices: list[Vertex]) -> np.ndarray:
@@ -415,8 +429,10 @@ class _StepSearch:
         where the robot is a chain, else one by one), kept for the straight-line R1."""
         chain = self.world.chain
         if chain is None:
-            return np.array([self._ee(v) for v in vertices])
-        hands = chain_hands(self.lattice.configs(vertices), *chain.arrays)
+            hands = np.array([self.robot.ee_position(self.lattice.config(v), self.data)
+                              for v in vertices])
+        else:
+            hands = chain_hands(self.lattice.configs(vertices), *chain.arrays)
         self._hands.update(zip(vertices, hands, strict=True))
         return hands
 
@@ -500,6 +516,49 @@ class _StepSearch:
         return [*(self.to_target(i) for i in range(self.options.goal_set_size)),
                 Queue(self.around_obstacles, start_after=self.options.second_queue_after,
                       estimate_many=self.around_obstacles_many)]
+
+    def run(self, budget: SearchBudget, clock: Callable[[], float]) -> SearchOutcome[Vertex]:
+        """The search at this step: compiled (:mod:`core.lattice_search`) for the
+        obstacle-aware and combined estimates on a chain, else the general search."""
+        kind = self.options.heuristic
+        if kind in (Heuristic.GOAL_SET, Heuristic.COMBINED) and not self.goal_set.ensure(1):
+            kind = Heuristic.OBSTACLE_AWARE  # no free IK solution was found to aim at
+        chain = self.world.chain
+        if (not self.options.compiled_search or chain is None or not fits(self.lattice)
+                or kind not in (Heuristic.COMBINED, Heuristic.OBSTACLE_AWARE)):
+            return best_first(tuple([0] * self.robot.dof), neighbours=self.neighbours,
+                              heuristic=self.queues(), weight=self.options.weight,
+                              is_goal=self.is_goal, accept_vertex=self.accept_vertex,
+                              accept_edge=self.accept_edge, finish=self.finish,
+                              budget=budget, clock=clock)
+        opts = self.options
+        lists = [OpenList(FIELD, 0, 0)] if kind is Heuristic.OBSTACLE_AWARE else [
+            *(OpenList(TARGET, i, i * opts.target_stagger) for i in range(opts.goal_set_size)),
+            OpenList(FIELD, 0, opts.second_queue_after)]
+        crit = self.criterion
+        energy = isinstance(crit, EnergyCriterion)
+        dof = self.robot.dof
+
+        def targets(n: int) -> np.ndarray:
+            if n:
+                self.goal_set.ensure(n)
+            return np.ascontiguousarray(self.goal_set.target_array(),
+                                        dtype=float).reshape(-1, dof)
+
+        def field() -> FieldArrays:
+            distance, scale = self._field()
+            return FieldArrays(distance.cells, distance.origin, float(distance.voxel_m),
+                               distance.goal, float(distance.penalty), float(scale))
+
+        return lattice_best_first(
+            self.lattice, move_cost=[self._step_cost[m] for m in self.lattice.moves()],
+            cost_kind=ENERGY if energy else TIME,
+            cost_weights=np.asarray(crit.force if isinstance(crit, EnergyCriterion)
+                                    else crit.velocity, dtype=float),
+            lists=lists, weight=opts.weight, targets=targets, field=field,
+            chain_arrays=chain.arrays, is_goal=self.is_goal,
+            accept_vertex=self.accept_vertex, accept_edge=self.accept_edge,
+            finish=self.finish, budget=budget, clock=clock)
 
     def neighbours(self, v: Vertex) -> list[tuple[Vertex, float]]:
         return [(n, self._step_cost[(k, s)]) for n, k, s in self.lattice.neighbours(v)]
@@ -646,11 +705,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             expansions = min(expansions, options.restart_expansions << attempt)
         budget = SearchBudget(max_expansions=max(1, expansions),
                               timeout_s=max(0.0, (deadline - clock()) / share))
-        outcome = best_first(tuple([0] * robot.dof), neighbours=search.neighbours,
-                             heuristic=search.queues(), weight=options.weight,
-                             is_goal=search.is_goal, accept_vertex=search.accept_vertex,
-                             accept_edge=search.accept_edge, finish=search.finish,
-                             budget=budget, clock=clock)
+        outcome = search.run(budget, clock)
         totals["expanded"] += outcome.expanded
         totals["generated"] += outcome.generated
         totals["forbidden_states"] += outcome.forbidden_vertices

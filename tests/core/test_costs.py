@@ -19,3 +19,19 @@ def test_edge_costs_do_not_depend_on_how_many_rows_are_asked_together() -> None:
         for n in (1, 2, 7, 12, 14, 33, 300):
             np.testing.assert_array_equal(criterion.edges(DX[:n]), alone[:n])
         assert np.all(alone > 0)
+
+
+def test_energy_sums_run_in_joint_order() -> None:
+    # The same bits on every machine and in the compiled search: each row summed joint by
+    # joint (NumPy's einsum, used before, pairs its terms by the processor's vector width).
+    rng = np.random.default_rng(1)
+    force = np.array([87.0] * 4 + [12.0] * 3)
+    DX = rng.normal(size=(200, 7))
+    in_order = []
+    for dx in DX:
+        s = 0.0
+        for k in range(7):
+            s += abs(float(dx[k])) * float(force[k])
+        in_order.append(s)
+    criterion = EnergyCriterion(force=force, lever_m=1.1)
+    np.testing.assert_array_equal(criterion.edges(DX), np.array(in_order))
