@@ -19,9 +19,10 @@ from numba import njit
 #: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
-__all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_placements",
-           "chain_position_ik", "chain_single_joint_radii", "chain_speed_bounds",
-           "energy_costs", "field_values", "log3", "push_speed", "time_costs", "warm_up"]
+__all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_null_projector",
+           "chain_placements", "chain_position_ik", "chain_single_joint_radii",
+           "chain_speed_bounds", "energy_costs", "field_values", "log3",
+           "nearest_row_distance", "push_speed", "time_costs", "warm_up"]
 
 
 @_compiled
@@ -184,6 +185,30 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
         error = math.sqrt((target[0] - hx) ** 2 + (target[1] - hy) ** 2
                           + (target[2] - hz) ** 2)
     return x, error, max_iterations
+
+
+@_compiled
+def chain_null_projector(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                         translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                         frame_parent: int, frame_offset: np.ndarray) -> np.ndarray:
+    """``I - J+ J`` ``(dof, dof)`` at ``x``, J the end-effector point's Jacobian: joint
+    motions that, to first order, leave the point where it is."""
+    R, o, J = _workspace(parents.shape[0], x.shape[0])
+    _hand_and_jacobian(x, parents, rotation, translation, axes, column, frame_parent,
+                       frame_offset, R, o, J)
+    return np.eye(x.shape[0]) - np.linalg.pinv(J) @ J
+
+
+@_compiled
+def nearest_row_distance(rows: np.ndarray, n: int, x: np.ndarray) -> float:
+    """The least max-norm distance from ``x`` to the first ``n`` rows (infinite if none)."""
+    best = math.inf
+    for i in range(n):
+        d = 0.0
+        for k in range(x.shape[0]):
+            d = max(d, abs(rows[i, k] - x[k]))
+        best = min(best, d)
+    return best
 
 
 @_compiled
@@ -521,6 +546,8 @@ def warm_up() -> None:
     chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
                              np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
     chain_hands(np.array([[0.1]]), *chain)
+    chain_null_projector(np.array([0.1]), *chain)
+    nearest_row_distance(np.zeros((2, 1)), 1, np.zeros(1))
     chain_placements(np.array([0.1]), *chain)
     chain_cartesian_line(np.array([0.1]), np.array([1.0, 0.1, 0.0]), np.array([-3.0]),
                          np.array([3.0]), 0.01, 2e-3, 8, np.eye(3), *chain)

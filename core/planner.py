@@ -35,7 +35,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld, ContactPair
-from core.compiled import chain_hands
+from core.compiled import chain_hands, chain_null_projector, nearest_row_distance
 from core.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.errors import InvalidInputError
 from core.grid import Lattice, Vertex
@@ -354,11 +354,15 @@ class GoalSet:
         if ik.error_m > tol:
             return
         self._keep(ik.x)
-        # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
-        J = np.asarray(pin.computeFrameJacobian(robot.model, self._data, robot.to_q(ik.x),
-                                                robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-                       ).reshape(6, -1)[:3]
-        null = np.eye(robot.dof) - np.linalg.pinv(J) @ J
+        chain = self.world.chain
+        if chain is not None:
+            null = chain_null_projector(ik.x, *chain.arrays)
+        else:
+            # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+            J = np.asarray(pin.computeFrameJacobian(robot.model, self._data, robot.to_q(ik.x),
+                                                    robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+                           ).reshape(6, -1)[:3]
+            null = np.eye(robot.dof) - np.linalg.pinv(J) @ J
         for _ in range(4):
             dx = null @ rng.normal(scale=1.0, size=robot.dof)
             varied = self._ik(np.clip(ik.x + dx, self._lower, self._upper))
@@ -369,7 +373,7 @@ class GoalSet:
         if len(self.targets) >= self.options.goal_set_size:
             return
         n = self._n_solutions
-        if n and np.min(np.max(np.abs(self._solutions[:n] - x), axis=1)) <= 0.1:
+        if nearest_row_distance(self._solutions, n, x) <= 0.1:
             return
         if n == len(self._solutions):  # room for twice as many
             self._solutions = np.vstack([self._solutions, np.empty_like(self._solutions)])

@@ -8,7 +8,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from core.compiled import brake_reach, chain_hands, chain_placements, log3, push_speed
+from core.compiled import (
+    brake_reach,
+    chain_hands,
+    chain_null_projector,
+    chain_placements,
+    log3,
+    nearest_row_distance,
+    push_speed,
+)
 from core.kinematics import Chain, cartesian_line, solve_position_ik
 from core.robot import Robot
 from robots.builtin import load_builtin
@@ -141,3 +149,24 @@ def test_compiled_placements_match_pinocchio(name: str) -> None:
             np.testing.assert_allclose(o[j], data.oMi[j].translation, rtol=0, atol=1e-12)
         np.testing.assert_allclose(hand, data.oMf[robot.ee_frame_id].translation, rtol=0,
                                    atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_compiled_null_projector_matches_pinocchio_and_pinv(name: str) -> None:
+    robot, chain = _arm(name)
+    data = robot.model.createData()
+    for x in np.random.default_rng(5).uniform(robot.lower, robot.upper, size=(10, robot.dof)):
+        J = np.asarray(pin.computeFrameJacobian(robot.model, data, robot.to_q(x),
+                                                robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+                       ).reshape(6, -1)[:3]
+        P = chain_null_projector(x, *chain.arrays)
+        np.testing.assert_allclose(P, np.eye(robot.dof) - np.linalg.pinv(J) @ J, atol=1e-12)
+        np.testing.assert_allclose(J @ P, 0.0, atol=1e-12)  # the hand point does not move
+
+
+def test_nearest_row_distance_is_the_least_max_norm_distance() -> None:
+    rng = np.random.default_rng(6)
+    rows, x = rng.normal(size=(40, 7)), rng.normal(size=7)
+    for n in (1, 7, 40):
+        assert nearest_row_distance(rows, n, x) == np.min(np.max(np.abs(rows[:n] - x), axis=1))
+    assert nearest_row_distance(rows, 0, x) == math.inf
