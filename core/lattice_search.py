@@ -14,8 +14,8 @@ It is the same search step for step: the same order of expansions (round robin o
 lists that have entries), the same tie-break ``(f, h, generation order)``, the same lazy checks
 and re-insertions, and the same estimates to the last bit (the costs come from the compiled
 :func:`core.compiled.energy_costs` / :func:`core.compiled.time_costs`, which :mod:`core.costs`
-uses too), so the same plan;
-a test runs both on MotionBenchMaker problems and compares them expansion by expansion.
+uses too), so the same plan. Tests run both on a small lattice and on MotionBenchMaker
+problems and compare their plans, expansion and forbidden counts and collision checks.
 """
 
 from __future__ import annotations

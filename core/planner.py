@@ -107,7 +107,7 @@ class PlannerOptions:
         velocity: V_k per joint for the time criterion (default: URDF velocity limits).
         compiled_search: run the search with its open lists compiled
             (:mod:`core.lattice_search`) where it can; off, the general search runs, with
-            the same result, several times slower.
+            the same result (up to 1.5 times slower on the MotionBenchMaker problems).
     """
 
     criterion: Criterion = Criterion.ENERGY

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.compiled import time_costs
 from core.costs import EnergyCriterion, TimeCriterion
 
 
@@ -35,3 +36,12 @@ def test_energy_sums_run_in_joint_order() -> None:
         in_order.append(s)
     criterion = EnergyCriterion(force=force, lever_m=1.1)
     np.testing.assert_array_equal(criterion.edges(DX), np.array(in_order))
+
+
+def test_time_costs_compiled_match_the_criterion() -> None:
+    # The compiled search estimates with time_costs; the criterion with NumPy: the same bits.
+    rng = np.random.default_rng(2)
+    velocity = np.array([2.175] * 4 + [2.61] * 3)
+    DX = rng.normal(size=(200, 7))
+    criterion = TimeCriterion(velocity=velocity, ee_speed_mps=3.0)
+    np.testing.assert_array_equal(time_costs(DX, velocity), criterion.edges(DX))
