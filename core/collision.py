@@ -17,7 +17,7 @@ import collections
 import enum
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -681,9 +681,31 @@ class CollisionWorld:
             f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (u - marks[i]) / span))
             return places[i] + f * (places[i + 1] - places[i]), X[i] + f * steps[i]
 
+        return self._cover(float(s[-1]), at, resolution_m, max_margin_m)
+
+    def _segment_collision(self, X: np.ndarray, w: np.ndarray, resolution_m: float,
+                           max_margin_m: float) -> float | None:
+        """:meth:`path_collision` of one weighted segment ``X`` ``(2, dof)`` with free ends
+        (the lattice's edges): the same checks in the same order, without the polyline's
+        bookkeeping, which costs as much as a check on a segment this short."""
+        a, d = X[0], X[1] - X[0]
+        total = float(np.abs(d) @ w)
+        if total <= resolution_m:
+            return None
+
+        def at(u: float) -> tuple[float, np.ndarray]:
+            f = min(1.0, max(0.0, u / total))
+            return f, a + f * d
+
+        return self._cover(total, at, resolution_m, max_margin_m)
+
+    def _cover(self, length: float, at: Callable[[float], tuple[float, np.ndarray]],
+               resolution_m: float, max_margin_m: float) -> float | None:
+        """The covering of :meth:`path_collision`: ``at(u)`` gives the fractional row index
+        and the configuration at measure ``u`` in ``[0, length]``."""
         margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
         margins = margins or self.CERTIFY_MARGINS_M[-1:]
-        pending = collections.deque([(0.0, float(s[-1]))])
+        pending = collections.deque([(0.0, length)])
         while pending:  # breadth first: the whole path coarse to fine, so a hit comes early
             a, b = pending.popleft()
             if b - a <= resolution_m:
@@ -705,41 +727,6 @@ class CollisionWorld:
                 return row
             pending.append((a, c))
             pending.append((c, b))
-        return None
-
-    def _segment_collision(self, X: np.ndarray, w: np.ndarray, resolution_m: float,
-                           max_margin_m: float) -> float | None:
-        """:meth:`path_collision` of one weighted segment ``X`` ``(2, dof)`` with free ends
-        (the lattice's edges): the same checks in the same order, without the polyline's
-        bookkeeping, which costs as much as a check on a segment this short."""
-        a, d = X[0], X[1] - X[0]
-        total = float(np.abs(d) @ w)
-        if total <= resolution_m:
-            return None
-        margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
-        margins = margins or self.CERTIFY_MARGINS_M[-1:]
-        pending = collections.deque([(0.0, total)])
-        while pending:
-            lo, hi = pending.popleft()
-            if hi - lo <= resolution_m:
-                continue
-            c = 0.5 * (lo + hi)
-            f = min(1.0, max(0.0, c / total))
-            x = a + f * d
-            need = 0.5 * (hi - lo) - 0.5 * resolution_m
-            if need > 0.5 * resolution_m:
-                m = next((v for v in reversed(margins) if v >= need), margins[0])
-                if self._free_with_margin(x, m):
-                    cover = m * (1.0 - 1e-9)
-                    if c - cover > lo:
-                        pending.append((lo, c - cover))
-                    if c + cover < hi:
-                        pending.append((c + cover, hi))
-                    continue
-            if not self.is_free(x, validate=False):
-                return f
-            pending.append((lo, c))
-            pending.append((c, hi))
         return None
 
     def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,
