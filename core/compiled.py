@@ -509,7 +509,6 @@ def push_speed(push: np.ndarray, lean: np.ndarray, still: np.ndarray, du: np.nda
     return x
 
 
-
 @_compiled
 def energy_costs(DX: np.ndarray, force: np.ndarray) -> np.ndarray:
     """Equation (1)'s cost of each row of ``DX`` ``(M, dof)``: sum_k |dx_k| F_k, summed in

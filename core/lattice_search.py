@@ -146,8 +146,7 @@ def _push_estimated(queues, ids, parents_of, g_of, kinds, target_of, weight, coo
 
 
 # ----------------------------------------------------------------------- compiled search steps
-# Counters: 0 vertices, 1 generation counter, 2 round-robin turn, 3 generated, 4 expanded,
-# 5 forbidden transitions.
+# Counters: 0 vertices, 1 generation counter, 2 round-robin turn, 3 generated, 4 expanded.
 
 @_compiled
 def _new_tables():
@@ -324,7 +323,7 @@ def lattice_best_first(
     hc, hv, hu = (np.zeros((nq, 64), dtype=np.int64) for _ in range(3))
     hsize = np.zeros(nq, dtype=np.int64)
     active = np.zeros(nq, dtype=np.bool_)
-    counters = np.zeros(6, dtype=np.int64)
+    counters = np.zeros(5, dtype=np.int64)
     index, bad_edges = _new_tables()
     joined: list[int] = []
     spans = index_hi - index_lo + 1

@@ -504,10 +504,16 @@ class _StepSearch:
 
         return Queue(h, start_after=i * self.options.target_stagger, estimate_many=many)
 
-    def queues(self) -> list[Queue[Vertex]]:
+    def _heuristic(self) -> Heuristic:
+        """The estimate this search runs: the requested one, or the obstacle-aware one where
+        it would aim at goal targets and no free IK solution was found."""
         kind = self.options.heuristic
         if kind in (Heuristic.GOAL_SET, Heuristic.COMBINED) and not self.goal_set.ensure(1):
-            kind = Heuristic.OBSTACLE_AWARE  # no free IK solution was found to aim at
+            return Heuristic.OBSTACLE_AWARE
+        return kind
+
+    def queues(self) -> list[Queue[Vertex]]:
+        kind = self._heuristic()
         if kind is Heuristic.STRAIGHT_LINE:
             return [Queue(self.straight_line)]
         if kind is Heuristic.OBSTACLE_AWARE:
@@ -524,9 +530,7 @@ class _StepSearch:
     def run(self, budget: SearchBudget, clock: Callable[[], float]) -> SearchOutcome[Vertex]:
         """The search at this step: compiled (:mod:`core.lattice_search`) for the
         obstacle-aware and combined estimates on a chain, else the general search."""
-        kind = self.options.heuristic
-        if kind in (Heuristic.GOAL_SET, Heuristic.COMBINED) and not self.goal_set.ensure(1):
-            kind = Heuristic.OBSTACLE_AWARE  # no free IK solution was found to aim at
+        kind = self._heuristic()
         chain = self.world.chain
         if (not self.options.compiled_search or chain is None or not fits(self.lattice)
                 or kind not in (Heuristic.COMBINED, Heuristic.OBSTACLE_AWARE)):
@@ -540,7 +544,8 @@ class _StepSearch:
             *(OpenList(TARGET, i, i * opts.target_stagger) for i in range(opts.goal_set_size)),
             OpenList(FIELD, 0, opts.second_queue_after)]
         crit = self.criterion
-        energy = isinstance(crit, EnergyCriterion)
+        cost_kind, cost_weights = ((ENERGY, crit.force) if isinstance(crit, EnergyCriterion)
+                                   else (TIME, crit.velocity))
         dof = self.robot.dof
 
         def targets(n: int) -> np.ndarray:
@@ -556,9 +561,7 @@ class _StepSearch:
 
         return lattice_best_first(
             self.lattice, move_cost=[self._step_cost[m] for m in self.lattice.moves()],
-            cost_kind=ENERGY if energy else TIME,
-            cost_weights=np.asarray(crit.force if isinstance(crit, EnergyCriterion)
-                                    else crit.velocity, dtype=float),
+            cost_kind=cost_kind, cost_weights=np.asarray(cost_weights, dtype=float),
             lists=lists, weight=opts.weight, targets=targets, field=field,
             chain_arrays=chain.arrays, is_goal=self.is_goal,
             accept_vertex=self.accept_vertex, accept_edge=self.accept_edge,
