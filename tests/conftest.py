@@ -7,11 +7,20 @@ from pathlib import Path
 import pytest
 
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene
+from core.compiled import warm_up
 from core.robot import Robot
 from robots.builtin import load_builtin
 
 REPO = Path(__file__).resolve().parents[1]
 MBM_DIR = REPO / "bench" / "mbm"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """Compile (or load) the kernels before any test, as the install step and every worker do:
+    on a fresh checkout the first plan would otherwise spend seconds of its time budget
+    compiling, and which test that is depends on the order they run in."""
+    warm_up()
 
 
 @pytest.fixture(scope="session")
