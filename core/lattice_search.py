@@ -149,10 +149,20 @@ def _push_estimated(queues, ids, parents_of, g_of, kinds, target_of, weight, coo
 # Counters: 0 vertices, 1 generation counter, 2 round-robin turn, 3 generated, 4 expanded.
 
 @_compiled
-def _new_tables():
-    """Vertex key -> number, and the failed transitions ((u << 32) + v); made compiled, which
-    is some fifty times quicker than from Python."""
-    return Dict.empty(types.int64, types.int64), Dict.empty(types.int64, types.int8)
+def _new_tables(root):
+    """Vertex key -> number, with the start's key ``root`` as vertex 0, and the failed
+    transitions ((u << 32) + v); made compiled, which is some fifty times quicker than from
+    Python."""
+    index = Dict.empty(types.int64, types.int64)
+    index[root] = 0
+    return index, Dict.empty(types.int64, types.int8)
+
+
+@_compiled
+def _forbid_edge(bad_edges, key):
+    """Records a failed transition. Compiled (and cached) like the rest: the typed table's
+    own insert from Python is compiled afresh in every process, a sixth of a second."""
+    bad_edges[key] = np.int8(1)
 
 
 @_compiled
@@ -324,11 +334,10 @@ def lattice_best_first(
     hsize = np.zeros(nq, dtype=np.int64)
     active = np.zeros(nq, dtype=np.bool_)
     counters = np.zeros(5, dtype=np.int64)
-    index, bad_edges = _new_tables()
     joined: list[int] = []
     spans = index_hi - index_lo + 1
     strides = np.append(np.cumprod(spans[::-1])[::-1][1:], 1)
-    index[int(np.dot(-index_lo, strides))] = 0
+    index, bad_edges = _new_tables(int(np.dot(-index_lo, strides)))
     counters[0] = 1
     best_g[0] = open_g[0] = 0.0
     flags[0] = _OPEN
@@ -428,7 +437,7 @@ def lattice_best_first(
                 flags[v] |= _FORBIDDEN
                 continue
         if u >= 0 and not accept_edge(vertex(u), vt):
-            bad_edges[(u << 32) + v] = np.int8(1)
+            _forbid_edge(bad_edges, (u << 32) + v)
             best_g[v] = math.inf  # let another parent reach v
             continue
         flags[v] = (flags[v] | _CLOSED) & ~_OPEN
@@ -449,7 +458,8 @@ def lattice_best_first(
 
 def warm_up(chain_arrays: tuple[Any, ...]) -> None:
     """Compile (or load) the search's kernels: a few expansions on a one-joint lattice with
-    both kinds of open list and both costs (``chain_arrays``: any one-joint chain)."""
+    both kinds of open list, both costs, a forbidden vertex and a refused move
+    (``chain_arrays``: any one-joint chain)."""
     lattice = Lattice(origin=np.zeros(1), step_rad=0.5, lower=np.array([-1.0]),
                       upper=np.array([1.0]))
     field = FieldArrays(np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0, 1.0)
@@ -458,6 +468,6 @@ def warm_up(chain_arrays: tuple[Any, ...]) -> None:
             lattice, move_cost=[1.0, 1.0], cost_kind=kind, cost_weights=np.ones(1),
             lists=[OpenList(TARGET, 0, 0), OpenList(FIELD, 0, 1)], weight=0.5,
             targets=lambda n: np.array([[1.0]]), field=lambda: field,
-            chain_arrays=chain_arrays, is_goal=lambda v: v == (2,),
-            accept_vertex=lambda v: v != (-1,), accept_edge=lambda u, v: True,
+            chain_arrays=chain_arrays, is_goal=lambda v: False,
+            accept_vertex=lambda v: v != (2,), accept_edge=lambda u, v: v != (-1,),
             finish=lambda v: None, budget=SearchBudget(max_expansions=10))
