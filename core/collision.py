@@ -13,7 +13,6 @@ The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request
 from __future__ import annotations
 
 import bisect
-import collections
 import enum
 import math
 import warnings
@@ -24,11 +23,17 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from core.compiled import chain_single_joint_radii, chain_speed_bounds
+from core.compiled import (
+    chain_clearance_bounds,
+    chain_single_joint_radii,
+    chain_speed_bounds,
+    pack_clearance,
+)
 from core.errors import InvalidInputError
 from core.kinematics import Chain, cross
 from core.robot import JointKind, Robot
 from core.scene import Obstacle
+from core.spheres import obstacle_primitives, robot_spheres
 
 __all__ = ["CollisionWorld", "ContactPair", "PairKind"]
 
@@ -63,15 +68,19 @@ class CollisionWorld:
             colliding. Self pairs are checked without margin, since an arm's adjacent meshes sit
             millimetres apart by design.
         n_threads: threads for batch checks (Pinocchio's OpenMP pool).
+        sphere_bounds: let the spheres' clearance bound (:meth:`clearance_bounds`) certify
+            what it can in the motion checks before Coal is asked (chains only); off, every
+            certified stretch comes from Coal's checks. The verdicts agree either way.
 
-    ``checks`` counts the configurations checked so far (plain and with a margin).
+    ``checks`` counts the configurations Coal checked so far (plain and with a margin),
+    ``bounds`` those given a clearance bound by spheres (:meth:`clearance_bounds`).
     """
 
     #: Margins (m) of the certified motion checks, largest first: each halves the one before.
     CERTIFY_MARGINS_M: tuple[float, ...] = (0.16, 0.08, 0.04, 0.02, 0.01, 0.005, 0.0025)
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), *,
-                 margin_m: float = 0.0, n_threads: int = 1):
+                 margin_m: float = 0.0, n_threads: int = 1, sphere_bounds: bool = True):
         if not (math.isfinite(margin_m) and 0.0 <= margin_m <= 1.0):
             raise InvalidInputError("must lie in [0, 1] m", field="margin_m")
         if n_threads < 1:
@@ -173,6 +182,7 @@ class CollisionWorld:
                 np.asarray(obj.geometry.aabb_center, dtype=float))
             self._obstacle_radii[k] = float(obj.geometry.aabb_radius)
         self.checks = 0
+        self.bounds = 0
         self._levels: dict[float, tuple[pin.GeometryData, Any,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = self._self_margin_factor()
@@ -187,6 +197,54 @@ class CollisionWorld:
             np.array(np.array(self._sphere_joints)[self._sphere_slot], dtype=np.int64),
             np.array(self._sphere_local, dtype=float), np.array(self._sphere_radii, dtype=float),
             np.array(self._carried, dtype=np.bool_))
+        self._bound_arrays = (self._clearance_arrays(moving, obstacle_ids) if sphere_bounds
+                              else None)
+
+    def _clearance_arrays(self, moving: list[int], obstacle_ids: list[int]
+                          ) -> tuple[np.ndarray, np.ndarray] | None:
+        """What :func:`core.compiled.chain_clearance_bounds` takes (chains only), packed:
+        the chain, the robot's spheres (:func:`core.spheres.robot_spheres`), each geometry's
+        sphere around its own, the moving geometries, the obstacles as primitives and the
+        self pairs."""
+        if self._chain is None:
+            return None
+        geom = self.geometry_model
+        n_robot = self.robot.collision_model.ngeoms
+        spheres = robot_spheres(self.robot.collision_model)
+        joints = np.array([geom.geometryObjects[g].parentJoint for g in range(n_robot)],
+                          dtype=np.int64)
+        around = np.zeros((n_robot, 3))
+        reach = np.zeros(n_robot)
+        for g in range(n_robot):
+            c = spheres.centres[spheres.first[g]:spheres.first[g + 1]]
+            r = spheres.radii[spheres.first[g]:spheres.first[g + 1]]
+            around[g] = 0.5 * (np.min(c - r[:, None], axis=0) + np.max(c + r[:, None], axis=0))
+            reach[g] = float(np.max(np.linalg.norm(c - around[g], axis=1) + r))
+        obstacles = obstacle_primitives([geom.geometryObjects[o] for o in obstacle_ids])
+        self_pairs = np.array([[p.first, p.second]
+                               for p in list(geom.collisionPairs)[: self._n_self]],
+                              dtype=np.int64).reshape(-1, 2)
+        return pack_clearance(self._chain.arrays, joints, around, reach, spheres.first,
+                              spheres.centres, spheres.radii, np.array(moving, dtype=np.int64),
+                              obstacles.kind, obstacles.rotation, obstacles.position,
+                              obstacles.size, obstacles.centre, obstacles.radius, self_pairs)
+
+    def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
+                         floor: float = -math.inf) -> np.ndarray:
+        """Per configuration of ``X`` ``(N, dof)``, a lower bound (m) on how far the robot
+        keeps from collision, by spheres that hold its geometry (:mod:`core.spheres`): no
+        robot geometry comes within ``margin_m`` plus the bound of an obstacle, and no self
+        pair within the bound times the self pairs' margin factor. At most ``caps``; below
+        ``floor`` it may stop early (any value below ``floor`` then). Coal has no part in
+        it; ``-inf`` where the bound is not derived (robots that are not chains)."""
+        X = np.ascontiguousarray(X, dtype=float).reshape(-1, self.robot.dof)
+        if self._bound_arrays is None or self.static_collisions:
+            return np.full(len(X), -math.inf)
+        caps = (np.full(len(X), float(caps)) if isinstance(caps, int | float)
+                else np.ascontiguousarray(caps, dtype=float))
+        self.bounds += len(X)
+        return chain_clearance_bounds(X, caps, float(floor), *self._bound_arrays, self.margin_m,
+                                      1.0 / self._self_factor)
 
     #: Up to this many geometries (robot and obstacles), the broad phase tests every AABB pair;
     #: beyond, it keeps a dynamic AABB tree. Rebuilding the tree after each placement update
@@ -580,10 +638,13 @@ class CollisionWorld:
         if loose[-1] <= 8.0 * resolution_m:
             return None
         rows = np.arange(len(X), dtype=float)
-        for f in (4, 2, 6, 1, 3, 5, 7):
-            row = float(np.interp(f / 8.0 * loose[-1], loose, rows))
-            i = min(int(row), len(X) - 2)
-            if not self.is_free(X[i] + (row - i) * (X[i + 1] - X[i]), validate=False):
+        at = np.interp(np.array([4, 2, 6, 1, 3, 5, 7]) / 8.0 * loose[-1], loose, rows)
+        i = np.minimum(at.astype(int), len(X) - 2)
+        probes = X[i] + (at - i)[:, None] * (X[i + 1] - X[i])
+        # Those the spheres certify free need no check (a tiny cap: only the sign matters).
+        free = self.clearance_bounds(probes, 1e-6, floor=1e-6) >= 1e-6
+        for row, x, known in zip(at.tolist(), probes, free.tolist(), strict=True):
+            if not known and not self.is_free(x, validate=False):
                 return row
         return None
 
@@ -702,31 +763,46 @@ class CollisionWorld:
     def _cover(self, length: float, at: Callable[[float], tuple[float, np.ndarray]],
                resolution_m: float, max_margin_m: float) -> float | None:
         """The covering of :meth:`path_collision`: ``at(u)`` gives the fractional row index
-        and the configuration at measure ``u`` in ``[0, length]``."""
+        and the configuration at measure ``u`` in ``[0, length]``.
+
+        Level by level (breadth first: the whole path coarse to fine, so a hit comes early),
+        each level's midpoints first get the spheres' clearance bound
+        (:meth:`clearance_bounds`, one call for the level): a midpoint with a positive bound
+        is free, and the bound itself certifies the stretch within it, so in open space one
+        bound covers as much as many margin checks. Where it does not cover the interval, a
+        margin check may still cover more; where it is not positive, the margin check and
+        then the plain check decide, as without it."""
         margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
         margins = margins or self.CERTIFY_MARGINS_M[-1:]
-        pending = collections.deque([(0.0, length)])
-        while pending:  # breadth first: the whole path coarse to fine, so a hit comes early
-            a, b = pending.popleft()
-            if b - a <= resolution_m:
-                continue
-            c = 0.5 * (a + b)
-            row, x = at(c)
-            need = 0.5 * (b - a) - 0.5 * resolution_m  # leftovers this short count as free
-            if need > 0.5 * resolution_m:
-                # The smallest margin that covers the interval, else the largest there is.
-                m = next((v for v in reversed(margins) if v >= need), margins[0])
-                if self._free_with_margin(x, m):
-                    cover = m * (1.0 - 1e-9)
-                    if c - cover > a:
-                        pending.append((a, c - cover))
-                    if c + cover < b:
-                        pending.append((c + cover, b))
+        level = [(0.0, length)]
+        while level:
+            level = [(a, b) for a, b in level if b - a > resolution_m]
+            if not level:
+                break
+            points = [at(0.5 * (a + b)) for a, b in level]
+            bounds = self.clearance_bounds(np.array([x for _, x in points]),
+                                           np.array([0.5 * (b - a) for a, b in level]),
+                                           floor=0.0)
+            following: list[tuple[float, float]] = []
+            for (a, b), (row, x), bound in zip(level, points, bounds.tolist(), strict=True):
+                c = 0.5 * (a + b)
+                need = 0.5 * (b - a) - 0.5 * resolution_m  # leftovers this short count as free
+                cover = bound if bound > 0.0 else 0.0
+                if cover < need and need > 0.5 * resolution_m:
+                    # The smallest margin that covers the interval, else the largest there is.
+                    m = next((v for v in reversed(margins) if v >= need), margins[0])
+                    if m > cover and self._free_with_margin(x, m):
+                        cover = m
+                if cover <= 0.0 and not self.is_free(x, validate=False):
+                    return row
+                if cover >= need:
                     continue
-            if not self.is_free(x, validate=False):
-                return row
-            pending.append((a, c))
-            pending.append((c, b))
+                cover *= 1.0 - 1e-9
+                if c - cover > a:
+                    following.append((a, c - cover))
+                if c + cover < b:
+                    following.append((c + cover, b))
+            level = following
         return None
 
     def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,

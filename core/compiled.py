@@ -19,10 +19,11 @@ from numba import njit
 #: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
-__all__ = ["brake_reach", "chain_cartesian_line", "chain_hands", "chain_null_projector",
-           "chain_placements", "chain_position_ik", "chain_single_joint_radii",
-           "chain_speed_bounds", "energy_costs", "field_values", "log3",
-           "nearest_row_distance", "push_speed", "time_costs", "warm_up"]
+__all__ = ["brake_reach", "chain_cartesian_line", "chain_clearance_bounds", "chain_hands",
+           "chain_null_projector", "chain_placements", "chain_position_ik",
+           "chain_single_joint_radii", "chain_speed_bounds", "energy_costs", "field_values",
+           "log3", "nearest_row_distance", "pack_clearance", "push_speed", "time_costs",
+           "warm_up"]
 
 
 @_compiled
@@ -103,10 +104,19 @@ def _sphere_centres(R: np.ndarray, o: np.ndarray, sphere_joint: np.ndarray,
                     sphere_local: np.ndarray, out: np.ndarray) -> None:
     """World centres ``out`` ``(G, 3)`` of spheres placed in their joints' frames."""
     for g in range(sphere_joint.shape[0]):
-        j = sphere_joint[g]
-        for r in range(3):
-            out[g, r] = (o[j, r] + R[j, r, 0] * sphere_local[g, 0]
-                         + R[j, r, 1] * sphere_local[g, 1] + R[j, r, 2] * sphere_local[g, 2])
+        out[g, 0], out[g, 1], out[g, 2] = _placed(R, o, sphere_joint[g], sphere_local, g)
+
+
+@_compiled
+def _placed(R: np.ndarray, o: np.ndarray, j: int, local: np.ndarray,
+            i: int) -> tuple[float, float, float]:
+    """The world position of point ``local[i]``, given in joint ``j``'s frame."""
+    return (o[j, 0] + R[j, 0, 0] * local[i, 0] + R[j, 0, 1] * local[i, 1]
+            + R[j, 0, 2] * local[i, 2],
+            o[j, 1] + R[j, 1, 0] * local[i, 0] + R[j, 1, 1] * local[i, 1]
+            + R[j, 1, 2] * local[i, 2],
+            o[j, 2] + R[j, 2, 0] * local[i, 0] + R[j, 2, 1] * local[i, 1]
+            + R[j, 2, 2] * local[i, 2])
 
 
 @_compiled
@@ -467,6 +477,192 @@ def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_en
 
 
 @_compiled
+def _primitive_distance(lx: float, ly: float, lz: float, kind: int, s0: float, s1: float,
+                        s2: float) -> float:
+    """Distance from the point ``(lx, ly, lz)``, in an obstacle primitive's own frame, to the
+    primitive (see :class:`core.spheres.ObstaclePrimitives`: kind and sizes); zero or less
+    inside it."""
+    if kind == 0:  # box
+        qx, qy, qz = abs(lx) - s0, abs(ly) - s1, abs(lz) - s2
+        if qx <= 0.0 and qy <= 0.0 and qz <= 0.0:
+            return max(qx, max(qy, qz))
+        qx, qy, qz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        return math.sqrt(qx * qx + qy * qy + qz * qz)
+    if kind == 1:  # sphere
+        return math.sqrt(lx * lx + ly * ly + lz * lz) - s0
+    if kind == 2:  # cylinder along local z
+        radial = math.sqrt(lx * lx + ly * ly) - s0
+        axial = abs(lz) - s1
+        if radial <= 0.0 and axial <= 0.0:
+            return max(radial, axial)
+        radial, axial = max(radial, 0.0), max(axial, 0.0)
+        return math.sqrt(radial * radial + axial * axial)
+    # capsule along local z
+    z = max(-s1, min(s1, lz))
+    return math.sqrt(lx * lx + ly * ly + (lz - z) * (lz - z)) - s0
+
+
+@_compiled
+def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray,
+                     parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
+                     axes: np.ndarray, column: np.ndarray, frame_parent: int,
+                     frame_offset: np.ndarray, geom_joint: np.ndarray, geom_local: np.ndarray,
+                     geom_radius: np.ndarray, geom_first: np.ndarray, sphere_local: np.ndarray,
+                     sphere_radius: np.ndarray, moving: np.ndarray, ob_kind: np.ndarray,
+                     ob_rotation: np.ndarray, ob_position: np.ndarray, ob_size: np.ndarray,
+                     ob_centre: np.ndarray, ob_radius: np.ndarray, self_pairs: np.ndarray,
+                     margin: float, self_scale: float, cap: float, floor: float) -> float:
+    """A lower bound on the clearance at ``x``, as
+    ``min(cap, env - margin, self_scale * self)``: ``env`` the smallest distance from a
+    ``moving`` robot geometry to an obstacle, ``self`` the smallest distance within a pair of
+    ``self_pairs`` (geometry numbers), both bounded by spheres that hold the geometries
+    (:mod:`core.spheres`). Each geometry has a sphere around all of its own (joint
+    ``geom_joint``, centre ``geom_local`` in that joint's frame, radius ``geom_radius``), which
+    skips pairs that cannot lower the bound; its own spheres are
+    ``geom_first[g]:geom_first[g + 1]`` of ``sphere_local`` and ``sphere_radius``. Returns as
+    soon as the bound is below ``floor``. ``R``, ``o`` and ``gc`` ``(G, 3)``: room for the
+    placements and the geometries' centres."""
+    _placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
+                R, o)
+    _sphere_centres(R, o, geom_joint, geom_local, gc)
+    best = cap
+    for a in range(moving.shape[0]):
+        g = moving[a]
+        j = geom_joint[g]
+        for k in range(ob_kind.shape[0]):
+            dx, dy, dz = gc[g, 0] - ob_centre[k, 0], gc[g, 1] - ob_centre[k, 1], \
+                gc[g, 2] - ob_centre[k, 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[g] - ob_radius[k] \
+                    - margin >= best:
+                continue
+            for s in range(geom_first[g], geom_first[g + 1]):
+                c0, c1, c2 = _placed(R, o, j, sphere_local, s)
+                d0 = c0 - ob_position[k, 0]
+                d1 = c1 - ob_position[k, 1]
+                d2 = c2 - ob_position[k, 2]
+                d = _primitive_distance(  # in the shape's frame: R^T d
+                    ob_rotation[k, 0, 0] * d0 + ob_rotation[k, 1, 0] * d1
+                    + ob_rotation[k, 2, 0] * d2,
+                    ob_rotation[k, 0, 1] * d0 + ob_rotation[k, 1, 1] * d1
+                    + ob_rotation[k, 2, 1] * d2,
+                    ob_rotation[k, 0, 2] * d0 + ob_rotation[k, 1, 2] * d1
+                    + ob_rotation[k, 2, 2] * d2,
+                    ob_kind[k], ob_size[k, 0], ob_size[k, 1], ob_size[k, 2]
+                ) - sphere_radius[s] - margin
+                if d < best:
+                    best = d
+                    if best < floor:
+                        return best
+    for q in range(self_pairs.shape[0]):
+        a, b = self_pairs[q, 0], self_pairs[q, 1]
+        dx, dy, dz = gc[a, 0] - gc[b, 0], gc[a, 1] - gc[b, 1], gc[a, 2] - gc[b, 2]
+        if self_scale * (math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[a]
+                         - geom_radius[b]) >= best:
+            continue
+        ja, jb = geom_joint[a], geom_joint[b]
+        for s in range(geom_first[a], geom_first[a + 1]):
+            a0, a1, a2 = _placed(R, o, ja, sphere_local, s)
+            for t in range(geom_first[b], geom_first[b + 1]):
+                b0, b1, b2 = _placed(R, o, jb, sphere_local, t)
+                d = self_scale * (math.sqrt((a0 - b0) ** 2 + (a1 - b1) ** 2 + (a2 - b2) ** 2)
+                                  - sphere_radius[s] - sphere_radius[t])
+                if d < best:
+                    best = d
+                    if best < floor:
+                        return best
+    return best
+
+
+@_compiled
+def chain_clearance_bounds(X: np.ndarray, caps: np.ndarray, floor: float, ints: np.ndarray,
+                           floats: np.ndarray, margin: float, self_scale: float) -> np.ndarray:
+    """:func:`_clearance_bound` at each configuration of ``X`` ``(N, dof)``, at most
+    ``caps[i]``: one call for many. The chain and the spheres come packed in two flat arrays
+    (:func:`pack_clearance`): a call from Python pays for every argument it passes, and two
+    arrays cost a tenth of the twenty they hold."""
+    (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
+     rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+     sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = \
+        _unpack_clearance(ints, floats)
+    R, o, _ = _workspace(parents.shape[0], X.shape[1])
+    gc = np.empty((geom_joint.shape[0], 3))
+    out = np.empty(X.shape[0])
+    for i in range(X.shape[0]):
+        out[i] = _clearance_bound(X[i], R, o, gc, parents, rotation, translation, axes, column,
+                                  frame_parent, frame_offset, geom_joint, geom_local,
+                                  geom_radius, geom_first, sphere_local, sphere_radius, moving,
+                                  ob_kind, ob_rotation, ob_position, ob_size, ob_centre,
+                                  ob_radius, self_pairs, margin, self_scale, caps[i], floor)
+    return out
+
+
+#: The counts that open :func:`pack_clearance`'s integer array: joints, geometries, spheres,
+#: moving geometries, obstacles, self pairs; then the end-effector frame's joint.
+_PACK_HEADER = 7
+
+
+def pack_clearance(chain: tuple[Any, ...], geom_joint: np.ndarray, geom_local: np.ndarray,
+                   geom_radius: np.ndarray, geom_first: np.ndarray, sphere_local: np.ndarray,
+                   sphere_radius: np.ndarray, moving: np.ndarray, ob_kind: np.ndarray,
+                   ob_rotation: np.ndarray, ob_position: np.ndarray, ob_size: np.ndarray,
+                   ob_centre: np.ndarray, ob_radius: np.ndarray, self_pairs: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The arguments of :func:`_clearance_bound` after the workspace and before the margins
+    (a chain's arrays, :attr:`core.kinematics.Chain.arrays`, then the spheres and obstacles)
+    as one integer and one float array, in the order :func:`_unpack_clearance` reads them."""
+    parents, rotation, translation, axes, column, frame_parent, frame_offset = chain
+    counts = [len(parents), len(geom_joint), len(sphere_radius), len(moving), len(ob_kind),
+              len(self_pairs), int(frame_parent)]
+    ints = np.concatenate([np.array(counts), parents, column, geom_joint, geom_first, moving,
+                           ob_kind, np.asarray(self_pairs).reshape(-1)]).astype(np.int64)
+    floats = np.concatenate([np.ravel(a) for a in (
+        rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+        sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)]).astype(float)
+    return ints, floats
+
+
+@_compiled
+def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
+    """Views of :func:`pack_clearance`'s two arrays, in :func:`_clearance_bound`'s order
+    (integer arrays first)."""
+    n, G, S, M, K, P, frame_parent = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], \
+        ints[6]
+    i = _PACK_HEADER
+    parents = ints[i:i + n]
+    column = ints[i + n:i + 2 * n]
+    i += 2 * n
+    geom_joint = ints[i:i + G]
+    geom_first = ints[i + G:i + 2 * G + 1]
+    i += 2 * G + 1
+    moving = ints[i:i + M]
+    ob_kind = ints[i + M:i + M + K]
+    i += M + K
+    self_pairs = ints[i:i + 2 * P].reshape((P, 2))
+    f = 0
+    rotation = floats[f:f + 9 * n].reshape((n, 3, 3))
+    f += 9 * n
+    translation = floats[f:f + 3 * n].reshape((n, 3))
+    axes = floats[f + 3 * n:f + 6 * n].reshape((n, 3))
+    frame_offset = floats[f + 6 * n:f + 6 * n + 3]
+    f += 6 * n + 3
+    geom_local = floats[f:f + 3 * G].reshape((G, 3))
+    geom_radius = floats[f + 3 * G:f + 4 * G]
+    f += 4 * G
+    sphere_local = floats[f:f + 3 * S].reshape((S, 3))
+    sphere_radius = floats[f + 3 * S:f + 4 * S]
+    f += 4 * S
+    ob_rotation = floats[f:f + 9 * K].reshape((K, 3, 3))
+    f += 9 * K
+    ob_position = floats[f:f + 3 * K].reshape((K, 3))
+    ob_size = floats[f + 3 * K:f + 6 * K].reshape((K, 3))
+    ob_centre = floats[f + 6 * K:f + 9 * K].reshape((K, 3))
+    ob_radius = floats[f + 9 * K:f + 10 * K]
+    return (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
+            rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+            sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)
+
+
+@_compiled
 def brake_reach(gain: np.ndarray, offset: np.ndarray, cap: np.ndarray) -> np.ndarray:
     """The timing's backward pass (:func:`core.timing._profile`): from rest at the end, the
     largest square speed at each grid point from which the motion can still brake,
@@ -555,6 +751,13 @@ def warm_up() -> None:
                        True, *chain, np.array([1], dtype=np.int64), np.zeros((1, 3)),
                        np.ones(1), np.ones((1, 1), dtype=np.bool_),
                        np.array([[0, 1]], dtype=np.int64))
+    one, no = np.array([1], dtype=np.int64), np.zeros(0, dtype=np.int64)
+    ints, floats = pack_clearance(chain, one, np.zeros((1, 3)), np.ones(1),
+                                  np.array([0, 1], dtype=np.int64), np.zeros((1, 3)),
+                                  np.ones(1), np.array([0], dtype=np.int64), no,
+                                  np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
+                                  np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)))
+    chain_clearance_bounds(np.array([[0.1]]), np.ones(1), 0.0, ints, floats, 0.0, 1.0)
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))
     push_speed(grid, grid, np.ones(2), np.ones(2), reach)

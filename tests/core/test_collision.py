@@ -303,8 +303,9 @@ def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -
 def test_direction_aware_measure_checks_a_retreat_sparsely(panda: Robot) -> None:
     """A 10 cm straight retreat of the hand turns several joints against each other: the
     per-joint bound adds up every joint's swing, the direction-aware measure follows what the
-    points do. The same verdict from fewer than half the checks."""
-    world = CollisionWorld(panda)
+    points do. The same verdict from fewer than half the checks (Coal's alone: no sphere
+    bounds)."""
+    world = CollisionWorld(panda, sphere_bounds=False)
     x = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     line = cartesian_line(panda, x, panda.ee_position(x) + np.array([0.0, 0.0, 0.1]))
     assert line is not None
@@ -410,16 +411,17 @@ def test_certified_path_keeps_clear_with_half_the_resolution(arm: Robot, seed: i
         assert not strict.is_free(x)
 
 
-def test_certified_path_checks_open_space_sparsely(panda: Robot) -> None:
-    """Far from everything, margins cover long stretches: far fewer checks than samples at
-    the resolution, and the same verdict."""
-    world = CollisionWorld(panda)
+@pytest.mark.parametrize("spheres", [False, True])
+def test_certified_path_checks_open_space_sparsely(panda: Robot, spheres: bool) -> None:
+    """Far from everything, margins (and the spheres' bound, where it is used) cover long
+    stretches: far fewer checks than samples at the resolution, and the same verdict."""
+    world = CollisionWorld(panda, sphere_bounds=spheres)
     a = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     b = a + np.array([1.0, 0.3, 0.0, 0.3, 0.0, 0.0, 0.0])
     samples = len(world.motion_samples(a, b, resolution_m=0.005))
-    before = world.checks
     assert world.path_is_free(np.array([a, b]), resolution_m=0.005, max_margin_m=0.04)
-    assert world.checks - before < samples / 3
+    assert 0 < world.checks + world.bounds < samples / 3
+    assert (world.bounds > 0) == spheres
     assert world.motion_is_free(a, b, resolution_m=0.005)
 
 

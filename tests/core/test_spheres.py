@@ -1,0 +1,180 @@
+"""Spheres around the robot's geometry and the clearance bound built on them: every point of
+the geometry inside its spheres, the bound never above Coal's distances, the same verdicts with
+and without it."""
+
+from __future__ import annotations
+
+import math
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from core.collision import CollisionWorld
+from core.compiled import chain_clearance_bounds, pack_clearance
+from core.robot import Robot
+from core.scene import Box, Capsule, Cylinder, Mesh, Pose, Sphere
+from core.spheres import BOX, CAPSULE, CYLINDER, SPHERE, robot_spheres, spheres_around
+
+
+def _inside_hull(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points of the convex hull of ``points``: random convex combinations, weighted
+    towards single vertices and edges so the hull's boundary is sampled too."""
+    w = rng.dirichlet(np.full(len(points), 0.05), size=n)
+    return w @ points
+
+
+def _held(centres: np.ndarray, radii: np.ndarray, P: np.ndarray) -> np.ndarray:
+    d = np.linalg.norm(P[:, None, :] - centres[None, :, :], axis=2) - radii[None, :]
+    return np.min(d, axis=1) <= 1e-12
+
+
+def test_slab_spheres_hold_an_elongated_hull() -> None:
+    """A rod of random points: several spheres, together holding every point of its hull,
+    each far smaller than one sphere around the whole."""
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-1.0, 1.0, size=(60, 3)) * np.array([0.4, 0.05, 0.08])
+    centres, radii = spheres_around(points)
+    assert len(radii) >= 4
+    one = spheres_around(points, max_slabs=1)[1][0]
+    assert np.max(radii) < 0.5 * one
+    assert np.all(_held(centres, radii, _inside_hull(points, 4000, rng)))
+    assert np.all(_held(centres, radii, points))
+
+
+def test_the_pandas_spheres_hold_its_geometry(panda: Robot) -> None:
+    """Per collision geometry, in its joint's frame: hull vertices and points inside (boxes:
+    their corners), all within that geometry's own spheres."""
+    spheres = robot_spheres(panda.collision_model)
+    rng = np.random.default_rng(0)
+    for g, obj in enumerate(panda.collision_model.geometryObjects):
+        shape = obj.geometry
+        if isinstance(shape, coal.ConvexBase):
+            local = np.asarray(shape.points(), dtype=float)
+        else:
+            h = np.asarray(shape.halfSide)
+            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
+                              for c in (-h[2], h[2])])
+        P = np.vstack([local, _inside_hull(local, 2000, rng)])
+        P = P @ np.asarray(obj.placement.rotation).T + np.asarray(obj.placement.translation)
+        c = spheres.centres[spheres.first[g]:spheres.first[g + 1]]
+        r = spheres.radii[spheres.first[g]:spheres.first[g + 1]]
+        assert np.all(_held(c, r, P)), obj.name
+
+
+@pytest.mark.parametrize("kind", ["box", "sphere", "cylinder", "capsule"])
+def test_primitive_distances_match_coals(kind: str) -> None:
+    """One point-sized sphere on a one-joint arm against each primitive: the bound is Coal's
+    distance outside the primitive, and not positive inside it."""
+    rng = np.random.default_rng(7)
+    shapes = {"box": (BOX, coal.Box(0.4, 0.2, 0.6), [0.2, 0.1, 0.3]),
+              "sphere": (SPHERE, coal.Sphere(0.25), [0.25, 0.0, 0.0]),
+              "cylinder": (CYLINDER, coal.Cylinder(0.2, 0.5), [0.2, 0.25, 0.0]),
+              "capsule": (CAPSULE, coal.Capsule(0.15, 0.4), [0.15, 0.2, 0.0])}
+    code, shape, size = shapes[kind]
+    q = pin.Quaternion(*rng.normal(size=4)).normalized()
+    R, p = q.toRotationMatrix(), np.array([0.3, -0.2, 0.1])
+    # The chain: one joint at the origin turning about z (the warm-up's chain).
+    chain = (np.array([0, 0], dtype=np.int64), np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)),
+             np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), np.array([0, 0], dtype=np.int64),
+             1, np.zeros(3))
+    point = coal.Sphere(1e-9)
+    for _ in range(60):
+        c = p + rng.uniform(-0.8, 0.8, size=3)
+        ints, floats = pack_clearance(
+            chain, np.array([1], dtype=np.int64), c[None, :], np.zeros(1),
+            np.array([0, 1], dtype=np.int64), c[None, :], np.zeros(1),
+            np.array([0], dtype=np.int64), np.array([code], dtype=np.int64), R[None], p[None],
+            np.array([size], dtype=float), p[None], np.array([2.0]),
+            np.zeros((0, 2), dtype=np.int64))
+        bound = chain_clearance_bounds(np.zeros((1, 1)), np.array([math.inf]), -math.inf,
+                                       ints, floats, 0.0, 1.0)[0]
+        result = coal.DistanceResult()
+        exact = coal.distance(point, coal.Transform3s(np.eye(3), c), shape,
+                              coal.Transform3s(R, p), coal.DistanceRequest(), result)
+        if exact > 1e-6:
+            assert bound == pytest.approx(exact, abs=1e-6)
+        else:
+            assert bound <= 1e-6
+
+
+def _scene() -> list:
+    """Obstacles of every kind around the Panda's usual workspace."""
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    return [
+        Box(name="table", pose=Pose(position=[0.5, 0.0, -0.05]), size=[0.8, 1.2, 0.1]),
+        Sphere(name="ball", pose=Pose(position=[0.45, 0.3, 0.35]), radius=0.08),
+        Cylinder(name="can", pose=Pose(position=[0.55, -0.25, 0.15],
+                                       orientation=[0.3, 0.0, 0.0, 0.954]),
+                 radius=0.05, length=0.3),
+        Capsule(name="bar", pose=Pose(position=[0.3, 0.0, 0.6],
+                                      orientation=[0.0, 0.707, 0.0, 0.707]),
+                radius=0.03, length=0.5),
+        Mesh(name="crate", pose=Pose(position=[0.35, -0.45, 0.2]),
+             vertices=(0.15 * cube).tolist(), triangles=faces.tolist()),
+    ]
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.02])
+def test_the_bound_never_exceeds_coals_clearance(panda: Robot, margin: float) -> None:
+    """Random postures among obstacles of every kind: the bound is at most Coal's smallest
+    robot-obstacle distance less the margin (not positive in contact); where it is positive
+    Coal finds no contact (self pairs included), and it is positive at most free postures."""
+    world = CollisionWorld(panda, _scene(), margin_m=margin)
+    rng = np.random.default_rng(11)
+    X = rng.uniform(panda.lower, panda.upper, size=(600, panda.dof))
+    bounds = world.clearance_bounds(X)
+    free = world.are_free(X)
+    for x, bound in zip(X, bounds, strict=True):
+        clearance = world.clearance(x)  # in contact: Coal's (negative) depth, not comparable
+        assert bound <= (clearance - margin if clearance > 0 else 0.0) + 1e-9
+    assert not np.any((bounds > 0) & ~free)
+    assert np.mean(bounds[free] > 0) > 0.5
+    assert np.any(~free)
+
+
+def test_the_bound_stops_at_its_cap_and_floor(panda: Robot, mbm) -> None:
+    """A cap is never exceeded; a floor may cut the search short, but only below it."""
+    world = CollisionWorld(panda, mbm["bookshelf_small"][0].obstacles)
+    rng = np.random.default_rng(2)
+    X = rng.uniform(panda.lower, panda.upper, size=(200, panda.dof))
+    full = world.clearance_bounds(X)
+    capped = world.clearance_bounds(X, 0.05)
+    assert np.allclose(capped, np.minimum(full, 0.05))
+    floored = world.clearance_bounds(X, floor=0.02)
+    assert np.all((floored == full) | ((floored < 0.02) & (full < 0.02)))
+
+
+def test_motion_verdicts_are_the_same_without_spheres(panda: Robot, mbm) -> None:
+    """Straight motions between random postures of a shelf scene: certified free or not,
+    the same with the spheres' bound as with Coal alone, and with fewer Coal checks."""
+    obstacles = mbm["bookshelf_small"][3].obstacles
+    fast = CollisionWorld(panda, obstacles)
+    plain = CollisionWorld(panda, obstacles, sphere_bounds=False)
+    rng = np.random.default_rng(4)
+    start = np.array(mbm["bookshelf_small"][3].start)
+    verdicts = []
+    for _ in range(40):
+        a = np.clip(start + rng.normal(scale=0.6, size=panda.dof), panda.lower, panda.upper)
+        b = np.clip(a + rng.normal(scale=0.6, size=panda.dof), panda.lower, panda.upper)
+        X = np.array([a, b])
+        verdict = fast.path_collision(X, resolution_m=0.01) is None
+        assert verdict == (plain.path_collision(X, resolution_m=0.01) is None)
+        verdicts.append(verdict)
+    assert 0 < sum(verdicts) < len(verdicts)
+    assert fast.checks < 0.7 * plain.checks
+
+
+def test_robots_without_a_chain_get_no_bound() -> None:
+    """The bound rides on the chain's compiled kinematics: elsewhere it says nothing
+    (``-inf``) and every check is Coal's."""
+    from robots.build import build_robot
+    from tests.robots_planar import planar_urdf
+
+    robot = build_robot(planar_urdf(joint3="prismatic"), name="slider", ee_frame="tip")
+    world = CollisionWorld(robot)
+    assert world.chain is None
+    assert np.all(world.clearance_bounds(np.zeros((3, robot.dof))) == -math.inf)
