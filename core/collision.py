@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.compiled import (
+    chain_clearance_bound,
     chain_clearance_bounds,
     chain_single_joint_radii,
     chain_speed_bounds,
@@ -186,6 +187,7 @@ class CollisionWorld:
         self._levels: dict[float, tuple[pin.GeometryData, Any,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = self._self_margin_factor()
+        self._self_scale = 1.0 / self._self_factor  # the bound's weight on self distances
         self._chain = Chain.of(robot)
         # The direction-aware measure's curvature bound is derived for turning joints (a
         # chain: :class:`Chain`), and for self pairs whose relative motion is that of the
@@ -244,7 +246,17 @@ class CollisionWorld:
                 else np.ascontiguousarray(caps, dtype=float))
         self.bounds += len(X)
         return chain_clearance_bounds(X, caps, float(floor), *self._bound_arrays, self.margin_m,
-                                      1.0 / self._self_factor)
+                                      self._self_scale)
+
+    def clearance_bound(self, x: np.ndarray, cap: float = math.inf, *,
+                        floor: float = -math.inf) -> float:
+        """:meth:`clearance_bounds` at the one configuration ``x`` ``(dof,)`` (half the
+        cost of a batch of one)."""
+        if self._bound_arrays is None or self.static_collisions:
+            return -math.inf
+        self.bounds += 1
+        return chain_clearance_bound(x, float(cap), float(floor), *self._bound_arrays,
+                                     self.margin_m, self._self_scale)
 
     #: Up to this many geometries (robot and obstacles), the broad phase tests every AABB pair;
     #: beyond, it keeps a dynamic AABB tree. Rebuilding the tree after each placement update
@@ -780,11 +792,15 @@ class CollisionWorld:
             if not level:
                 break
             points = [at(0.5 * (a + b)) for a, b in level]
-            bounds = self.clearance_bounds(np.array([x for _, x in points]),
-                                           np.array([0.5 * (b - a) for a, b in level]),
-                                           floor=0.0)
+            if len(level) == 1:  # a call of one costs half as much without the arrays
+                bounds = [self.clearance_bound(points[0][1], 0.5 * (level[0][1] - level[0][0]),
+                                               floor=0.0)]
+            else:
+                bounds = self.clearance_bounds(np.array([x for _, x in points]),
+                                               np.array([0.5 * (b - a) for a, b in level]),
+                                               floor=0.0).tolist()
             following: list[tuple[float, float]] = []
-            for (a, b), (row, x), bound in zip(level, points, bounds.tolist(), strict=True):
+            for (a, b), (row, x), bound in zip(level, points, bounds, strict=True):
                 c = 0.5 * (a + b)
                 need = 0.5 * (b - a) - 0.5 * resolution_m  # leftovers this short count as free
                 cover = bound if bound > 0.0 else 0.0

@@ -19,11 +19,11 @@ from numba import njit
 #: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
-__all__ = ["brake_reach", "chain_cartesian_line", "chain_clearance_bounds", "chain_hands",
-           "chain_null_projector", "chain_placements", "chain_position_ik",
-           "chain_single_joint_radii", "chain_speed_bounds", "energy_costs", "field_values",
-           "log3", "nearest_row_distance", "pack_clearance", "push_speed", "time_costs",
-           "warm_up"]
+__all__ = ["brake_reach", "chain_cartesian_line", "chain_clearance_bound",
+           "chain_clearance_bounds", "chain_hands", "chain_null_projector", "chain_placements",
+           "chain_position_ik", "chain_single_joint_radii", "chain_speed_bounds",
+           "energy_costs", "field_values", "log3", "nearest_row_distance", "pack_clearance",
+           "push_speed", "time_costs", "warm_up"]
 
 
 @_compiled
@@ -596,6 +596,24 @@ def chain_clearance_bounds(X: np.ndarray, caps: np.ndarray, floor: float, ints: 
     return out
 
 
+@_compiled
+def chain_clearance_bound(x: np.ndarray, cap: float, floor: float, ints: np.ndarray,
+                          floats: np.ndarray, margin: float, self_scale: float) -> float:
+    """:func:`chain_clearance_bounds` at the one configuration ``x``, without the arrays
+    around it (a call of one costs about half)."""
+    (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
+     rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+     sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = \
+        _unpack_clearance(ints, floats)
+    R, o, _ = _workspace(parents.shape[0], x.shape[0])
+    gc = np.empty((geom_joint.shape[0], 3))
+    return _clearance_bound(x, R, o, gc, parents, rotation, translation, axes, column,
+                            frame_parent, frame_offset, geom_joint, geom_local, geom_radius,
+                            geom_first, sphere_local, sphere_radius, moving, ob_kind,
+                            ob_rotation, ob_position, ob_size, ob_centre, ob_radius,
+                            self_pairs, margin, self_scale, cap, floor)
+
+
 #: The counts that open :func:`pack_clearance`'s integer array: joints, geometries, spheres,
 #: moving geometries, obstacles, self pairs; then the end-effector frame's joint.
 _PACK_HEADER = 7
@@ -758,6 +776,7 @@ def warm_up() -> None:
                                   np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
                                   np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)))
     chain_clearance_bounds(np.array([[0.1]]), np.ones(1), 0.0, ints, floats, 0.0, 1.0)
+    chain_clearance_bound(np.array([0.1]), 1.0, 0.0, ints, floats, 0.0, 1.0)
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))
     push_speed(grid, grid, np.ones(2), np.ones(2), reach)

@@ -412,6 +412,10 @@ class _StepSearch:
         self.r1 = StraightLine(goal)
         self._r1: dict[Vertex, float] = {}
         self._radii: dict[Vertex, np.ndarray] = {}
+        # Per checked vertex, the spheres' clearance bound (CollisionWorld.clearance_bound),
+        # capped at the longest single move's reach: no move needs more.
+        self._bounds: dict[Vertex, float] = {}
+        self._edge_cap = float(np.max(world.motion_radii)) * step * max((1, *long_moves))
         self._step_cost = {(k, s): criterion.edge(np.eye(self.robot.dof)[k] * step * s)
                            for k, s in self.lattice.moves()}
         self._best_r1_snap = math.inf
@@ -572,7 +576,11 @@ class _StepSearch:
 
     # -- lazy checks
     def accept_vertex(self, v: Vertex) -> bool:
-        return self.world.is_free(self.lattice.config(v), validate=False)
+        # The spheres' bound first: positive, the vertex is free, and every move into it
+        # that no robot point makes longer than the bound is free too (accept_edge).
+        x = self.lattice.config(v)
+        bound = self._bounds[v] = self.world.clearance_bound(x, self._edge_cap, floor=0.0)
+        return bound > 0.0 or self.world.is_free(x, validate=False)
 
     def accept_edge(self, u: Vertex, v: Vertex) -> bool:
         k = next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
@@ -580,6 +588,10 @@ class _StepSearch:
         radii = self._radii.get(u)
         if radii is None:
             radii = self._radii[u] = self.world.single_joint_radii(x)
+        # Joint k alone turns: no point moves farther than radii[k] times the angle (from v
+        # as from u), so a ball of that size around the free v holds the whole move.
+        if radii[k] * self.step * abs(v[k] - u[k]) <= self._bounds.get(v, -math.inf):
+            return True
         return self.world.single_joint_motion_is_free(
             x, k, self.step * (v[k] - u[k]), resolution_m=self.options.motion_resolution_m,
             radii=radii)

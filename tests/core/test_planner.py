@@ -234,6 +234,25 @@ def test_real_panda_problems(panda: Robot, mbm: dict[str, list[MbmProblem]], sce
     assert again.expanded == result.expanded
 
 
+@pytest.mark.parametrize("scene, index", [("table_under_pick", 1), ("box", 4)])
+def test_sphere_bounds_change_no_plan(panda: Robot, mbm: dict[str, list[MbmProblem]],
+                                      scene: str, index: int) -> None:
+    """The spheres' bound only spares Coal checks (the vertices and moves it certifies, the
+    stretches of connections it covers): the same plan from the same search, with fewer
+    checks."""
+    problem = mbm[scene][index]
+    plans, checks = [], []
+    for spheres in (False, True):
+        world = CollisionWorld(panda, problem.obstacles, sphere_bounds=spheres)
+        plans.append(plan_path(world, problem.goal_point, problem.start, PlannerOptions()))
+        checks.append(world.checks)
+        assert (world.bounds > 0) == spheres
+    assert plans[0].solved
+    np.testing.assert_array_equal(plans[0].waypoints, plans[1].waypoints)
+    assert plans[0].expanded == plans[1].expanded
+    assert checks[1] < 0.95 * checks[0]
+
+
 def test_a_blocked_approach_moves_its_target(panda: Robot,
                                              mbm: dict[str, list[MbmProblem]]) -> None:
     """Approaches are checked only when a plan reaches their target; one found blocked then

@@ -137,7 +137,8 @@ def test_the_bound_never_exceeds_coals_clearance(panda: Robot, margin: float) ->
 
 
 def test_the_bound_stops_at_its_cap_and_floor(panda: Robot, mbm) -> None:
-    """A cap is never exceeded; a floor may cut the search short, but only below it."""
+    """A cap is never exceeded; a floor may cut the search short, but only below it; one
+    configuration at a time gives the same as a batch."""
     world = CollisionWorld(panda, mbm["bookshelf_small"][0].obstacles)
     rng = np.random.default_rng(2)
     X = rng.uniform(panda.lower, panda.upper, size=(200, panda.dof))
@@ -146,6 +147,8 @@ def test_the_bound_stops_at_its_cap_and_floor(panda: Robot, mbm) -> None:
     assert np.allclose(capped, np.minimum(full, 0.05))
     floored = world.clearance_bounds(X, floor=0.02)
     assert np.all((floored == full) | ((floored < 0.02) & (full < 0.02)))
+    one = [world.clearance_bound(x, 0.05, floor=0.02) for x in X]  # one at a time
+    np.testing.assert_array_equal(one, world.clearance_bounds(X, 0.05, floor=0.02))
 
 
 def test_motion_verdicts_are_the_same_without_spheres(panda: Robot, mbm) -> None:
