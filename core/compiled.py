@@ -504,14 +504,8 @@ def _primitive_distance(lx: float, ly: float, lz: float, kind: int, s0: float, s
 
 @_compiled
 def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray,
-                     parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
-                     axes: np.ndarray, column: np.ndarray, frame_parent: int,
-                     frame_offset: np.ndarray, geom_joint: np.ndarray, geom_local: np.ndarray,
-                     geom_radius: np.ndarray, geom_first: np.ndarray, sphere_local: np.ndarray,
-                     sphere_radius: np.ndarray, moving: np.ndarray, ob_kind: np.ndarray,
-                     ob_rotation: np.ndarray, ob_position: np.ndarray, ob_size: np.ndarray,
-                     ob_centre: np.ndarray, ob_radius: np.ndarray, self_pairs: np.ndarray,
-                     margin: float, self_scale: float, cap: float, floor: float) -> float:
+                     views: Any, margin: float, self_scale: float, cap: float,
+                     floor: float) -> float:
     """A lower bound on the clearance at ``x``, as
     ``min(cap, env - margin, self_scale * self)``: ``env`` the smallest distance from a
     ``moving`` robot geometry to an obstacle, ``self`` the smallest distance within a pair of
@@ -520,8 +514,13 @@ def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray
     ``geom_joint``, centre ``geom_local`` in that joint's frame, radius ``geom_radius``), which
     skips pairs that cannot lower the bound; its own spheres are
     ``geom_first[g]:geom_first[g + 1]`` of ``sphere_local`` and ``sphere_radius``. Returns as
-    soon as the bound is below ``floor``. ``R``, ``o`` and ``gc`` ``(G, 3)``: room for the
-    placements and the geometries' centres."""
+    soon as the bound is below ``floor``. The arrays come as :func:`_unpack_clearance`'s
+    ``views`` (a chain's arrays, then the rest in the order named here); ``R``, ``o`` and
+    ``gc`` ``(G, 3)``: room for the placements and the geometries' centres
+    (:func:`_clearance_workspace`)."""
+    (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
+     rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+     sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = views
     _placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
                 R, o)
     _sphere_centres(R, o, geom_joint, geom_local, gc)
@@ -574,25 +573,24 @@ def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray
 
 
 @_compiled
+def _clearance_workspace(views: Any, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Room for :func:`_clearance_bound`: placements and the geometries' centres."""
+    R, o, _ = _workspace(views[0].shape[0], dof)
+    return R, o, np.empty((views[3].shape[0], 3))
+
+
+@_compiled
 def chain_clearance_bounds(X: np.ndarray, caps: np.ndarray, floor: float, ints: np.ndarray,
                            floats: np.ndarray, margin: float, self_scale: float) -> np.ndarray:
     """:func:`_clearance_bound` at each configuration of ``X`` ``(N, dof)``, at most
     ``caps[i]``: one call for many. The chain and the spheres come packed in two flat arrays
     (:func:`pack_clearance`): a call from Python pays for every argument it passes, and two
     arrays cost a tenth of the twenty they hold."""
-    (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
-     rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
-     sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = \
-        _unpack_clearance(ints, floats)
-    R, o, _ = _workspace(parents.shape[0], X.shape[1])
-    gc = np.empty((geom_joint.shape[0], 3))
+    views = _unpack_clearance(ints, floats)
+    R, o, gc = _clearance_workspace(views, X.shape[1])
     out = np.empty(X.shape[0])
     for i in range(X.shape[0]):
-        out[i] = _clearance_bound(X[i], R, o, gc, parents, rotation, translation, axes, column,
-                                  frame_parent, frame_offset, geom_joint, geom_local,
-                                  geom_radius, geom_first, sphere_local, sphere_radius, moving,
-                                  ob_kind, ob_rotation, ob_position, ob_size, ob_centre,
-                                  ob_radius, self_pairs, margin, self_scale, caps[i], floor)
+        out[i] = _clearance_bound(X[i], R, o, gc, views, margin, self_scale, caps[i], floor)
     return out
 
 
@@ -601,17 +599,9 @@ def chain_clearance_bound(x: np.ndarray, cap: float, floor: float, ints: np.ndar
                           floats: np.ndarray, margin: float, self_scale: float) -> float:
     """:func:`chain_clearance_bounds` at the one configuration ``x``, without the arrays
     around it (a call of one costs about half)."""
-    (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
-     rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
-     sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = \
-        _unpack_clearance(ints, floats)
-    R, o, _ = _workspace(parents.shape[0], x.shape[0])
-    gc = np.empty((geom_joint.shape[0], 3))
-    return _clearance_bound(x, R, o, gc, parents, rotation, translation, axes, column,
-                            frame_parent, frame_offset, geom_joint, geom_local, geom_radius,
-                            geom_first, sphere_local, sphere_radius, moving, ob_kind,
-                            ob_rotation, ob_position, ob_size, ob_centre, ob_radius,
-                            self_pairs, margin, self_scale, cap, floor)
+    views = _unpack_clearance(ints, floats)
+    R, o, gc = _clearance_workspace(views, x.shape[0])
+    return _clearance_bound(x, R, o, gc, views, margin, self_scale, cap, floor)
 
 
 #: The counts that open :func:`pack_clearance`'s integer array: joints, geometries, spheres,
