@@ -35,6 +35,8 @@ __all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "ObstaclePrimitives", "RobotS
 BOX, SPHERE, CYLINDER, CAPSULE = 0, 1, 2, 3
 
 #: At most this many slabs per geometry; each slab about as thick as the geometry is wide.
+#: Twice as many, half as thick, changed nothing measurable: the MotionBenchMaker plans' Coal
+#: checks fell by 0-7%, the time did not (1.015); where the bound fails, the robot is near.
 MAX_SLABS = 6
 
 
@@ -53,8 +55,23 @@ def spheres_around(points: np.ndarray, max_slabs: int = MAX_SLABS
     """Spheres ``(k, 3)`` centres and ``(k,)`` radii that together hold the convex hull of
     ``points`` ``(n, 3)``: one per slab across the hull's longest (principal) axis."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
+    hull = None
+    if len(points) >= 4:
+        try:
+            hull = ConvexHull(points)
+        except QhullError:  # flat or degenerate: one sphere around every point holds it
+            hull = None
+    if hull is not None:
+        # Only the hull's corners count (a sphere around them holds the hull), which keeps
+        # a mesh of many vertices cheap.
+        number = np.full(len(points), -1)
+        number[hull.vertices] = np.arange(len(hull.vertices))
+        points = points[hull.vertices]
+        edges = {tuple(sorted((int(number[a]), int(number[b]))))
+                 for tri in hull.simplices for a, b in ((tri[0], tri[1]), (tri[1], tri[2]),
+                                                        (tri[2], tri[0]))}
     centre, radius = _enclosing(points)
-    if len(points) < 4 or max_slabs <= 1:
+    if hull is None or max_slabs <= 1:
         return centre[None, :], np.array([radius])
     spread = points - points.mean(axis=0)
     _, vectors = np.linalg.eigh(spread.T @ spread)
@@ -66,13 +83,6 @@ def spheres_around(points: np.ndarray, max_slabs: int = MAX_SLABS
     slabs = int(min(max_slabs, max(1, math.ceil(length / max(float(widths.max()), 1e-9)))))
     if slabs == 1:
         return centre[None, :], np.array([radius])
-    try:
-        hull = ConvexHull(points)
-    except QhullError:  # flat or degenerate: one sphere around every point holds it
-        return centre[None, :], np.array([radius])
-    edges = {tuple(sorted((int(a), int(b))))
-             for tri in hull.simplices for a, b in ((tri[0], tri[1]), (tri[1], tri[2]),
-                                                    (tri[2], tri[0]))}
     E = np.array(sorted(edges), dtype=int)
     cuts = np.linspace(t.min(), t.max(), slabs + 1)
     centres, radii = [], []

@@ -43,6 +43,20 @@ def test_slab_spheres_hold_an_elongated_hull() -> None:
     assert np.all(_held(centres, radii, points))
 
 
+def test_only_the_hull_counts_and_flat_sets_get_one_sphere() -> None:
+    """Points inside the hull change no sphere (only its corners count); a flat set, which
+    has no hull, gets one sphere around all of it."""
+    rng = np.random.default_rng(5)
+    corners = rng.uniform(-1.0, 1.0, size=(40, 3)) * np.array([0.4, 0.05, 0.08])
+    inner = _inside_hull(corners, 3000, rng) * 0.9
+    a, b = spheres_around(corners), spheres_around(np.vstack([inner, corners]))
+    np.testing.assert_allclose(a[0], b[0])
+    np.testing.assert_allclose(a[1], b[1])
+    flat = np.column_stack([rng.uniform(-0.3, 0.3, size=(50, 2)), np.zeros(50)])
+    centres, radii = spheres_around(flat)
+    assert len(radii) == 1 and np.all(_held(centres, radii, flat))
+
+
 def test_the_pandas_spheres_hold_its_geometry(panda: Robot) -> None:
     """Per collision geometry, in its joint's frame: hull vertices and points inside (boxes:
     their corners), all within that geometry's own spheres."""
