@@ -244,6 +244,8 @@ class CollisionWorld:
             return np.full(len(X), -math.inf)
         caps = (np.full(len(X), float(caps)) if isinstance(caps, int | float)
                 else np.ascontiguousarray(caps, dtype=float))
+        if caps.shape != (len(X),):  # the kernel reads one per configuration, unchecked
+            raise InvalidInputError(f"expected {len(X)} caps, got {caps.shape}")
         self.bounds += len(X)
         return chain_clearance_bounds(X, caps, float(floor), *self._bound_arrays, self.margin_m,
                                       self._self_scale)
@@ -254,6 +256,9 @@ class CollisionWorld:
         cost of a batch of one)."""
         if self._bound_arrays is None or self.static_collisions:
             return -math.inf
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.robot.dof,):  # the kernel reads dof values, unchecked
+            raise InvalidInputError(f"expected {self.robot.dof} joint values, got {x.shape}")
         self.bounds += 1
         return chain_clearance_bound(x, float(cap), float(floor), *self._bound_arrays,
                                      self.margin_m, self._self_scale)

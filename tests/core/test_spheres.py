@@ -13,6 +13,7 @@ import pytest
 
 from core.collision import CollisionWorld
 from core.compiled import chain_clearance_bounds, pack_clearance
+from core.errors import InvalidInputError
 from core.robot import Robot
 from core.scene import Box, Capsule, Cylinder, Mesh, Pose, Sphere
 from core.spheres import BOX, CAPSULE, CYLINDER, SPHERE, robot_spheres, spheres_around
@@ -163,6 +164,10 @@ def test_the_bound_stops_at_its_cap_and_floor(panda: Robot, mbm) -> None:
     assert np.all((floored == full) | ((floored < 0.02) & (full < 0.02)))
     one = [world.clearance_bound(x, 0.05, floor=0.02) for x in X]  # one at a time
     np.testing.assert_array_equal(one, world.clearance_bounds(X, 0.05, floor=0.02))
+    with pytest.raises(InvalidInputError):  # the kernels read what they are told to
+        world.clearance_bound(X[0][:3])
+    with pytest.raises(InvalidInputError):
+        world.clearance_bounds(X, np.ones(3))
 
 
 def test_motion_verdicts_are_the_same_without_spheres(panda: Robot, mbm) -> None:
