@@ -169,19 +169,13 @@ class CollisionWorld:
             [geom.geometryObjects[g].placement.act(self._sphere_centres[g]) for g in moving]
         ).reshape(-1, 3)
         # Per robot-obstacle pair (in pair order): the robot geometry's place in ``moving`` and
-        # the obstacle's, with each obstacle's bounding sphere in the world.
+        # the obstacle's; the obstacles as primitives, with their bounding spheres in the world
+        # (the clearance's pruning and the spheres' bound both read them).
         pairs = list(geom.collisionPairs)[self._n_self:]
         column = {g: c for c, g in enumerate(moving)}
         self._env_robot = np.array([column[p.first] for p in pairs], dtype=int)
         self._env_obstacle = np.array([p.second - n_robot for p in pairs], dtype=int)
-        self._obstacle_centres = np.zeros((len(obstacle_ids), 3))
-        self._obstacle_radii = np.zeros(len(obstacle_ids))
-        for k, o in enumerate(obstacle_ids):
-            obj = geom.geometryObjects[o]
-            obj.geometry.computeLocalAABB()
-            self._obstacle_centres[k] = obj.placement.act(
-                np.asarray(obj.geometry.aabb_center, dtype=float))
-            self._obstacle_radii[k] = float(obj.geometry.aabb_radius)
+        self._obstacles = obstacle_primitives([geom.geometryObjects[o] for o in obstacle_ids])
         self.checks = 0
         self.bounds = 0
         self._levels: dict[float, tuple[pin.GeometryData, Any,
@@ -199,11 +193,9 @@ class CollisionWorld:
             np.array(np.array(self._sphere_joints)[self._sphere_slot], dtype=np.int64),
             np.array(self._sphere_local, dtype=float), np.array(self._sphere_radii, dtype=float),
             np.array(self._carried, dtype=np.bool_))
-        self._bound_arrays = (self._clearance_arrays(moving, obstacle_ids) if sphere_bounds
-                              else None)
+        self._bound_arrays = self._clearance_arrays(moving) if sphere_bounds else None
 
-    def _clearance_arrays(self, moving: list[int], obstacle_ids: list[int]
-                          ) -> tuple[np.ndarray, np.ndarray] | None:
+    def _clearance_arrays(self, moving: list[int]) -> tuple[np.ndarray, np.ndarray] | None:
         """What :func:`core.compiled.chain_clearance_bounds` takes (chains only), packed:
         the chain, the robot's spheres (:func:`core.spheres.robot_spheres`), each geometry's
         sphere around its own, the moving geometries, the obstacles as primitives and the
@@ -222,7 +214,7 @@ class CollisionWorld:
             r = spheres.radii[spheres.first[g]:spheres.first[g + 1]]
             around[g] = 0.5 * (np.min(c - r[:, None], axis=0) + np.max(c + r[:, None], axis=0))
             reach[g] = float(np.max(np.linalg.norm(c - around[g], axis=1) + r))
-        obstacles = obstacle_primitives([geom.geometryObjects[o] for o in obstacle_ids])
+        obstacles = self._obstacles
         self_pairs = np.array([[p.first, p.second]
                                for p in list(geom.collisionPairs)[: self._n_self]],
                               dtype=np.int64).reshape(-1, 2)
@@ -463,9 +455,10 @@ class CollisionWorld:
         # nearest bound first, until the bound reaches the smallest distance found (a scene
         # of a thousand obstacles then costs a few distance queries, not thousands).
         centres = self._world_sphere_centres()
-        gap = (np.linalg.norm(centres[self._env_robot] - self._obstacle_centres[self._env_obstacle],
+        obstacles = self._obstacles
+        gap = (np.linalg.norm(centres[self._env_robot] - obstacles.centre[self._env_obstacle],
                               axis=1)
-               - self._sphere_radii[self._env_robot] - self._obstacle_radii[self._env_obstacle])
+               - self._sphere_radii[self._env_robot] - obstacles.radius[self._env_obstacle])
         best = math.inf
         for k in np.argsort(gap, kind="stable"):
             if gap[k] >= best:
