@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from core.compiled import field_values
 from core.errors import InvalidInputError
 from core.pointsweep import surface_points
-from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
+from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere, box_corners
 
 __all__ = ["ObstacleAwareDistance", "StraightLine", "occupancy"]
 
@@ -47,8 +47,7 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
     for ob in obstacles:
         lo, hi = ob.local_bounds()
         R, t = ob.pose.rotation, ob.pose.position
-        corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
-                            for c in (lo[2], hi[2])]) @ R.T + t
+        corners = box_corners(lo, hi) @ R.T + t
         i0 = np.maximum(np.floor((corners.min(axis=0) - pad - origin) / voxel_m), 0).astype(int)
         i1 = np.minimum(np.ceil((corners.max(axis=0) + pad - origin) / voxel_m),
                         np.array(shape)).astype(int)

@@ -31,6 +31,7 @@ __all__ = [
     "Pose",
     "SceneLimits",
     "Sphere",
+    "box_corners",
     "obstacle_to_dict",
 ]
 
@@ -78,6 +79,12 @@ def _size(value: float, where: str) -> float:
         raise InvalidInputError(f"must lie in [{SCENE_LIMITS.min_size_m}, "
                                 f"{SCENE_LIMITS.max_size_m}] m", field=where)
     return v
+
+
+def box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The eight corners ``(8, 3)`` of the axis-aligned box from ``lo`` to ``hi``."""
+    return np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
+                     for c in (lo[2], hi[2])], dtype=float)
 
 
 @dataclass(frozen=True, kw_only=True)

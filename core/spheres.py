@@ -28,6 +28,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
+from core.scene import box_corners
+
 __all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "ObstaclePrimitives", "RobotSpheres",
            "obstacle_primitives", "robot_spheres", "spheres_around"]
 
@@ -120,9 +122,8 @@ def _shape_spheres(shape: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarra
     else:
         shape.computeLocalAABB()
         box = shape.aabb_local
-        lo, hi = np.asarray(box.min_, dtype=float), np.asarray(box.max_, dtype=float)
-        points = np.array([[(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]]
-                           for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        points = box_corners(np.asarray(box.min_, dtype=float),
+                             np.asarray(box.max_, dtype=float))
     centres, radii = spheres_around(points)
     return centres, radii + swept
 
