@@ -19,11 +19,12 @@ from numba import njit
 #: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
-__all__ = ["brake_reach", "chain_cartesian_line", "chain_clearance_bound",
-           "chain_clearance_bounds", "chain_hands", "chain_null_projector", "chain_placements",
-           "chain_position_ik", "chain_single_joint_radii", "chain_speed_bounds",
-           "energy_costs", "field_values", "log3", "nearest_row_distance", "pack_clearance",
-           "push_speed", "time_costs", "warm_up"]
+__all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE", "brake_reach",
+           "chain_cartesian_line", "chain_clearance_bound", "chain_clearance_bounds",
+           "chain_hands", "chain_null_projector", "chain_placements", "chain_position_ik",
+           "chain_single_joint_radii", "chain_speed_bounds", "eikonal_distance",
+           "energy_costs", "field_values", "log3", "nearest_row_distance", "occupy_primitive",
+           "pack_clearance", "push_speed", "time_costs", "warm_up"]
 
 
 @_compiled
@@ -362,6 +363,143 @@ def field_values(P: np.ndarray, cells: np.ndarray, origin: np.ndarray, voxel: fl
         c1 = c01 * (1 - fy) + c11 * fy
         out[i] = c0 * (1 - fz) + c1 * fz
     return out
+
+
+@_compiled
+def _eikonal_update(ax: float, ay: float, az: float, h: float) -> float:
+    """The first-order upwind solution u of |grad u| = 1 at a cell whose smallest neighbour
+    values along x, y and z are ``ax``, ``ay``, ``az`` (inf: none), cell edge ``h``."""
+    if ax > ay:
+        ax, ay = ay, ax
+    if ay > az:
+        ay, az = az, ay
+    if ax > ay:
+        ax, ay = ay, ax
+    u = ax + h
+    if u > ay:  # two axes: (u - ax)^2 + (u - ay)^2 = h^2
+        s = ax + ay
+        u = 0.5 * (s + math.sqrt(2.0 * h * h - (ax - ay) * (ax - ay)))
+        if u > az:  # all three
+            s += az
+            q = ax * ax + ay * ay + az * az - h * h
+            u = (s + math.sqrt(max(0.0, s * s - 3.0 * q))) / 3.0
+    return u
+
+
+@_compiled
+def eikonal_distance(blocked: np.ndarray, goal: np.ndarray, h: float) -> np.ndarray:
+    """Shortest-path distance over the voxel grid ``blocked`` ``(nx, ny, nz)`` (True: an
+    obstacle) from the cell ``goal`` (3 indices), edge ``h``: the first-order upwind
+    discretisation of the Eikonal equation, solved by the fast iterative method (a list of
+    active cells updated until each agrees with its neighbours; a cell whose value drops
+    wakes its neighbours). It reaches the same values as first-order fast marching (scikit-fmm
+    with ``order=1``, the goal the only cell with phi < 0: its free face neighbours start at
+    h / 2) without a heap, whose mispredicted branches cost most of fast marching's time here.
+    The goal reads 0; blocked cells and cells no free path reaches read inf."""
+    nx, ny, nz = blocked.shape
+    Y, Z = ny + 2, nz + 2
+    n = (nx + 2) * Y * Z
+    # A border of inf around the grid, so no neighbour needs a bounds check.
+    d = np.full(n, np.inf)
+    fixed = np.ones(n, dtype=np.bool_)
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                fixed[((i + 1) * Y + j + 1) * Z + k + 1] = blocked[i, j, k]
+    sx, sy = Y * Z, Z
+    g = ((goal[0] + 1) * Y + goal[1] + 1) * Z + goal[2] + 1
+    d[g] = 0.0
+    fixed[g] = True
+    steps = np.array([sx, -sx, sy, -sy, 1, -1])
+    first = np.zeros(6, dtype=np.int64)
+    m = 0
+    for a in range(6):
+        c = g + steps[a]
+        if not fixed[c]:
+            d[c] = 0.5 * h
+            fixed[c] = True
+            first[m] = c
+            m += 1
+    active = np.zeros(n, dtype=np.bool_)
+    current = np.empty(n, dtype=np.int64)
+    following = np.empty(n, dtype=np.int64)
+    count = 0
+    for t in range(m):
+        for a in range(6):
+            e = first[t] + steps[a]
+            if not fixed[e] and not active[e]:
+                active[e] = True
+                current[count] = e
+                count += 1
+    while count > 0:
+        kept = 0
+        for t in range(count):
+            c = current[t]
+            old = d[c]
+            u = _eikonal_update(min(d[c - sx], d[c + sx]), min(d[c - sy], d[c + sy]),
+                                min(d[c - 1], d[c + 1]), h)
+            if u < old:
+                d[c] = u
+            if old - u > 1e-13 * (1.0 + u):  # still dropping: update it again
+                following[kept] = c
+                kept += 1
+                continue
+            active[c] = False
+            for a in range(6):
+                e = c + steps[a]
+                if fixed[e] or active[e]:
+                    continue
+                v = _eikonal_update(min(d[e - sx], d[e + sx]), min(d[e - sy], d[e + sy]),
+                                    min(d[e - 1], d[e + 1]), h)
+                if v < d[e]:
+                    d[e] = v
+                    active[e] = True
+                    following[kept] = e
+                    kept += 1
+        current, following = following, current
+        count = kept
+    out = np.empty((nx, ny, nz))
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                out[i, j, k] = d[((i + 1) * Y + j + 1) * Z + k + 1]
+    return out
+
+
+#: Primitive kinds of :func:`occupy_primitive`.
+OCCUPY_BOX, OCCUPY_SPHERE, OCCUPY_CYLINDER, OCCUPY_CAPSULE = 0, 1, 2, 3
+
+
+@_compiled
+def occupy_primitive(occ: np.ndarray, origin: np.ndarray, voxel: float, i0: np.ndarray,
+                     i1: np.ndarray, kind: int, R: np.ndarray, t: np.ndarray,
+                     limits: np.ndarray) -> None:
+    """Marks in ``occ`` the voxels of the block ``[i0, i1)`` whose centres
+    (``origin + (i + 0.5) voxel``) lie in a primitive at rotation ``R``, position ``t``,
+    already grown by the padding: ``limits`` holds a box's three half sides, or a sphere's,
+    cylinder's or capsule's squared radius (then a cylinder's or capsule's half length)."""
+    for i in range(i0[0], i1[0]):
+        gx = origin[0] + (i + 0.5) * voxel - t[0]
+        for j in range(i0[1], i1[1]):
+            gy = origin[1] + (j + 0.5) * voxel - t[1]
+            for k in range(i0[2], i1[2]):
+                gz = origin[2] + (k + 0.5) * voxel - t[2]
+                # Into the primitive's frame: the rows of R^T.
+                px = gx * R[0, 0] + gy * R[1, 0] + gz * R[2, 0]
+                py = gx * R[0, 1] + gy * R[1, 1] + gz * R[2, 1]
+                pz = gx * R[0, 2] + gy * R[1, 2] + gz * R[2, 2]
+                if kind == 0:
+                    inside = (abs(px) <= limits[0] and abs(py) <= limits[1]
+                              and abs(pz) <= limits[2])
+                elif kind == 1:
+                    inside = px * px + py * py + pz * pz <= limits[0]
+                elif kind == 2:
+                    inside = px * px + py * py <= limits[0] and abs(pz) <= limits[1]
+                else:
+                    z = min(max(pz, -limits[1]), limits[1])
+                    inside = px * px + py * py + (pz - z) * (pz - z) <= limits[0]
+                if inside:
+                    occ[i, j, k] = True
 
 
 @_compiled
@@ -755,6 +893,11 @@ def warm_up() -> None:
     chain_cartesian_line(np.array([0.1]), np.array([1.0, 0.1, 0.0]), np.array([-3.0]),
                          np.array([3.0]), 0.01, 2e-3, 8, np.eye(3), *chain)
     field_values(np.zeros((1, 3)), np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0)
+    cell = np.array([1, 1, 1], dtype=np.int64)
+    occ = np.zeros((3, 3, 3), dtype=np.bool_)
+    occupy_primitive(occ, np.zeros(3), 0.1, cell - 1, cell + 1, OCCUPY_BOX, np.eye(3),
+                     np.zeros(3), np.ones(3))
+    eikonal_distance(occ, cell, 0.1)
     chain_speed_bounds(np.array([[0.1]]), np.array([0], dtype=np.int64), np.array([[1.0]]),
                        True, *chain, np.array([1], dtype=np.int64), np.zeros((1, 3)),
                        np.ones(1), np.ones((1, 1), dtype=np.bool_),

@@ -18,7 +18,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from core.compiled import field_values
+from core.compiled import (
+    OCCUPY_BOX,
+    OCCUPY_CAPSULE,
+    OCCUPY_CYLINDER,
+    OCCUPY_SPHERE,
+    eikonal_distance,
+    field_values,
+    occupy_primitive,
+)
 from core.errors import InvalidInputError
 from core.pointsweep import surface_points
 from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere, box_corners
@@ -41,7 +49,9 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
               voxel_m: float) -> np.ndarray:
     """Boolean grid ``shape``: which voxels (centres ``origin + (i + 0.5) voxel_m``) touch an
     obstacle. Each obstacle is dilated by half a voxel diagonal so that thin boards are never
-    missed between two voxel centres."""
+    missed between two voxel centres. Boxes, spheres, cylinders and capsules are marked by a
+    compiled loop over their block of voxels, the other shapes through :func:`_inside_padded`
+    (the same test, as array operations)."""
     occ = np.zeros(shape, dtype=bool)
     pad = 0.5 * math.sqrt(3.0) * voxel_m
     for ob in obstacles:
@@ -53,6 +63,14 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
                         np.array(shape)).astype(int)
         if np.any(i1 <= i0):
             continue
+        primitive = _padded_limits(ob, pad)
+        if primitive is not None:
+            kind, limits = primitive
+            # Fresh writable copies: a read-only array would be another compiled signature.
+            occupy_primitive(occ, np.array(origin, dtype=float), float(voxel_m), i0, i1, kind,
+                             np.array(R, dtype=float, order="C"), np.array(t, dtype=float),
+                             limits)
+            continue
         axes = [origin[k] + (np.arange(i0[k], i1[k]) + 0.5) * voxel_m for k in range(3)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         local = (grid - t) @ R  # into the obstacle's frame
@@ -60,6 +78,21 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
         block = occ[i0[0]:i1[0], i0[1]:i1[1], i0[2]:i1[2]]
         block |= inside.reshape(block.shape)
     return occ
+
+
+def _padded_limits(ob: Obstacle, pad: float) -> tuple[int, np.ndarray] | None:
+    """The kind and limits :func:`core.compiled.occupy_primitive` tests a primitive grown by
+    ``pad`` with (the same numbers :func:`_inside_padded` compares with), or None for shapes
+    it does not know."""
+    if isinstance(ob, Box):
+        return OCCUPY_BOX, 0.5 * np.asarray(ob.size, dtype=float) + pad
+    if isinstance(ob, Sphere):
+        return OCCUPY_SPHERE, np.array([(ob.radius + pad) ** 2])
+    if isinstance(ob, Cylinder):
+        return OCCUPY_CYLINDER, np.array([(ob.radius + pad) ** 2, 0.5 * ob.length + pad])
+    if isinstance(ob, Capsule):
+        return OCCUPY_CAPSULE, np.array([(ob.radius + pad) ** 2, 0.5 * ob.length])
+    return None
 
 
 def _inside_padded(ob: Obstacle, p: np.ndarray, pad: float) -> np.ndarray:
@@ -92,8 +125,9 @@ class ObstacleAwareDistance:
     """Shortest-path distance (m) from the goal to any point, around the obstacles.
 
     Computed once on a voxel grid of edge ``voxel_m`` covering the cube around a sphere of
-    ``radius_m`` about ``centre`` (the arm's reach), by the fast marching method (the Eikonal
-    equation with unit speed, obstacles masked). Values between voxel centres are
+    ``radius_m`` about ``centre`` (the arm's reach), as the first-order solution of the Eikonal
+    equation with unit speed, obstacles masked (:func:`core.compiled.eikonal_distance`: the
+    values of first-order fast marching, without its heap). Values between voxel centres are
     interpolated trilinearly; blocked voxels read as the farthest free distance plus one
     metre, so the field still slopes away from obstacles; points off the grid read as the
     straight-line distance plus that same penalty.
@@ -102,8 +136,6 @@ class ObstacleAwareDistance:
     def __init__(self, goal: np.ndarray, obstacles: Sequence[Obstacle], *, centre: np.ndarray,
                  radius_m: float, voxel_m: float = 0.06,
                  bounds: tuple[np.ndarray, np.ndarray] | None = None):
-        import skfmm  # fast marching, C implementation
-
         self.goal = np.asarray(goal, dtype=float)
         self.voxel_m = voxel_m
         half = radius_m + 2 * voxel_m
@@ -117,15 +149,11 @@ class ObstacleAwareDistance:
         self.shape = (int(shape[0]), int(shape[1]), int(shape[2]))
         occ = occupancy(obstacles, self.origin, self.shape, voxel_m)
         gi = np.floor((self.goal - self.origin) / voxel_m).astype(int)
-        phi = np.ones(self.shape)
         if np.all((gi >= 1) & (gi < shape - 1)):
             # The goal's neighbourhood is free by definition: the hand has to get there, and a
             # grasp point between obstacles is often inside their dilated voxels.
             occ[gi[0] - 1:gi[0] + 2, gi[1] - 1:gi[1] + 2, gi[2] - 1:gi[2] + 2] = False
-            phi[tuple(gi)] = -1.0
-            dist = skfmm.distance(np.ma.MaskedArray(phi, occ), dx=voxel_m)
-            field = np.ma.filled(dist.astype(float), np.inf)
-            field[tuple(gi)] = 0.0
+            field = eikonal_distance(occ, gi.astype(np.int64), float(voxel_m))
         else:
             field = np.full(self.shape, np.inf)
         finite = field[np.isfinite(field)]

@@ -1,4 +1,5 @@
-"""The obstacle-aware distance field: free space, a wall to go around, a bounded grid."""
+"""The obstacle-aware distance field: free space, a wall to go around, a bounded grid; its
+compiled parts (the Eikonal solution, the primitives' voxels) against plain statements."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from core.heuristics import ObstacleAwareDistance
-from core.scene import Box, Pose
+from core.compiled import eikonal_distance
+from core.heuristics import ObstacleAwareDistance, _inside_padded, occupancy
+from core.scene import Box, Capsule, Cylinder, Pose, Sphere
 
 GOAL = np.array([0.5, 0.0, 0.3])
 CENTRE = np.zeros(3)
@@ -56,3 +58,71 @@ def test_many_points_read_as_one_by_one() -> None:
     values = field.many(P)
     assert np.any(values > field.penalty) and np.any(values < field.penalty)  # both kinds
     np.testing.assert_allclose(values, [field(p) for p in P], rtol=0, atol=1e-12)
+
+
+def _fast_marching(blocked: np.ndarray, goal: tuple[int, int, int], h: float) -> np.ndarray:
+    """First-order fast marching (scikit-fmm) from the one cell ``goal``, blocked cells masked,
+    as the field used it before it was compiled; unreached cells inf, the goal 0."""
+    import skfmm
+
+    phi = np.ones(blocked.shape)
+    phi[goal] = -1.0
+    dist = skfmm.distance(np.ma.MaskedArray(phi, blocked), dx=h, order=1)
+    out = np.ma.filled(dist.astype(float), np.inf)
+    out[goal] = 0.0
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_eikonal_solution_is_first_order_fast_marching(seed: int) -> None:
+    """The same values as first-order fast marching, around random blocks, with a walled-in
+    pocket that no path reaches (inf in both)."""
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(n) for n in rng.integers(8, 24, size=3))
+    blocked = np.zeros(shape, dtype=bool)
+    for _ in range(6):
+        a = rng.integers(0, shape)
+        b = a + rng.integers(1, 7, size=3)
+        blocked[a[0]:b[0], a[1]:b[1], a[2]:b[2]] = True
+    # A hollow cube in one corner: its inside cell is free but enclosed.
+    blocked[:3, :3, :3] = True
+    blocked[1, 1, 1] = False
+    goal = tuple(int(n) // 2 + 1 for n in shape)
+    blocked[goal[0] - 1:goal[0] + 2, goal[1] - 1:goal[1] + 2, goal[2] - 1:goal[2] + 2] = False
+    h = float(rng.uniform(0.02, 0.1))
+    ours = eikonal_distance(blocked, np.array(goal, dtype=np.int64), h)
+    plain = _fast_marching(blocked, goal, h)
+    assert np.isinf(ours[1, 1, 1]) and np.all(np.isinf(ours[blocked]))
+    np.testing.assert_array_equal(np.isfinite(ours), np.isfinite(plain))
+    reached = np.isfinite(plain)
+    assert reached.sum() > 0.5 * blocked.size
+    np.testing.assert_allclose(ours[reached], plain[reached], rtol=0, atol=1e-9)
+
+
+def _random_pose(rng: np.random.Generator) -> Pose:
+    q = rng.normal(size=4)
+    return Pose(position=rng.uniform(-0.3, 0.3, size=3), orientation=q / np.linalg.norm(q))
+
+
+def test_compiled_voxels_of_primitives_are_those_the_array_test_marks() -> None:
+    """Every primitive kind, turned and moved at random: the compiled marking equals the
+    array test over every voxel of the grid (so the block it loops over misses none)."""
+    rng = np.random.default_rng(5)
+    origin, voxel, shape = np.array([-0.5, -0.45, -0.4]), 0.05, (20, 18, 17)
+    pad = 0.5 * math.sqrt(3.0) * voxel
+    axes = [origin[k] + (np.arange(shape[k]) + 0.5) * voxel for k in range(3)]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    marked = 0
+    for _ in range(10):
+        for ob in (Box(pose=_random_pose(rng), size=rng.uniform(0.02, 0.4, size=3)),
+                   Sphere(pose=_random_pose(rng), radius=float(rng.uniform(0.02, 0.2))),
+                   Cylinder(pose=_random_pose(rng), radius=float(rng.uniform(0.02, 0.15)),
+                            length=float(rng.uniform(0.05, 0.5))),
+                   Capsule(pose=_random_pose(rng), radius=float(rng.uniform(0.02, 0.15)),
+                           length=float(rng.uniform(0.05, 0.5)))):
+            local = (centres - ob.pose.position) @ ob.pose.rotation
+            plain = _inside_padded(ob, local, pad).reshape(shape)
+            ours = occupancy([ob], origin, shape, voxel)
+            np.testing.assert_array_equal(ours, plain, err_msg=type(ob).__name__)
+            marked += int(plain.sum())
+    assert marked > 1000

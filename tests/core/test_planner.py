@@ -344,3 +344,31 @@ def test_field_estimates_at_once_match_one_by_one(panda: Robot,
                        else [queue.heuristic(v) for v in vertices])
     np.testing.assert_allclose(answers[0], answers[1], rtol=0, atol=1e-9)
     assert len(set(answers[0])) > 40  # the vertices read different values
+
+
+def _compiled_signatures() -> dict[str, int]:
+    """How many argument-type signatures each compiled kernel holds."""
+    import core.compiled
+    import core.lattice_search
+
+    return {f"{module.__name__}.{name}": len(kernel.signatures)
+            for module in (core.compiled, core.lattice_search)
+            for name, kernel in vars(module).items() if hasattr(kernel, "signatures")}
+
+
+def test_warmed_kernels_compile_nothing_for_real_problems(
+        panda: Robot, mbm: dict[str, list[MbmProblem]]) -> None:
+    """After the warm-up (the test session's, as a worker's), planning real problems of every
+    scene class, the obstacle-aware field included, meets no argument types the warm-up did
+    not: a new signature would be compiled inside some request's time budget."""
+    before = _compiled_signatures()
+    assert len(before) > 20
+    for scene, problems in mbm.items():
+        problem = problems[3]
+        world = CollisionWorld(panda, problem.obstacles)
+        assert plan_path(world, problem.goal_point, problem.start).solved, scene
+        # The field's list from the first expansion (alone it need not solve them all).
+        plan_path(world, problem.goal_point, problem.start,
+                  PlannerOptions(heuristic=Heuristic.OBSTACLE_AWARE, max_expansions=300))
+    after = _compiled_signatures()
+    assert {k: v for k, v in after.items() if v != before[k]} == {}
