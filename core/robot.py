@@ -83,6 +83,7 @@ class Robot:
     _q_index: np.ndarray = field(init=False, repr=False)
     _continuous: np.ndarray = field(init=False, repr=False)
     _q_is_x: bool = field(init=False, repr=False)
+    _finite_limits: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         dof = len(self.joint_names)
@@ -114,6 +115,8 @@ class Robot:
             and np.array_equal(q_index, np.arange(dof))))
         object.__setattr__(self, "_q_index", q_index)
         object.__setattr__(self, "_continuous", continuous)
+        object.__setattr__(self, "_finite_limits", bool(
+            np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))))
 
     @property
     def dof(self) -> int:
@@ -153,6 +156,8 @@ class Robot:
     def limits_around(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Finite position limits ``(dof,)`` each: the joint limits, and for continuous joints
         a window of +-pi around ``x``, which holds every angle once."""
+        if self._finite_limits:  # the limits themselves (writable copies: callers may clip)
+            return self.lower.copy(), self.upper.copy()
         x = np.asarray(x, dtype=float)
         return (np.where(np.isfinite(self.lower), self.lower, x - math.pi),
                 np.where(np.isfinite(self.upper), self.upper, x + math.pi))
