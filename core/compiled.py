@@ -199,6 +199,26 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
 
 
 @_compiled
+def chain_position_iks(seeds: np.ndarray, target: np.ndarray, lower: np.ndarray,
+                       upper: np.ndarray, tolerance: float, max_iterations: int,
+                       damping: float, parents: np.ndarray, rotation: np.ndarray,
+                       translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                       frame_parent: int, frame_offset: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`chain_position_ik` from each row of ``seeds`` ``(m, dof)``, in one call: the
+    solutions ``(m, dof)`` and their errors ``(m,)``."""
+    out = np.empty_like(seeds)
+    errors = np.empty(seeds.shape[0])
+    for i in range(seeds.shape[0]):
+        x, error, _ = chain_position_ik(seeds[i], target, lower, upper, tolerance,
+                                        max_iterations, damping, parents, rotation,
+                                        translation, axes, column, frame_parent, frame_offset)
+        out[i] = x
+        errors[i] = error
+    return out, errors
+
+
+@_compiled
 def chain_null_projector(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                          translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
                          frame_parent: int, frame_offset: np.ndarray) -> np.ndarray:
@@ -884,6 +904,8 @@ def warm_up() -> None:
              1, np.array([1.0, 0.0, 0.0]))
     chain_position_ik(np.array([0.1]), np.array([0.0, 1.0, 0.0]), np.array([-3.0]),
                       np.array([3.0]), 1e-6, 60, 1e-3, *chain)
+    chain_position_iks(np.array([[0.1]]), np.array([0.0, 1.0, 0.0]), np.array([-3.0]),
+                       np.array([3.0]), 1e-6, 60, 1e-3, *chain)
     chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
                              np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
     chain_hands(np.array([[0.1]]), *chain)

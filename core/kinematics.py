@@ -66,9 +66,13 @@ class IkResult:
     iterations: int
 
 
+#: The damping of :func:`solve_position_ik`'s least squares, unless a caller gives another.
+IK_DAMPING = 1e-3
+
+
 def solve_position_ik(robot: Robot, target: np.ndarray, seed: np.ndarray, *,
                       tolerance_m: float = 1e-3, max_iterations: int = 60,
-                      damping: float = 1e-3, data: pin.Data | None = None,
+                      damping: float = IK_DAMPING, data: pin.Data | None = None,
                       chain: Chain | None = None) -> IkResult:
     """Move the end-effector point onto ``target`` from ``seed`` (damped least squares).
 

@@ -35,12 +35,23 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld, ContactPair
-from core.compiled import chain_hands, chain_null_projector, nearest_row_distance
+from core.compiled import (
+    chain_hands,
+    chain_null_projector,
+    chain_position_iks,
+    nearest_row_distance,
+)
 from core.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.errors import InvalidInputError
 from core.grid import Lattice, Vertex
 from core.heuristics import ObstacleAwareDistance, StraightLine
-from core.kinematics import cartesian_line, ee_levers, reach_radius, solve_position_ik
+from core.kinematics import (
+    IK_DAMPING,
+    cartesian_line,
+    ee_levers,
+    reach_radius,
+    solve_position_ik,
+)
 from core.lattice_search import (
     ENERGY,
     FIELD,
@@ -278,6 +289,7 @@ class GoalSet:
         robot = world.robot
         self._data = robot.model.createData()
         self._lower, self._upper = robot.limits_around(start)
+        self._goal_array = np.array(goal, dtype=float)  # writable, as the compiled IK takes it
         self._seeds_used = 0
         # The goal configurations found, for de-duplication: the first _n_solutions rows.
         self._solutions = np.empty((16, robot.dof))
@@ -336,10 +348,14 @@ class GoalSet:
                 limit = self.options.goal_set_seeds * 4
         return len(self.targets)
 
+    #: Iterations of the goal set's inverse kinematics per seed.
+    IK_ITERATIONS = 60
+
     def _ik(self, seed: np.ndarray):
         return solve_position_ik(self.world.robot, self.goal, seed,
                                  tolerance_m=0.25 * self.options.tolerance_m,
-                                 max_iterations=60, data=self._data, chain=self.world.chain)
+                                 max_iterations=self.IK_ITERATIONS, data=self._data,
+                                 chain=self.world.chain)
 
     def _from_seed(self, i: int) -> None:
         robot, rng, tol = self.world.robot, self.rng, self.options.tolerance_m
@@ -355,6 +371,21 @@ class GoalSet:
             return
         self._keep(ik.x)
         chain = self.world.chain
+        if chain is not None and robot.bounded:
+            # The four variations below, their IK in one compiled call (the same limits
+            # around every seed, as the robot has no continuous joint).
+            null = chain_null_projector(ik.x, *chain.arrays)
+            noise = rng.normal(scale=1.0, size=(4, robot.dof))  # the same draws, in order
+            seeds = np.clip(ik.x + np.array([null @ row for row in noise]), self._lower,
+                            self._upper)
+            solutions, errors = chain_position_iks(
+                seeds, self._goal_array, self._lower, self._upper,
+                0.25 * self.options.tolerance_m, self.IK_ITERATIONS, IK_DAMPING,
+                *chain.arrays)
+            for x, error in zip(solutions, errors.tolist(), strict=True):
+                if error <= tol:
+                    self._keep(x)
+            return
         if chain is not None:
             null = chain_null_projector(ik.x, *chain.arrays)
         else:
@@ -379,7 +410,7 @@ class GoalSet:
             self._solutions = np.vstack([self._solutions, np.empty_like(self._solutions)])
         self._solutions[n] = x
         self._n_solutions = n + 1
-        if not self.world.is_free(x):
+        if not self.world.is_free(x, validate=False):
             return
         lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data)
                  if self.options.approach_m > 0 else iter(()))

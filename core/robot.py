@@ -119,6 +119,12 @@ class Robot:
             np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))))
 
     @property
+    def bounded(self) -> bool:
+        """Are all position limits finite (no continuous joint)? Then
+        :meth:`limits_around` is the same everywhere."""
+        return self._finite_limits
+
+    @property
     def dof(self) -> int:
         return len(self.joint_names)
 
@@ -156,7 +162,7 @@ class Robot:
     def limits_around(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Finite position limits ``(dof,)`` each: the joint limits, and for continuous joints
         a window of +-pi around ``x``, which holds every angle once."""
-        if self._finite_limits:  # the limits themselves (writable copies: callers may clip)
+        if self.bounded:  # the limits themselves (writable copies: callers may clip)
             return self.lower.copy(), self.upper.copy()
         x = np.asarray(x, dtype=float)
         return (np.where(np.isfinite(self.lower), self.lower, x - math.pi),

@@ -13,6 +13,8 @@ from core.compiled import (
     chain_hands,
     chain_null_projector,
     chain_placements,
+    chain_position_ik,
+    chain_position_iks,
     log3,
     nearest_row_distance,
     push_speed,
@@ -170,3 +172,20 @@ def test_nearest_row_distance_is_the_least_max_norm_distance() -> None:
     for n in (1, 7, 40):
         assert nearest_row_distance(rows, n, x) == np.min(np.max(np.abs(rows[:n] - x), axis=1))
     assert nearest_row_distance(rows, 0, x) == math.inf
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_batched_ik_is_the_single_ik_row_by_row(name: str) -> None:
+    robot, chain = _arm(name)
+    rng = np.random.default_rng(8)
+    lower, upper = robot.limits_around(robot.reference)
+    seeds = rng.uniform(lower, upper, size=(5, robot.dof))
+    target = robot.ee_position(robot.reference) + np.array([0.05, -0.03, 0.02])
+    X, errors = chain_position_iks(seeds, target, lower, upper, 1e-4, 60, 1e-3,
+                                   *chain.arrays)
+    for seed, x, error in zip(seeds, X, errors, strict=True):
+        one, one_error, _ = chain_position_ik(seed.copy(), target, lower, upper, 1e-4, 60,
+                                              1e-3, *chain.arrays)
+        np.testing.assert_array_equal(x, one)
+        assert error == one_error
+    assert np.sum(errors <= 1e-4) >= 3  # most seeds reach the point

@@ -372,3 +372,23 @@ def test_warmed_kernels_compile_nothing_for_real_problems(
                   PlannerOptions(heuristic=Heuristic.OBSTACLE_AWARE, max_expansions=300))
     after = _compiled_signatures()
     assert {k: v for k, v in after.items() if v != before[k]} == {}
+
+
+def test_batched_goal_variations_find_the_same_targets(
+        panda: Robot, mbm: dict[str, list[MbmProblem]], monkeypatch: pytest.MonkeyPatch) -> None:
+    """A seed's four null-space variations run their IK in one compiled call on robots with
+    finite limits; one by one (as for robots with continuous joints) they give the same
+    targets from the same random draws."""
+    problem = mbm["table_under_pick"][2]
+    world = CollisionWorld(panda, problem.obstacles)
+
+    def targets() -> np.ndarray:
+        goal_set = GoalSet(world, problem.goal_point, problem.start, PlannerOptions(),
+                           np.random.default_rng(3))
+        assert goal_set.ensure(6) == 6
+        return goal_set.target_array()
+
+    batched = targets()
+    monkeypatch.setattr(Robot, "bounded", property(lambda self: False))
+    assert not panda.bounded
+    np.testing.assert_array_equal(targets(), batched)
