@@ -652,9 +652,11 @@ class CollisionWorld:
         i = np.minimum(at.astype(int), len(X) - 2)
         probes = X[i] + (at - i)[:, None] * (X[i + 1] - X[i])
         # Those the spheres certify free need no check (a tiny cap: only the sign matters).
-        free = self.clearance_bounds(probes, 1e-6, floor=1e-6) >= 1e-6
-        for row, x, known in zip(at.tolist(), probes, free.tolist(), strict=True):
-            if not known and not self.is_free(x, validate=False):
+        # One at a time: most refused paths are found by the first or second probe, and the
+        # bound of one configuration costs about a fifth of the batch of seven.
+        for row, x in zip(at.tolist(), probes, strict=True):
+            if (self.clearance_bound(x, 1e-6, floor=1e-6) < 1e-6
+                    and not self.is_free(x, validate=False)):
                 return row
         return None
 
