@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.compiled import (
+    chain_arc,
     chain_clearance_bound,
     chain_clearance_bounds,
     chain_single_joint_radii,
@@ -557,23 +558,6 @@ class CollisionWorld:
                                   *self._chain.arrays, *self._radii_arrays,
                                   np.ascontiguousarray(self._self_cols, dtype=np.int64))
 
-    def _curvature_bound(self, rates: np.ndarray) -> float:
-        """A bound on how fast any of :meth:`_speed_bounds`' speeds can change along the
-        straight motion at ``rates`` (per unit of its parameter, squared).
-
-        A point p carried by turning joints j (axis z_j through o_j, ``|p - o_j| <= R_j``,
-        :attr:`motion_radii`) moves at ``sum_j d_j z_j x (p - o_j)``; differentiating, each
-        axis turns with the joints before it and ``p - o_j`` changes with those and the
-        joints after, so the acceleration is at most
-        ``sum_j |d_j| (2 R_j sum_{i<j} |d_i| + sum_{i>=j} |d_i| R_i)``. A self pair's
-        relative motion is that of the joints between the two, so no larger.
-        """
-        a = np.abs(rates)
-        R = self._motion_radii
-        before = np.cumsum(a) - a
-        after = np.cumsum((a * R)[::-1])[::-1]
-        return float(np.sum(a * (2.0 * R * before + after)))
-
     def _arc(self, X: np.ndarray, loose: np.ndarray, tight: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The polyline ``X`` as rows ``Y``, a displacement bound ``s`` at each (m, from the
@@ -583,63 +567,23 @@ class CollisionWorld:
 
         Per segment the bound is the smaller of the per-joint one (:attr:`motion_radii`) and
         the direction-aware one: speeds from :meth:`_speed_bounds` at a few points of the
-        segment, each holding within :meth:`_curvature_bound` times the distance to the
-        point (between two points at speeds u0, u1, the speed is at most
-        ``(u0 + u1 + A h) / 2`` over the interval h), on the segments flagged ``tight``; the
+        segment, each holding within the curvature bound A
+        (:func:`core.compiled.curvature_bound`) times the distance to the point (between two
+        points at speeds u0, u1, the speed is at most ``(u0 + u1 + A h) / 2`` over the
+        interval h), on the segments flagged ``tight``; the
         others keep the per-joint bound ``loose`` (per segment), as every segment does on a
-        robot the direction-aware bound is not derived for.
+        robot the direction-aware bound is not derived for. Compiled on the chain
+        (:func:`core.compiled.chain_arc`, tested against the plain statement).
         """
         rows = np.arange(len(X), dtype=float)
         if not self._direction_aware:
             return X, np.concatenate([[0.0], np.cumsum(loose)]), rows
-        # Per segment: the points where speeds are bounded (both ends included, shared with
-        # the neighbouring segments), their fractions along it, and the curvature bound.
-        configs: list[np.ndarray] = []
-        known: dict[int, int] = {}  # row of X -> its place in configs
-
-        def row_config(i: int) -> int:
-            if i not in known:
-                known[i] = len(configs)
-                configs.append(X[i])
-            return known[i]
-
-        at: list[int] = []
-        node_rates: list[np.ndarray] = []
-        plans: list[tuple[np.ndarray, float, int] | None] = []
-        for i in range(len(X) - 1):
-            if not tight[i]:
-                plans.append(None)
-                continue
-            d = X[i + 1] - X[i]
-            curvature = self._curvature_bound(d)
-            pieces = min(24, max(1, math.ceil(8.0 * curvature / loose[i])))
-            f = np.arange(pieces + 1) / pieces
-            plans.append((f, curvature, len(at)))
-            at.append(row_config(i))
-            for g in f[1:-1]:
-                at.append(len(configs))
-                configs.append(X[i] + g * d)
-            at.append(row_config(i + 1))
-            node_rates.extend([d] * len(f))
-        u = self._speed_bounds(np.array(configs), np.array(at), np.array(node_rates))
-        out, where, arc = [X[:1]], [rows[:1]], [np.zeros(1)]
-        total = 0.0
-        for i, plan in enumerate(plans):
-            if plan is None:
-                total += loose[i]
-                out.append(X[i + 1:i + 2])
-                where.append(rows[i + 1:i + 2])
-                arc.append(np.array([total]))
-                continue
-            f, curvature, first = plan
-            pieces = len(f) - 1
-            speed = u[first:first + pieces + 1]
-            rate = np.minimum(loose[i], 0.5 * (speed[:-1] + speed[1:] + curvature / pieces))
-            out.append(X[i] + f[1:, None] * (X[i + 1] - X[i]))
-            where.append(i + f[1:])
-            arc.append(total + np.cumsum(rate) / pieces)
-            total = float(arc[-1][-1])
-        return np.vstack(out), np.concatenate(arc), np.concatenate(where)
+        assert self._chain is not None and self._radii_arrays is not None
+        return chain_arc(np.ascontiguousarray(X, dtype=float),
+                         np.ascontiguousarray(loose, dtype=float),
+                         np.ascontiguousarray(tight, dtype=np.bool_), self._motion_radii,
+                         bool(self._n_env), *self._chain.arrays, *self._radii_arrays,
+                         np.ascontiguousarray(self._self_cols, dtype=np.int64))
 
     def _probe(self, X: np.ndarray, loose: np.ndarray, resolution_m: float) -> float | None:
         """Plain checks of the polyline ``X`` at its middle, quarters and eighths (by the

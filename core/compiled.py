@@ -20,11 +20,12 @@ from numba import njit
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
 __all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE", "brake_reach",
-           "chain_cartesian_line", "chain_clearance_bound", "chain_clearance_bounds",
-           "chain_hands", "chain_null_projector", "chain_placements", "chain_position_ik",
-           "chain_single_joint_radii", "chain_speed_bounds", "eikonal_distance",
-           "energy_costs", "field_values", "log3", "nearest_row_distance", "occupy_primitive",
-           "pack_clearance", "push_speed", "time_costs", "warm_up"]
+           "chain_arc", "chain_cartesian_line", "chain_clearance_bound",
+           "chain_clearance_bounds", "chain_hands", "chain_null_projector", "chain_placements",
+           "chain_position_ik", "chain_position_iks", "chain_single_joint_radii",
+           "chain_speed_bounds", "curvature_bound", "eikonal_distance", "energy_costs",
+           "field_values", "log3", "nearest_row_distance", "occupy_primitive", "pack_clearance",
+           "push_speed", "time_costs", "warm_up"]
 
 
 @_compiled
@@ -635,6 +636,141 @@ def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_en
 
 
 @_compiled
+def _small_sum(a: np.ndarray) -> float:
+    """``np.sum`` of a short vector (up to 128 entries), term for term as NumPy adds them:
+    in order below 8 entries, else in eight interleaved partial sums paired at the end."""
+    n = a.shape[0]
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += a[i]
+        return total
+    r = a[:8].copy()
+    i = 8
+    while i + 8 <= n:
+        for k in range(8):
+            r[k] += a[i + k]
+        i += 8
+    total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        total += a[i]
+        i += 1
+    return total
+
+
+@_compiled
+def curvature_bound(rates: np.ndarray, motion_radii: np.ndarray) -> float:
+    """A bound on how fast any of :func:`chain_speed_bounds`' speeds can change along the
+    straight motion at ``rates`` (per unit of its parameter, squared).
+
+    A point p carried by turning joints j (axis z_j through o_j, ``|p - o_j| <= R_j``, the
+    world's ``motion_radii``) moves at ``sum_j d_j z_j x (p - o_j)``; differentiating, each
+    axis turns with the joints before it and ``p - o_j`` changes with those and the joints
+    after, so the acceleration is at most
+    ``sum_j |d_j| (2 R_j sum_{i<j} |d_i| + sum_{i>=j} |d_i| R_i)``. A self pair's relative
+    motion is that of the joints between the two, so no larger. Summed as NumPy would
+    (:func:`_small_sum`), so the plain statement in the tests gives the same bits."""
+    dof = rates.shape[0]
+    a = np.abs(rates)
+    before = np.empty(dof)
+    running = 0.0
+    for j in range(dof):
+        running += a[j]
+        before[j] = running - a[j]
+    after = np.empty(dof)
+    running = 0.0
+    for j in range(dof - 1, -1, -1):
+        running += a[j] * motion_radii[j]
+        after[j] = running
+    terms = np.empty(dof)
+    for j in range(dof):
+        terms[j] = a[j] * (2.0 * motion_radii[j] * before[j] + after[j])
+    return _small_sum(terms)
+
+
+@_compiled
+def chain_arc(X: np.ndarray, loose: np.ndarray, tight: np.ndarray, motion_radii: np.ndarray,
+              with_env: bool, parents: np.ndarray, rotation: np.ndarray,
+              translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+              frame_parent: int, frame_offset: np.ndarray, sphere_joint: np.ndarray,
+              sphere_local: np.ndarray, sphere_radius: np.ndarray, carried: np.ndarray,
+              self_cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`core.collision.CollisionWorld._arc` on a chain, operation for operation: the
+    rows ``Y``, the displacement bound at each and each row's fractional index in ``X``."""
+    n_seg, dof = X.shape[0] - 1, X.shape[1]
+    pieces = np.zeros(n_seg, dtype=np.int64)
+    curvature = np.zeros(n_seg)
+    n_rows, n_at = 1, 0
+    for i in range(n_seg):
+        if tight[i]:
+            curvature[i] = curvature_bound(X[i + 1] - X[i], motion_radii)
+            pieces[i] = min(24, max(1, math.ceil(8.0 * curvature[i] / loose[i])))
+            n_rows += pieces[i]
+            n_at += pieces[i] + 1
+        else:
+            n_rows += 1
+    # The speeds' places: the rows of X (each once) and the points inside tight segments.
+    configs = np.empty((n_at, dof))
+    known = np.full(n_seg + 1, -1, dtype=np.int64)
+    at = np.empty(n_at, dtype=np.int64)
+    rates = np.empty((n_at, dof))
+    first = np.zeros(n_seg, dtype=np.int64)
+    n_conf, m = 0, 0
+    for i in range(n_seg):
+        if not tight[i]:
+            continue
+        d = X[i + 1] - X[i]
+        p = pieces[i]
+        first[i] = m
+        for j in range(p + 1):
+            if j == 0 or j == p:
+                row = i if j == 0 else i + 1
+                if known[row] < 0:
+                    known[row] = n_conf
+                    configs[n_conf] = X[row]
+                    n_conf += 1
+                at[m] = known[row]
+            else:
+                configs[n_conf] = X[i] + (j / p) * d
+                at[m] = n_conf
+                n_conf += 1
+            rates[m] = d
+            m += 1
+    u = chain_speed_bounds(configs[:n_conf], at, rates, with_env, parents, rotation,
+                           translation, axes, column, frame_parent, frame_offset,
+                           sphere_joint, sphere_local, sphere_radius, carried, self_cols)
+    Y = np.empty((n_rows, dof))
+    arc = np.empty(n_rows)
+    where = np.empty(n_rows)
+    Y[0] = X[0]
+    arc[0] = 0.0
+    where[0] = 0.0
+    total = 0.0
+    r = 1
+    for i in range(n_seg):
+        if not tight[i]:
+            total += loose[i]
+            Y[r] = X[i + 1]
+            where[r] = i + 1
+            arc[r] = total
+            r += 1
+            continue
+        p = pieces[i]
+        d = X[i + 1] - X[i]
+        running = 0.0
+        for j in range(p):
+            speed0, speed1 = u[first[i] + j], u[first[i] + j + 1]
+            running += min(loose[i], 0.5 * (speed0 + speed1 + curvature[i] / p))
+            f = (j + 1) / p
+            Y[r] = X[i] + f * d
+            where[r] = i + f
+            arc[r] = total + running / p
+            r += 1
+        total = arc[r - 1]
+    return Y, arc, where
+
+
+@_compiled
 def _primitive_distance(lx: float, ly: float, lz: float, kind: int, s0: float, s1: float,
                         s2: float) -> float:
     """Distance from the point ``(lx, ly, lz)``, in an obstacle primitive's own frame, to the
@@ -920,10 +1056,16 @@ def warm_up() -> None:
     occupy_primitive(occ, np.zeros(3), 0.1, cell - 1, cell + 1, OCCUPY_BOX, np.eye(3),
                      np.zeros(3), np.ones(3))
     eikonal_distance(occ, cell, 0.1)
+    spheres = (np.array([1], dtype=np.int64), np.zeros((1, 3)), np.ones(1),
+               np.ones((1, 1), dtype=np.bool_))
     chain_speed_bounds(np.array([[0.1]]), np.array([0], dtype=np.int64), np.array([[1.0]]),
-                       True, *chain, np.array([1], dtype=np.int64), np.zeros((1, 3)),
-                       np.ones(1), np.ones((1, 1), dtype=np.bool_),
-                       np.array([[0, 1]], dtype=np.int64))
+                       True, *chain, *spheres, np.array([[0, 1]], dtype=np.int64))
+    radii = np.ones(1)
+    radii.flags.writeable = False  # as the collision world keeps its motion radii
+    chain_arc(np.array([[0.1], [0.5], [0.6]]), np.array([0.4, 0.1]),
+              np.array([True, False]), radii, True, *chain, *spheres,
+              np.array([[0, 1]], dtype=np.int64))
+    curvature_bound(np.ones(1), radii)
     one, no = np.array([1], dtype=np.int64), np.zeros(0, dtype=np.int64)
     ints, floats = pack_clearance(chain, one, np.zeros((1, 3)), np.ones(1),
                                   np.array([0, 1], dtype=np.int64), np.zeros((1, 3)),

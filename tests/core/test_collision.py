@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from core.collision import CollisionWorld, PairKind
-from core.compiled import chain_hands
+from core.compiled import chain_hands, curvature_bound
 from core.errors import InvalidInputError
 from core.kinematics import cartesian_line
 from core.pointsweep import mesh_triangles
@@ -462,3 +462,90 @@ def test_clearance_is_the_smallest_pair_distance(panda: Robot, mbm) -> None:
                                          panda.to_q(x))
             brute = min(pin.computeDistance(gm, gd, k).min_distance for k in env)
             assert world.clearance(x) == pytest.approx(brute, abs=1e-12)
+
+
+def _plain_curvature(rates: np.ndarray, radii: np.ndarray) -> float:
+    a = np.abs(rates)
+    before = np.cumsum(a) - a
+    after = np.cumsum((a * radii)[::-1])[::-1]
+    return float(np.sum(a * (2.0 * radii * before + after)))
+
+
+def _plain_arc(world: CollisionWorld, X: np.ndarray, loose: np.ndarray, tight: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The direction-aware measure of a polyline, stated plainly: per tight segment its
+    curvature bound, pieces enough for it (up to 24), the speeds at the pieces' ends, each
+    piece's rate the smaller of the per-joint one and the speeds' mean plus the curvature's
+    share; loose segments keep the per-joint measure."""
+    configs: list[np.ndarray] = []
+    known: dict[int, int] = {}
+
+    def row_config(i: int) -> int:
+        if i not in known:
+            known[i] = len(configs)
+            configs.append(X[i])
+        return known[i]
+
+    at: list[int] = []
+    rates: list[np.ndarray] = []
+    plans: list[tuple[np.ndarray, float, int] | None] = []
+    for i in range(len(X) - 1):
+        if not tight[i]:
+            plans.append(None)
+            continue
+        d = X[i + 1] - X[i]
+        curvature = _plain_curvature(d, world.motion_radii)
+        pieces = min(24, max(1, math.ceil(8.0 * curvature / loose[i])))
+        f = np.arange(pieces + 1) / pieces
+        plans.append((f, curvature, len(at)))
+        at.append(row_config(i))
+        for g in f[1:-1]:
+            at.append(len(configs))
+            configs.append(X[i] + g * d)
+        at.append(row_config(i + 1))
+        rates.extend([d] * len(f))
+    u = world._speed_bounds(np.array(configs), np.array(at), np.array(rates))
+    rows = np.arange(len(X), dtype=float)
+    out, where, arc = [X[:1]], [rows[:1]], [np.zeros(1)]
+    total = 0.0
+    for i, plan in enumerate(plans):
+        if plan is None:
+            total += loose[i]
+            out.append(X[i + 1:i + 2])
+            where.append(rows[i + 1:i + 2])
+            arc.append(np.array([total]))
+            continue
+        f, curvature, first = plan
+        pieces = len(f) - 1
+        speed = u[first:first + pieces + 1]
+        rate = np.minimum(loose[i], 0.5 * (speed[:-1] + speed[1:] + curvature / pieces))
+        out.append(X[i] + f[1:, None] * (X[i + 1] - X[i]))
+        where.append(i + f[1:])
+        arc.append(total + np.cumsum(rate) / pieces)
+        total = float(arc[-1][-1])
+    return np.vstack(out), np.concatenate(arc), np.concatenate(where)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_compiled_arc_is_the_plain_statement_bit_for_bit(mbm, name: str) -> None:
+    """Polylines of tight and loose segments (a Cartesian line's rows, random joint paths):
+    the compiled measure gives the plain statement's rows, measure and places exactly, so
+    the checks land on the same configurations."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, mbm["table_pick"][0].obstacles)
+    rng = np.random.default_rng(12)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    for _ in range(6):
+        X = np.clip(rng.uniform(lower, upper) + np.cumsum(
+            rng.normal(scale=0.3, size=(int(rng.integers(2, 9)), robot.dof)), axis=0),
+            lower, upper)
+        loose = np.abs(np.diff(X, axis=0)) @ world.motion_radii
+        tight = rng.random(len(loose)) < 0.7
+        tight[0] = True
+        got = world._arc(X, loose, tight)
+        want = _plain_arc(world, X, loose, tight)
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_array_equal(g, w)
+    for k in (1, 5, 9, 16, 23):  # the curvature's sum, as NumPy adds 1 to 23 terms
+        rates, radii = rng.normal(size=k), rng.uniform(0.1, 1.0, size=k)
+        assert curvature_bound(rates, radii) == _plain_curvature(rates, radii)
