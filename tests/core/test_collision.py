@@ -322,7 +322,9 @@ def test_direction_aware_measure_checks_a_retreat_sparsely(panda: Robot) -> None
 def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
     """Its curvature bound is derived for turning joints along a serial chain: a sliding
     joint, or a branch whose link can meet another branch's, keeps the per-joint bound."""
-    side = (link("side", 0.3) + '<joint name="js" type="revolute"><parent link="link1"/>'
+    # The side link ends 5 cm short of link2 at the zero posture (touching it exactly, the
+    # reference check's verdict was borderline and depended on which tests ran before).
+    side = (link("side", 0.25) + '<joint name="js" type="revolute"><parent link="link1"/>'
             '<child link="side"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>'
             '<limit lower="-3.1" upper="3.1" velocity="2.0" effort="10"/></joint>')
     robots = {"serial": arm,
