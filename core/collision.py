@@ -494,19 +494,21 @@ class CollisionWorld:
         hits = pin.computeCollisionsInParallel(self.n_threads, self._pool, Q, True)
         return ~np.asarray(hits, dtype=bool)
 
-    def single_joint_radii(self, x: np.ndarray) -> np.ndarray:
+    def single_joint_radii(self, x: np.ndarray, *, validate: bool = True) -> np.ndarray:
         """Per joint k, the largest speed (m/s per rad/s) of any robot point when joint k alone
         moves at configuration ``x``, ``(dof,)``.
 
         Turning joint k alone turns everything it carries rigidly about its axis, so every
         point keeps its distance to that axis: the value holds along the whole single-joint
         motion, not only at ``x``. Each geometry is bounded by its local bounding sphere.
+        ``validate=False`` skips the shape and finiteness checks (as for :meth:`is_free`).
         """
         robot = self.robot
+        x = self._check_dof(x) if validate else x
         if self._radii_arrays is not None and self._chain is not None:
-            return chain_single_joint_radii(np.array(self._check_dof(x), dtype=float),
+            return chain_single_joint_radii(np.array(x, dtype=float),
                                             *self._chain.arrays, *self._radii_arrays)
-        q = robot.to_q(self._check_dof(x))
+        q = robot.to_q(x)
         J = np.asarray(pin.computeJointJacobians(self.model, self.data, q)).reshape(6, -1)
         # (6, nv) (Pinocchio returns a vector when nv = 1), world frame:
         # linear part at the world origin, then angular

@@ -361,11 +361,14 @@ class GoalSet:
         robot, rng, tol = self.world.robot, self.rng, self.options.tolerance_m
         # Seeds near the start first (the solutions in the start's own branch are the ones a
         # short path reaches), spreading out, then anywhere within the limits.
+        # (The draws as rng.uniform(lower, upper) and rng.normal(scale=spread) make them,
+        # bit for bit, without their argument checks; np.clip likewise.)
         spread = 0.25 * (1 + i)
-        seed = (self.start if i == 0 else rng.uniform(self._lower, self._upper)
-                if spread > 2.0 else np.clip(self.start + rng.normal(scale=spread,
-                                                                     size=robot.dof),
-                                             self._lower, self._upper))
+        lower, upper = self._lower, self._upper
+        seed = (self.start if i == 0
+                else lower + (upper - lower) * rng.random(robot.dof) if spread > 2.0
+                else np.minimum(np.maximum(
+                    self.start + spread * rng.standard_normal(robot.dof), lower), upper))
         ik = self._ik(seed)
         if ik.error_m > tol:
             return
@@ -375,9 +378,9 @@ class GoalSet:
             # The four variations below, their IK in one compiled call (the same limits
             # around every seed, as the robot has no continuous joint).
             null = chain_null_projector(ik.x, *chain.arrays)
-            noise = rng.normal(scale=1.0, size=(4, robot.dof))  # the same draws, in order
-            seeds = np.clip(ik.x + np.array([null @ row for row in noise]), self._lower,
-                            self._upper)
+            noise = rng.standard_normal((4, robot.dof))  # the same draws, in order
+            seeds = np.minimum(np.maximum(ik.x + np.array([null @ row for row in noise]),
+                                          lower), upper)
             solutions, errors = chain_position_iks(
                 seeds, self._goal_array, self._lower, self._upper,
                 0.25 * self.options.tolerance_m, self.IK_ITERATIONS, IK_DAMPING,
@@ -618,7 +621,7 @@ class _StepSearch:
         x = self.lattice.config(u)
         radii = self._radii.get(u)
         if radii is None:
-            radii = self._radii[u] = self.world.single_joint_radii(x)
+            radii = self._radii[u] = self.world.single_joint_radii(x, validate=False)
         # Joint k alone turns: no point moves farther than radii[k] times the angle (from v
         # as from u), so a ball of that size around the free v holds the whole move.
         if radii[k] * self.step * abs(v[k] - u[k]) <= self._bounds.get(v, -math.inf):
@@ -644,13 +647,13 @@ class _StepSearch:
         """The rest of the plan from ``v`` as waypoints ``(m, dof)``, or None."""
         x = self.lattice.config(v)
         if len(self.goal_set):
-            costs = self.criterion.edges(self.goal_set.target_array() - x)
+            costs = self.criterion.edges(self.goal_set.target_array() - x).tolist()
             # Per target, try again only after getting markedly closer to it: a failed
-            # connection from nearby usually fails for the same obstacle.
-            for i in np.argsort(costs, kind="stable"):
-                i = int(i)
+            # connection from nearby usually fails for the same obstacle. (A stable sort of
+            # a dozen floats: Python's own costs a third of NumPy's call.)
+            for i in sorted(range(len(costs)), key=costs.__getitem__):
                 if costs[i] < 0.7 * self._best_set_snap.get(i, math.inf):
-                    self._best_set_snap[i] = float(costs[i])
+                    self._best_set_snap[i] = costs[i]
                     target = self.goal_set.targets[i]
                     if self._connect(x, target, target_free=True):
                         if self.goal_set.approach_ok(i):
