@@ -80,6 +80,8 @@ class CollisionWorld:
 
     #: Margins (m) of the certified motion checks, largest first: each halves the one before.
     CERTIFY_MARGINS_M: tuple[float, ...] = (0.16, 0.08, 0.04, 0.02, 0.01, 0.005, 0.0025)
+    #: The largest margin a path's cover tries unless told otherwise (see :meth:`path_collision`).
+    MAX_MARGIN_M = 0.01
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), *,
                  margin_m: float = 0.0, n_threads: int = 1, sphere_bounds: bool = True):
@@ -533,12 +535,19 @@ class CollisionWorld:
         The end configuration is assumed checked; the motion is certified by
         :meth:`path_is_free` with the exact per-axis bound (``single_joint_radii``)."""
         radius = (radii if radii is not None else self.single_joint_radii(x))[joint]
-        y = np.asarray(x, dtype=float).copy()
+        if not (math.isfinite(resolution_m) and resolution_m > 0.0):
+            raise InvalidInputError("must be a positive length in m", field="resolution_m")
+        if self.static_collisions:
+            return False
+        # The one weighted segment of path_is_free, straight to its cover: the same measure
+        # (the other joints' terms are zero) and the same checks, without the polyline's
+        # layers, which cost a third of a lattice edge's check.
+        a = np.asarray(x, dtype=float)
+        y = a.copy()
         y[joint] += delta
-        weights = np.zeros(self.robot.dof)
-        weights[joint] = radius
-        return self.path_is_free(np.array([x, y]), resolution_m=resolution_m,
-                                 weights=weights, ends_free=True)
+        d = y - a
+        return self._segment_cover(a, d, abs(float(d[joint])) * float(radius), resolution_m,
+                                   self.MAX_MARGIN_M) is None
 
     # ------------------------------------------------------------ certified motion checks
     def _speed_bounds(self, Y: np.ndarray, at: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -625,7 +634,7 @@ class CollisionWorld:
 
     def path_is_free(self, X: np.ndarray, *, resolution_m: float,
                      weights: np.ndarray | None = None, ends_free: bool = False,
-                     max_margin_m: float = 0.01) -> bool:
+                     max_margin_m: float = MAX_MARGIN_M) -> bool:
         """Is the joint-space polyline through the rows of ``X`` ``(K, dof)`` free?
         See :meth:`path_collision`."""
         return self.path_collision(X, resolution_m=resolution_m, weights=weights,
@@ -633,7 +642,7 @@ class CollisionWorld:
 
     def path_collision(self, X: np.ndarray, *, resolution_m: float,
                        weights: np.ndarray | None = None, ends_free: bool = False,
-                       max_margin_m: float = 0.01) -> float | None:
+                       max_margin_m: float = MAX_MARGIN_M) -> float | None:
         """Where the joint-space polyline through the rows of ``X`` ``(K, dof)`` collides, as
         a fractional row index (``2.5``: halfway between rows 2 and 3), or None when free.
         The collision returned is the first one the check met, not necessarily the earliest.
@@ -708,7 +717,11 @@ class CollisionWorld:
         (the lattice's edges): the same checks in the same order, without the polyline's
         bookkeeping, which costs as much as a check on a segment this short."""
         a, d = X[0], X[1] - X[0]
-        total = float(np.abs(d) @ w)
+        return self._segment_cover(a, d, float(np.abs(d) @ w), resolution_m, max_margin_m)
+
+    def _segment_cover(self, a: np.ndarray, d: np.ndarray, total: float, resolution_m: float,
+                       max_margin_m: float) -> float | None:
+        """The cover of the segment from ``a`` along ``d``, measured ``total``."""
         if total <= resolution_m:
             return None
 
