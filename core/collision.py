@@ -40,6 +40,12 @@ from core.spheres import obstacle_primitives, robot_spheres
 __all__ = ["CollisionWorld", "ContactPair", "PairKind"]
 
 
+def _check_resolution(resolution_m: float) -> None:
+    """A motion check's resolution must be a positive length."""
+    if not (math.isfinite(resolution_m) and resolution_m > 0.0):
+        raise InvalidInputError("must be a positive length in m", field="resolution_m")
+
+
 class PairKind(enum.Enum):
     SELF = "self"
     ENVIRONMENT = "environment"
@@ -532,11 +538,11 @@ class CollisionWorld:
                                     resolution_m: float, radii: np.ndarray | None = None
                                     ) -> bool:
         """Is the motion of ``joint`` alone by ``delta`` from the free configuration ``x`` free?
-        The end configuration is assumed checked; the motion is certified by
-        :meth:`path_is_free` with the exact per-axis bound (``single_joint_radii``)."""
+        The end configuration is assumed checked; the motion is certified as by
+        :meth:`path_is_free` with the exact per-axis bound (``single_joint_radii``) as its
+        weight."""
         radius = (radii if radii is not None else self.single_joint_radii(x))[joint]
-        if not (math.isfinite(resolution_m) and resolution_m > 0.0):
-            raise InvalidInputError("must be a positive length in m", field="resolution_m")
+        _check_resolution(resolution_m)
         if self.static_collisions:
             return False
         # The one weighted segment of path_is_free, straight to its cover: the same measure
@@ -668,8 +674,7 @@ class CollisionWorld:
         obstacles, where they fail: the planner's motions run close to the goal's clutter
         (default 0.01 m), a timed table's rows mostly through open space (0.04 m there).
         """
-        if not (math.isfinite(resolution_m) and resolution_m > 0.0):
-            raise InvalidInputError("must be a positive length in m", field="resolution_m")
+        _check_resolution(resolution_m)
         X = np.asarray(X, dtype=float)
         if self.static_collisions:
             return 0.0
@@ -680,8 +685,9 @@ class CollisionWorld:
         if len(X) < 2:
             return None
         if weights is not None and len(X) == 2:
-            return self._segment_collision(X, np.asarray(weights, dtype=float), resolution_m,
-                                           max_margin_m)
+            d = X[1] - X[0]
+            return self._segment_cover(X[0], d, float(np.abs(d) @ np.asarray(weights, dtype=float)),
+                                       resolution_m, max_margin_m)
         w = self._motion_radii if weights is None else np.asarray(weights, dtype=float)
         per_segment = np.abs(np.diff(X, axis=0)) @ w
         rows = np.arange(len(X), dtype=float)
@@ -711,17 +717,12 @@ class CollisionWorld:
 
         return self._cover(float(s[-1]), at, resolution_m, max_margin_m)
 
-    def _segment_collision(self, X: np.ndarray, w: np.ndarray, resolution_m: float,
-                           max_margin_m: float) -> float | None:
-        """:meth:`path_collision` of one weighted segment ``X`` ``(2, dof)`` with free ends
-        (the lattice's edges): the same checks in the same order, without the polyline's
-        bookkeeping, which costs as much as a check on a segment this short."""
-        a, d = X[0], X[1] - X[0]
-        return self._segment_cover(a, d, float(np.abs(d) @ w), resolution_m, max_margin_m)
-
     def _segment_cover(self, a: np.ndarray, d: np.ndarray, total: float, resolution_m: float,
                        max_margin_m: float) -> float | None:
-        """The cover of the segment from ``a`` along ``d``, measured ``total``."""
+        """:meth:`path_collision` of one weighted segment from ``a`` along ``d``, measured
+        ``total``, with free ends (the lattice's edges): the same checks in the same order,
+        without the polyline's bookkeeping, which costs as much as a check on a segment this
+        short."""
         if total <= resolution_m:
             return None
 
@@ -785,8 +786,7 @@ class CollisionWorld:
         """Configurations ``(K, dof)`` along the straight joint-space segment, both ends
         included, spaced so that no robot point moves more than ``resolution_m`` between two
         consecutive samples (bound: :attr:`motion_radii`)."""
-        if not (math.isfinite(resolution_m) and resolution_m > 0.0):
-            raise InvalidInputError("must be a positive length in m", field="resolution_m")
+        _check_resolution(resolution_m)
         a, b = self._check_dof(x_from), self._check_dof(x_to)
         sweep = float(np.dot(self._motion_radii, np.abs(b - a)))
         n = max(1, math.ceil(sweep / resolution_m))

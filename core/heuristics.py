@@ -54,6 +54,9 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
     (the same test, as array operations)."""
     occ = np.zeros(shape, dtype=bool)
     pad = 0.5 * math.sqrt(3.0) * voxel_m
+    # Fresh writable float copies for the compiled loop: a read-only array would be another
+    # compiled signature.
+    grid_origin = np.array(origin, dtype=float)
     for ob in obstacles:
         lo, hi = ob.local_bounds()
         R, t = ob.pose.rotation, ob.pose.position
@@ -66,8 +69,7 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
         primitive = _padded_limits(ob, pad)
         if primitive is not None:
             kind, limits = primitive
-            # Fresh writable copies: a read-only array would be another compiled signature.
-            occupy_primitive(occ, np.array(origin, dtype=float), float(voxel_m), i0, i1, kind,
+            occupy_primitive(occ, grid_origin, float(voxel_m), i0, i1, kind,
                              np.array(R, dtype=float, order="C"), np.array(t, dtype=float),
                              limits)
             continue

@@ -374,21 +374,6 @@ class GoalSet:
             return
         self._keep(ik.x)
         chain = self.world.chain
-        if chain is not None and robot.bounded:
-            # The four variations below, their IK in one compiled call (the same limits
-            # around every seed, as the robot has no continuous joint).
-            null = chain_null_projector(ik.x, *chain.arrays)
-            noise = rng.standard_normal((4, robot.dof))  # the same draws, in order
-            seeds = np.minimum(np.maximum(ik.x + np.array([null @ row for row in noise]),
-                                          lower), upper)
-            solutions, errors = chain_position_iks(
-                seeds, self._goal_array, self._lower, self._upper,
-                0.25 * self.options.tolerance_m, self.IK_ITERATIONS, IK_DAMPING,
-                *chain.arrays)
-            for x, error in zip(solutions, errors.tolist(), strict=True):
-                if error <= tol:
-                    self._keep(x)
-            return
         if chain is not None:
             null = chain_null_projector(ik.x, *chain.arrays)
         else:
@@ -397,11 +382,21 @@ class GoalSet:
                                                     robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
                            ).reshape(6, -1)[:3]
             null = np.eye(robot.dof) - np.linalg.pinv(J) @ J
-        for _ in range(4):
-            dx = null @ rng.normal(scale=1.0, size=robot.dof)
-            varied = self._ik(np.clip(ik.x + dx, self._lower, self._upper))
-            if varied.error_m <= tol:
-                self._keep(varied.x)
+        noise = rng.standard_normal((4, robot.dof))
+        seeds = np.minimum(np.maximum(ik.x + np.array([null @ row for row in noise]), lower),
+                           upper)
+        if chain is not None and robot.bounded:
+            # The four variations' IK in one compiled call (the same limits around every
+            # seed, as the robot has no continuous joint).
+            solutions, errors = chain_position_iks(
+                seeds, self._goal_array, lower, upper, 0.25 * self.options.tolerance_m,
+                self.IK_ITERATIONS, IK_DAMPING, *chain.arrays)
+            varied = list(zip(solutions, errors.tolist(), strict=True))
+        else:
+            varied = [(r.x, r.error_m) for r in map(self._ik, seeds)]
+        for x, error in varied:
+            if error <= tol:
+                self._keep(x)
 
     def _keep(self, x: np.ndarray) -> None:
         if len(self.targets) >= self.options.goal_set_size:
