@@ -24,8 +24,8 @@ __all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE", "
            "chain_clearance_bounds", "chain_hands", "chain_null_projector", "chain_placements",
            "chain_position_ik", "chain_position_iks", "chain_single_joint_radii",
            "chain_speed_bounds", "curvature_bound", "eikonal_distance", "energy_costs",
-           "field_values", "log3", "nearest_row_distance", "occupy_primitive", "pack_clearance",
-           "push_speed", "time_costs", "warm_up"]
+           "field_values", "hand_distance", "log3", "nearest_row_distance", "occupy_primitive",
+           "pack_clearance", "push_speed", "time_costs", "warm_up"]
 
 
 @_compiled
@@ -229,6 +229,14 @@ def chain_null_projector(x: np.ndarray, parents: np.ndarray, rotation: np.ndarra
     _hand_and_jacobian(x, parents, rotation, translation, axes, column, frame_parent,
                        frame_offset, R, o, J)
     return np.eye(x.shape[0]) - np.linalg.pinv(J) @ J
+
+
+@_compiled
+def hand_distance(hx: float, hy: float, hz: float, goal: np.ndarray) -> float:
+    """|h - goal| for the point ``h = (hx, hy, hz)``, summed in the order of
+    :class:`core.heuristics.StraightLine` (so the same to the last bit)."""
+    dx, dy, dz = hx - goal[0], hy - goal[1], hz - goal[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 @_compiled

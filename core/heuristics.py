@@ -41,8 +41,10 @@ class StraightLine:
     goal: np.ndarray
 
     def __call__(self, p: np.ndarray) -> float:
-        d = p - self.goal
-        return math.sqrt(float(d @ d))
+        # Summed in this order, as the compiled search's goal test does
+        # (core.compiled.hand_distance): both give the same distance to the last bit.
+        dx, dy, dz = (p - self.goal).tolist()
+        return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[int, int, int],

@@ -30,7 +30,16 @@ import numpy as np
 from numba import types
 from numba.typed import Dict
 
-from core.compiled import _compiled, chain_hands, energy_costs, field_values, time_costs
+from core.compiled import (
+    _compiled,
+    _placements,
+    _workspace,
+    chain_hands,
+    energy_costs,
+    field_values,
+    hand_distance,
+    time_costs,
+)
 from core.grid import Lattice, Vertex
 from core.search import SearchBudget, SearchOutcome, SearchStatus
 
@@ -167,11 +176,13 @@ def _forbid_edge(bad_edges, key):
 
 @_compiled
 def _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active, counters, max_expansions,
-          timed_out):
+          timed_out, coords, origin, step, goal, parents, rotation, translation, axes, column,
+          frame_parent, frame_offset):
     """Pops open lists in turn until an entry that is neither stale nor forbidden; returns
-    (status, vertex, parent, g). Status: 0 every open list is empty, 1 the expansions are
-    used up, 2 the time is (as measured before the call), 3 popped; the first three are
-    looked at in that order before the first pop, as in the general search."""
+    (status, vertex, parent, g, distance of its hand from ``goal``). Status: 0 every open
+    list is empty, 1 the expansions are used up, 2 the time is (as measured before the
+    call), 3 popped; the first three are looked at in that order before the first pop, as in
+    the general search."""
     nq = hsize.shape[0]
     live = np.empty(nq, dtype=np.int64)
     first = True
@@ -182,12 +193,12 @@ def _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active, counters, max_ex
                 live[n_live] = q
                 n_live += 1
         if n_live == 0:
-            return 0, -1, -1, 0.0
+            return 0, -1, -1, 0.0, 0.0
         if first:
             if counters[4] >= max_expansions:
-                return 1, -1, -1, 0.0
+                return 1, -1, -1, 0.0, 0.0
             if timed_out:
-                return 2, -1, -1, 0.0
+                return 2, -1, -1, 0.0, 0.0
             first = False
         q = live[counters[2] % n_live]
         counters[2] += 1
@@ -196,7 +207,14 @@ def _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active, counters, max_ex
             continue  # stale: a better path to v was found after this entry was pushed
         if flags[v] & _FORBIDDEN:
             continue
-        return _POPPED, v, u, g
+        dof = coords.shape[1]
+        x = np.empty(dof)
+        for k in range(dof):
+            x[k] = origin[k] + step * coords[v, k]
+        R, o, _ = _workspace(parents.shape[0], dof)
+        hx, hy, hz = _placements(x, parents, rotation, translation, axes, column, frame_parent,
+                                 frame_offset, R, o)
+        return _POPPED, v, u, g, hand_distance(hx, hy, hz, goal)
 
 
 @_compiled
@@ -286,10 +304,11 @@ def lattice_best_first(
     targets: Callable[[int], np.ndarray],
     field: Callable[[], FieldArrays],
     chain_arrays: tuple[Any, ...],
-    is_goal: Callable[[Vertex], bool],
+    goal: np.ndarray,
+    is_goal: Callable[[Vertex, float], bool],
     accept_vertex: Callable[[Vertex], bool],
     accept_edge: Callable[[Vertex, Vertex], bool],
-    finish: Callable[[Vertex], Any],
+    finish: Callable[[Vertex, float], Any],
     budget: SearchBudget,
     clock: Callable[[], float] = time.perf_counter,
 ) -> SearchOutcome[Vertex]:
@@ -304,7 +323,10 @@ def lattice_best_first(
             whenever it estimates and the target is missing, as in the planner's estimates.
         field: builds (once) the obstacle-aware distance; asked when a FIELD list joins.
         chain_arrays: the robot's :attr:`core.kinematics.Chain.arrays`.
-        is_goal, accept_vertex, accept_edge, finish, budget, clock: as for best_first.
+        goal: a point ``(3,)``: ``is_goal`` and ``finish`` get each expanded vertex with its
+            hand's distance from it (:func:`core.compiled.hand_distance`, computed as the
+            vertex is popped: in Python its forward kinematics cost more than the pop).
+        accept_vertex, accept_edge, budget, clock: as for best_first.
     """
     if not 0.0 < weight < 1.0:
         raise ValueError("weight must lie in (0, 1)")
@@ -318,6 +340,7 @@ def lattice_best_first(
     index_hi = np.array(lattice.index_hi, dtype=np.int64)
     nq, n_moves = len(lists), len(moves)
     origin, step = np.asarray(lattice.origin, dtype=float), float(lattice.step_rad)
+    goal_point = np.array(goal, dtype=float).reshape(3)  # writable: one compiled signature
 
     # Per vertex (numbered as first generated; the start is 0): lattice index, flags, best
     # g, and the open entry (parent and g of the last improvement; kept when a transition to
@@ -424,9 +447,10 @@ def lattice_best_first(
         for q, lst in enumerate(lists):
             if not active[q] and expanded >= lst.start_after:
                 join(q)
-        status, v, u, g = _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active,
-                                counters, budget.max_expansions,
-                                clock() - t0 > budget.timeout_s)
+        status, v, u, g, d = _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active,
+                                   counters, budget.max_expansions,
+                                   clock() - t0 > budget.timeout_s, coords, origin, step,
+                                   goal_point, *chain_arrays)
         if status != _POPPED:
             return done((SearchStatus.EXHAUSTED, SearchStatus.MAX_EXPANSIONS,
                          SearchStatus.TIMEOUT)[status])
@@ -443,9 +467,9 @@ def lattice_best_first(
         flags[v] = (flags[v] | _CLOSED) & ~_OPEN
         parent[v] = u
         counters[4] += 1
-        if is_goal(vt):
+        if is_goal(vt, d):
             return done(SearchStatus.FOUND, v, g)
-        result = finish(vt)
+        result = finish(vt, d)
         if result is not None:
             return done(SearchStatus.FOUND, v, g, result)
         grow_vertices(int(counters[0]) + n_moves)
@@ -468,6 +492,6 @@ def warm_up(chain_arrays: tuple[Any, ...]) -> None:
             lattice, move_cost=[1.0, 1.0], cost_kind=kind, cost_weights=np.ones(1),
             lists=[OpenList(TARGET, 0, 0), OpenList(FIELD, 0, 1)], weight=0.5,
             targets=lambda n: np.array([[1.0]]), field=lambda: field,
-            chain_arrays=chain_arrays, is_goal=lambda v: False,
+            chain_arrays=chain_arrays, goal=np.zeros(3), is_goal=lambda v, d: False,
             accept_vertex=lambda v: v != (2,), accept_edge=lambda u, v: v != (-1,),
-            finish=lambda v: None, budget=SearchBudget(max_expansions=10))
+            finish=lambda v, d: None, budget=SearchBudget(max_expansions=10))

@@ -596,9 +596,9 @@ class _StepSearch:
             self.lattice, move_cost=[self._step_cost[m] for m in self.lattice.moves()],
             cost_kind=cost_kind, cost_weights=np.asarray(cost_weights, dtype=float),
             lists=lists, weight=opts.weight, targets=targets, field=field,
-            chain_arrays=chain.arrays, is_goal=self.is_goal,
+            chain_arrays=chain.arrays, goal=self.goal, is_goal=self.is_goal_at,
             accept_vertex=self.accept_vertex, accept_edge=self.accept_edge,
-            finish=self.finish, budget=budget, clock=clock)
+            finish=lambda v, _: self.finish(v), budget=budget, clock=clock)
 
     def neighbours(self, v: Vertex) -> list[tuple[Vertex, float]]:
         return [(n, self._step_cost[(k, s)]) for n, k, s in self.lattice.neighbours(v)]
@@ -627,6 +627,12 @@ class _StepSearch:
 
     def is_goal(self, v: Vertex) -> bool:
         return self.distance(v) <= self.options.tolerance_m
+
+    def is_goal_at(self, v: Vertex, distance: float) -> bool:
+        """:meth:`is_goal` where the compiled search measured the hand's distance (the same
+        value :meth:`distance` computes, kept for the snap that follows)."""
+        self._r1[v] = distance
+        return distance <= self.options.tolerance_m
 
     # -- goal snapping
     def _connect(self, x: np.ndarray, target: np.ndarray, *, target_free: bool) -> bool:

@@ -9,10 +9,12 @@ import pytest
 
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
-from core.compiled import time_costs
+from core.compiled import chain_hands, time_costs
 from core.costs import Criterion
 from core.grid import Lattice, Vertex
+from core.heuristics import StraightLine
 from core.lattice_search import (
+    _NO_FIELD,
     FIELD,
     TARGET,
     TIME,
@@ -77,8 +79,8 @@ def _compiled(lists: list[OpenList], weight: float, max_expansions: int, goal: V
     return lattice_best_first(
         LATTICE, move_cost=costs, cost_kind=TIME, cost_weights=SPEED, lists=lists,
         weight=weight, targets=targets, field=lambda: unused_field, chain_arrays=CHAIN,
-        is_goal=lambda v: v == goal, accept_vertex=lambda v: v not in WALL,
-        accept_edge=lambda u, v: (u, v) not in REFUSED, finish=lambda v: None,
+        goal=np.zeros(3), is_goal=lambda v, _: v == goal, accept_vertex=lambda v: v not in WALL,
+        accept_edge=lambda u, v: (u, v) not in REFUSED, finish=lambda v, _: None,
         budget=SearchBudget(max_expansions=max_expansions))
 
 
@@ -117,10 +119,36 @@ def test_the_compiled_search_needs_its_field_only_when_that_list_joins() -> None
     out = lattice_best_first(
         LATTICE, move_cost=[0.1] * 4, cost_kind=TIME, cost_weights=SPEED, lists=lists,
         weight=0.5, targets=lambda n: TARGETS, field=field, chain_arrays=CHAIN,
-        is_goal=lambda v: v == (8, 0), accept_vertex=lambda v: True,
-        accept_edge=lambda u, v: True, finish=lambda v: None,
+        goal=np.zeros(3), is_goal=lambda v, _: v == (8, 0), accept_vertex=lambda v: True,
+        accept_edge=lambda u, v: True, finish=lambda v, _: None,
         budget=SearchBudget(max_expansions=1000))
     assert out.status is SearchStatus.FOUND and not built
+
+
+def test_the_goal_test_gets_each_expanded_hand_distance_to_the_last_bit() -> None:
+    # The chain turns the point (1, 0, 0) about z by the first joint: every column of
+    # vertices has its own distance from the goal.
+    goal = np.array([0.3, 0.2, 0.1])
+    seen: list[tuple[Vertex, float]] = []
+    finished: list[tuple[Vertex, float]] = []
+
+    def is_goal(v: Vertex, d: float) -> bool:
+        seen.append((v, d))
+        return False
+
+    lists = [OpenList(TARGET, 0, 0), OpenList(TARGET, 1, 3)]
+    out = lattice_best_first(
+        LATTICE, move_cost=[0.1] * 4, cost_kind=TIME, cost_weights=SPEED, lists=lists,
+        weight=0.5, targets=lambda n: TARGETS, field=lambda: _NO_FIELD, chain_arrays=CHAIN,
+        goal=goal, is_goal=is_goal, accept_vertex=lambda v: v not in WALL,
+        accept_edge=lambda u, v: True, finish=lambda v, d: finished.append((v, d)),
+        budget=SearchBudget(max_expansions=40))
+    assert out.status is SearchStatus.MAX_EXPANSIONS and len(seen) == 40
+    assert finished == seen  # finish gets what the goal test got
+    hands = chain_hands(np.array([_config(v) for v, _ in seen]), *CHAIN)
+    expected = [StraightLine(goal)(h) for h in hands]
+    assert [d for _, d in seen] == expected  # exactly, not approximately
+    assert len({round(d, 9) for _, d in seen}) > 3
 
 
 @pytest.mark.parametrize("scene, index, criterion, heuristic, max_expansions", [
