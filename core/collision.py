@@ -27,6 +27,7 @@ from core.compiled import (
     chain_arc,
     chain_clearance_bound,
     chain_clearance_bounds,
+    chain_close_pairs,
     chain_single_joint_radii,
     chain_speed_bounds,
     pack_clearance,
@@ -81,7 +82,8 @@ class CollisionWorld:
             certified stretch comes from Coal's checks. The verdicts agree either way.
 
     ``checks`` counts the configurations Coal checked so far (plain and with a margin),
-    ``bounds`` those given a clearance bound by spheres (:meth:`clearance_bounds`).
+    ``bounds`` those given a clearance bound by spheres (:meth:`clearance_bounds`),
+    ``distances`` those whose clearance Coal measured (:meth:`exact_clearance`).
     """
 
     #: Margins (m) of the certified motion checks, largest first: each halves the one before.
@@ -187,6 +189,7 @@ class CollisionWorld:
         self._obstacles = obstacle_primitives([geom.geometryObjects[o] for o in obstacle_ids])
         self.checks = 0
         self.bounds = 0
+        self.distances = 0
         self._levels: dict[float, tuple[pin.GeometryData, Any,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = self._self_margin_factor()
@@ -203,6 +206,9 @@ class CollisionWorld:
             np.array(self._sphere_local, dtype=float), np.array(self._sphere_radii, dtype=float),
             np.array(self._carried, dtype=np.bool_))
         self._bound_arrays = self._clearance_arrays(moving) if sphere_bounds else None
+        # Coal's distances stand in for margin checks in the certified cover wherever the
+        # spheres say which pairs to measure (chains).
+        self.exact = self._bound_arrays is not None
 
     def _clearance_arrays(self, moving: list[int]) -> tuple[np.ndarray, np.ndarray] | None:
         """What :func:`core.compiled.chain_clearance_bounds` takes (chains only), packed:
@@ -263,6 +269,43 @@ class CollisionWorld:
         self.bounds += 1
         return chain_clearance_bound(x, float(cap), float(floor), *self._bound_arrays,
                                      self.margin_m, self._self_scale)
+
+    def exact_clearance(self, x: np.ndarray, cap: float) -> float:
+        """How far the robot keeps from collision at ``x`` ``(dof,)``, as
+        :meth:`clearance_bounds` measures it (obstacles less ``margin_m``, self pairs times
+        the self factor), at most ``cap``: Coal's distance for every pair the spheres cannot
+        hold ``cap`` apart, the spheres' bound for the rest (so ``cap`` where they hold every
+        pair). Zero or less: some pair touches (by Coal's distance; ask :meth:`is_free` for
+        the verdict). ``-inf`` where it is not derived (see :attr:`exact`)."""
+        if not self.exact or self.static_collisions:
+            return -math.inf
+        assert self._bound_arrays is not None
+        pairs, bounds = chain_close_pairs(x, float(cap), *self._bound_arrays, self.margin_m,
+                                          self._self_scale)
+        if not len(pairs):
+            return float(cap)
+        self.distances += 1
+        gm, gdata = self.geometry_model, self.geometry_data
+        pin.updateGeometryPlacements(self.model, self.data, gm, gdata, self.robot.to_q(x))
+        best = float(cap)
+        n_self, scale, margin = self._n_self, self._self_scale, self.margin_m
+        slack = self.DISTANCE_SLACK_M
+        # Nearest by the spheres first; once a pair's bound reaches the smallest distance
+        # found, no later pair can go below it.
+        for k, bound in zip(pairs.tolist(), bounds.tolist(), strict=True):
+            if bound >= best:
+                break
+            d = pin.computeDistance(gm, gdata, k).min_distance
+            value = (d - margin if k >= n_self else scale * d) - slack
+            if value < best:
+                best = value
+                if best <= 0.0:
+                    return best
+        return best
+
+    #: Taken off Coal's distances before they certify anything (m): GJK stops within a
+    #: relative 1e-6 of the distance, far below this.
+    DISTANCE_SLACK_M = 1e-5
 
     #: Up to this many geometries (robot and obstacles), the broad phase tests every AABB pair;
     #: beyond, it keeps a dynamic AABB tree. Rebuilding the tree after each placement update
@@ -673,6 +716,10 @@ class CollisionWorld:
         Large margins pay in open space, where they hold, and cost a wasted check near
         obstacles, where they fail: the planner's motions run close to the goal's clutter
         (default 0.01 m), a timed table's rows mostly through open space (0.04 m there).
+        Where the world measures distances (:attr:`exact`, chains) there are no margin
+        checks: a midpoint's clearance as Coal measures it (:meth:`exact_clearance`, up to
+        half its interval) certifies its stretch, however near or far the obstacles are, and
+        ``max_margin_m`` has no part.
         """
         _check_resolution(resolution_m)
         X = np.asarray(X, dtype=float)
@@ -741,9 +788,10 @@ class CollisionWorld:
         each level's midpoints first get the spheres' clearance bound
         (:meth:`clearance_bounds`, one call for the level): a midpoint with a positive bound
         is free, and the bound itself certifies the stretch within it, so in open space one
-        bound covers as much as many margin checks. Where it does not cover the interval, a
-        margin check may still cover more; where it is not positive, the margin check and
-        then the plain check decide, as without it."""
+        bound covers as much as many margin checks. Where it does not cover the interval,
+        Coal's distances for the pairs it could not hold apart (:meth:`exact_clearance`), or
+        without them a margin check, may still cover more; where that is not positive either,
+        the plain check decides."""
         margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
         margins = margins or self.CERTIFY_MARGINS_M[-1:]
         level = [(0.0, length)]
@@ -765,10 +813,16 @@ class CollisionWorld:
                 need = 0.5 * (b - a) - 0.5 * resolution_m  # leftovers this short count as free
                 cover = bound if bound > 0.0 else 0.0
                 if cover < need and need > 0.5 * resolution_m:
-                    # The smallest margin that covers the interval, else the largest there is.
-                    m = next((v for v in reversed(margins) if v >= need), margins[0])
-                    if m > cover and self._free_with_margin(x, m):
-                        cover = m
+                    if self.exact:
+                        # Coal's distances where the spheres fell short: they cover as far as
+                        # the robot really keeps clear, up to the whole interval.
+                        cover = max(cover, self.exact_clearance(x, need))
+                    else:
+                        # The smallest margin that covers the interval, else the largest
+                        # there is.
+                        m = next((v for v in reversed(margins) if v >= need), margins[0])
+                        if m > cover and self._free_with_margin(x, m):
+                            cover = m
                 if cover <= 0.0 and not self.is_free(x, validate=False):
                     return row
                 if cover >= need:

@@ -21,7 +21,8 @@ _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=
 
 __all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE", "brake_reach",
            "chain_arc", "chain_cartesian_line", "chain_clearance_bound",
-           "chain_clearance_bounds", "chain_hands", "chain_null_projector", "chain_placements",
+           "chain_clearance_bounds", "chain_close_pairs", "chain_hands", "chain_null_projector",
+           "chain_placements",
            "chain_position_ik", "chain_position_iks", "chain_single_joint_radii",
            "chain_speed_bounds", "curvature_bound", "eikonal_distance", "energy_costs",
            "field_values", "hand_distance", "log3", "nearest_row_distance", "occupy_primitive",
@@ -812,29 +813,49 @@ def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray
     ``min(cap, env - margin, self_scale * self)``: ``env`` the smallest distance from a
     ``moving`` robot geometry to an obstacle, ``self`` the smallest distance within a pair of
     ``self_pairs`` (geometry numbers), both bounded by spheres that hold the geometries
-    (:mod:`core.spheres`). Each geometry has a sphere around all of its own (joint
-    ``geom_joint``, centre ``geom_local`` in that joint's frame, radius ``geom_radius``), which
-    skips pairs that cannot lower the bound; its own spheres are
-    ``geom_first[g]:geom_first[g + 1]`` of ``sphere_local`` and ``sphere_radius``. Returns as
-    soon as the bound is below ``floor``. The arrays come as :func:`_unpack_clearance`'s
-    ``views`` (a chain's arrays, then the rest in the order named here); ``R``, ``o`` and
-    ``gc`` ``(G, 3)``: room for the placements and the geometries' centres
-    (:func:`_clearance_workspace`)."""
+    (:mod:`core.spheres`). Returns as soon as the bound is below ``floor``. The arrays come
+    as :func:`_unpack_clearance`'s ``views`` (a chain's arrays, then the rest in the order
+    named here); ``R``, ``o`` and ``gc`` ``(G, 3)``: room for the placements and the
+    geometries' centres (:func:`_clearance_workspace`)."""
+    return _pair_bounds(x, R, o, gc, views, margin, self_scale, cap, floor,
+                        np.empty(0, dtype=np.int64), np.empty(0))[0]
+
+
+@_compiled
+def _pair_bounds(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray, views: Any,
+                 margin: float, self_scale: float, cap: float, floor: float,
+                 pair: np.ndarray, bound: np.ndarray) -> tuple[float, int]:
+    """The spheres' bounds at ``x``, per pair of geometries: with ``pair`` empty, their
+    smallest, at most ``cap`` (:func:`_clearance_bound`), stopping once below ``floor``; else
+    every pair whose bound is below ``cap`` goes into ``pair`` (its number: the self pairs
+    first, in ``self_pairs`` order, then moving geometry ``a`` against obstacle ``k`` as
+    ``n_self + k * M + a``) and its bound into ``bound``. Returns the smallest bound (or
+    ``cap``) and how many pairs went in.
+
+    Each geometry has a sphere around all of its own (joint ``geom_joint``, centre
+    ``geom_local`` in that joint's frame, radius ``geom_radius``), which skips pairs that
+    cannot go below the smallest bound so far (or ``cap``, when listing); its own spheres are
+    ``geom_first[g]:geom_first[g + 1]`` of ``sphere_local`` and ``sphere_radius``. (One loop
+    for both uses: a call per pair would cost more than the pair's bound.)"""
     (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
      rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
      sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = views
     _placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
                 R, o)
     _sphere_centres(R, o, geom_joint, geom_local, gc)
+    listing = pair.shape[0] > 0
+    n_self, M = self_pairs.shape[0], moving.shape[0]
     best = cap
-    for a in range(moving.shape[0]):
+    n = 0
+    for a in range(M):
         g = moving[a]
         j = geom_joint[g]
         for k in range(ob_kind.shape[0]):
+            limit = cap if listing else best
             dx, dy, dz = gc[g, 0] - ob_centre[k, 0], gc[g, 1] - ob_centre[k, 1], \
                 gc[g, 2] - ob_centre[k, 2]
             if math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[g] - ob_radius[k] \
-                    - margin >= best:
+                    - margin >= limit:
                 continue
             for s in range(geom_first[g], geom_first[g + 1]):
                 c0, c1, c2 = _placed(R, o, j, sphere_local, s)
@@ -850,15 +871,20 @@ def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray
                     + ob_rotation[k, 2, 2] * d2,
                     ob_kind[k], ob_size[k, 0], ob_size[k, 1], ob_size[k, 2]
                 ) - sphere_radius[s] - margin
-                if d < best:
-                    best = d
-                    if best < floor:
-                        return best
-    for q in range(self_pairs.shape[0]):
+                if d < limit:
+                    limit = d
+                    if not listing and d < floor:
+                        return d, 0
+            if listing and limit < cap:
+                pair[n], bound[n] = n_self + k * M + a, limit
+                n += 1
+            best = min(best, limit)
+    for q in range(n_self):
+        limit = cap if listing else best
         a, b = self_pairs[q, 0], self_pairs[q, 1]
         dx, dy, dz = gc[a, 0] - gc[b, 0], gc[a, 1] - gc[b, 1], gc[a, 2] - gc[b, 2]
         if self_scale * (math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[a]
-                         - geom_radius[b]) >= best:
+                         - geom_radius[b]) >= limit:
             continue
         ja, jb = geom_joint[a], geom_joint[b]
         for s in range(geom_first[a], geom_first[a + 1]):
@@ -867,11 +893,32 @@ def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray
                 b0, b1, b2 = _placed(R, o, jb, sphere_local, t)
                 d = self_scale * (math.sqrt((a0 - b0) ** 2 + (a1 - b1) ** 2 + (a2 - b2) ** 2)
                                   - sphere_radius[s] - sphere_radius[t])
-                if d < best:
-                    best = d
-                    if best < floor:
-                        return best
-    return best
+                if d < limit:
+                    limit = d
+                    if not listing and d < floor:
+                        return d, 0
+        if listing and limit < cap:
+            pair[n], bound[n] = q, limit
+            n += 1
+        best = min(best, limit)
+    return best, n
+
+
+@_compiled
+def chain_close_pairs(x: np.ndarray, cap: float, ints: np.ndarray, floats: np.ndarray,
+                      margin: float, self_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs the spheres cannot keep ``cap`` apart at ``x`` (numbered as in
+    :func:`_pair_bounds`, which is also how :class:`core.collision.CollisionWorld` orders its
+    collision pairs) and their bounds, smallest first: every pair left out is at least
+    ``cap`` apart (less ``margin``; self pairs times ``self_scale``)."""
+    views = _unpack_clearance(ints, floats)
+    R, o, gc = _clearance_workspace(views, x.shape[0])
+    size = views[7].shape[0] + views[5].shape[0] * views[6].shape[0]
+    pair = np.empty(max(size, 1), dtype=np.int64)
+    bound = np.empty(max(size, 1))
+    _, n = _pair_bounds(x, R, o, gc, views, margin, self_scale, cap, -math.inf, pair, bound)
+    order = np.argsort(bound[:n], kind="mergesort")
+    return pair[:n][order], bound[:n][order]
 
 
 @_compiled

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from core.collision import CollisionWorld
-from core.compiled import chain_clearance_bounds, pack_clearance
+from core.compiled import chain_clearance_bounds, chain_close_pairs, pack_clearance
 from core.errors import InvalidInputError
 from core.robot import Robot
 from core.scene import Box, Capsule, Cylinder, Mesh, Pose, Sphere
@@ -149,6 +149,69 @@ def test_the_bound_never_exceeds_coals_clearance(panda: Robot, margin: float) ->
     assert not np.any((bounds > 0) & ~free)
     assert np.mean(bounds[free] > 0) > 0.5
     assert np.any(~free)
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.02])
+def test_the_measured_clearance_is_coals_smallest_pair_distance(panda: Robot,
+                                                                margin: float) -> None:
+    """``exact_clearance`` against Coal's distance for every pair (obstacles less the
+    margin, self pairs as they are), among obstacles of every kind: the same up to the cap
+    where free, never below the spheres' bound, and not positive where Coal finds contact."""
+    world = CollisionWorld(panda, _scene(), margin_m=margin)
+    gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+    n_robot = panda.collision_model.ngeoms
+    rng = np.random.default_rng(12)
+    X = rng.uniform(panda.lower, panda.upper, size=(300, panda.dof))
+    near = 0
+    for x in X:
+        pin.updateGeometryPlacements(panda.model, panda.model.createData(), gm, gd,
+                                     panda.to_q(x))
+        brute = min(pin.computeDistance(gm, gd, k).min_distance
+                    - (margin if p.second >= n_robot else 0.0)
+                    for k, p in enumerate(gm.collisionPairs))
+        cap = 0.1
+        measured = world.exact_clearance(x, cap)
+        if not world.is_free(x):
+            assert measured <= 0.0
+            continue
+        assert measured > 0.0
+        # (GJK stops at slightly different points from different starting guesses: a few
+        # tenths of a micrometre, far below the slack.)
+        assert measured == pytest.approx(min(brute - world.DISTANCE_SLACK_M, cap), abs=2e-6)
+        assert measured >= world.clearance_bound(x, cap) - 1e-12
+        near += brute < cap
+    assert near > 30  # the distances, not the cap, decided often
+
+
+def test_the_close_pairs_are_those_the_bound_cannot_hold_apart(panda: Robot) -> None:
+    """The pairs listed are exactly those whose own spheres' bound is below the cap (the
+    smallest of them is the clearance bound), nearest first, numbered as the world's
+    collision pairs: Coal's distance of each is at least its bound."""
+    world = CollisionWorld(panda, _scene())
+    gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+    n_robot = panda.collision_model.ngeoms
+    rng = np.random.default_rng(3)
+    listed = 0
+    for x in rng.uniform(panda.lower, panda.upper, size=(100, panda.dof)):
+        pairs, bounds = chain_close_pairs(x, 0.05, *world._bound_arrays, 0.0, 1.0)
+        assert np.all(np.diff(bounds) >= 0) and np.all(bounds < 0.05)
+        assert len(set(pairs.tolist())) == len(pairs)
+        bound = world.clearance_bound(x, 0.05)
+        assert (bounds[0] if len(bounds) else 0.05) == bound
+        pin.updateGeometryPlacements(panda.model, panda.model.createData(), gm, gd,
+                                     panda.to_q(x))
+        distances = [pin.computeDistance(gm, gd, k).min_distance for k in pairs.tolist()]
+        for k, b, d in zip(pairs.tolist(), bounds.tolist(), distances, strict=True):
+            pair = gm.collisionPairs[k]
+            assert (pair.second >= n_robot) == (k >= world._n_self)
+            if d > 0:
+                assert b <= d + 1e-9
+        # Every pair left out is at least the cap apart.
+        others = set(range(len(gm.collisionPairs))) - set(pairs.tolist())
+        assert all(pin.computeDistance(gm, gd, k).min_distance >= 0.05 - 1e-9
+                   for k in others)
+        listed += len(pairs)
+    assert listed > 50
 
 
 def test_the_bound_stops_at_its_cap_and_floor(panda: Robot, mbm) -> None:
