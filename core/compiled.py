@@ -1129,6 +1129,7 @@ def warm_up() -> None:
                                   np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)))
     chain_clearance_bounds(np.array([[0.1]]), np.ones(1), 0.0, ints, floats, 0.0, 1.0)
     chain_clearance_bound(np.array([0.1]), 1.0, 0.0, ints, floats, 0.0, 1.0)
+    chain_close_pairs(np.array([0.1]), 1.0, ints, floats, 0.0, 1.0)
     grid = np.ones((2, 1))
     reach = brake_reach(grid, grid, np.ones(2))
     push_speed(grid, grid, np.ones(2), np.ones(2), reach)

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -346,32 +350,48 @@ def test_field_estimates_at_once_match_one_by_one(panda: Robot,
     assert len(set(answers[0])) > 40  # the vertices read different values
 
 
-def _compiled_signatures() -> dict[str, int]:
-    """How many argument-type signatures each compiled kernel holds."""
-    import core.compiled
-    import core.lattice_search
+_SIGNATURE_PROBE = """
+import json, sys
+import core.compiled, core.lattice_search
+from core.benchmarks import load_mbm_scene
+from core.collision import CollisionWorld
+from core.planner import Heuristic, PlannerOptions, plan_path
+from robots.builtin import load_builtin
 
-    return {f"{module.__name__}.{name}": len(kernel.signatures)
-            for module in (core.compiled, core.lattice_search)
-            for name, kernel in vars(module).items() if hasattr(kernel, "signatures")}
+def signatures():
+    return {f"{m.__name__}.{name}": len(k.signatures)
+            for m in (core.compiled, core.lattice_search)
+            for name, k in vars(m).items() if hasattr(k, "signatures")}
+
+core.compiled.warm_up()
+before = signatures()
+panda = load_builtin("panda")
+for scene in sys.argv[2:]:
+    problem = load_mbm_scene(sys.argv[1], scene)[3]
+    world = CollisionWorld(panda, problem.obstacles)
+    assert plan_path(world, problem.goal_point, problem.start).solved, scene
+    # The field's list from the first expansion (alone it need not solve them all).
+    plan_path(world, problem.goal_point, problem.start,
+              PlannerOptions(heuristic=Heuristic.OBSTACLE_AWARE, max_expansions=300))
+after = signatures()
+print(json.dumps({"kernels": len(before),
+                  "new": {k: v for k, v in after.items() if v != before.get(k, 0)}}))
+"""
 
 
 def test_warmed_kernels_compile_nothing_for_real_problems(
-        panda: Robot, mbm: dict[str, list[MbmProblem]]) -> None:
-    """After the warm-up (the test session's, as a worker's), planning real problems of every
-    scene class, the obstacle-aware field included, meets no argument types the warm-up did
-    not: a new signature would be compiled inside some request's time budget."""
-    before = _compiled_signatures()
-    assert len(before) > 20
-    for scene, problems in mbm.items():
-        problem = problems[3]
-        world = CollisionWorld(panda, problem.obstacles)
-        assert plan_path(world, problem.goal_point, problem.start).solved, scene
-        # The field's list from the first expansion (alone it need not solve them all).
-        plan_path(world, problem.goal_point, problem.start,
-                  PlannerOptions(heuristic=Heuristic.OBSTACLE_AWARE, max_expansions=300))
-    after = _compiled_signatures()
-    assert {k: v for k, v in after.items() if v != before[k]} == {}
+        mbm: dict[str, list[MbmProblem]]) -> None:
+    """After the warm-up alone (a fresh interpreter, as a worker starts), planning real
+    problems of every scene class, the obstacle-aware field included, meets no argument types
+    the warm-up did not: a new signature would be compiled inside some request's time budget.
+    (In this process other tests may have compiled what the warm-up misses.)"""
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "-c", _SIGNATURE_PROBE, str(root / "bench" / "mbm"),
+                          *mbm], capture_output=True, text=True, cwd=root, check=True,
+                         timeout=600)
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    assert report["kernels"] > 20
+    assert report["new"] == {}
 
 
 def test_batched_goal_variations_find_the_same_targets(
