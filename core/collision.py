@@ -207,8 +207,27 @@ class CollisionWorld:
             np.array(self._carried, dtype=np.bool_))
         self._bound_arrays = self._clearance_arrays(moving) if sphere_bounds else None
         # Coal's distances stand in for margin checks in the certified cover wherever the
-        # spheres say which pairs to measure (chains).
-        self.exact = self._bound_arrays is not None
+        # spheres say which pairs to measure (chains) and every shape's distance is cheap.
+        self.exact = self._bound_arrays is not None and all(
+            self._cheap_distance(obj.geometry) for obj in geom.geometryObjects)
+
+    #: Triangle meshes up to this size count as cheap to measure (:meth:`_cheap_distance`).
+    EXACT_MAX_TRIANGLES = 2000
+
+    @classmethod
+    def _cheap_distance(cls, shape: Any) -> bool:
+        """Does Coal measure distances to ``shape`` about as fast as it checks it? Solids
+        (primitives, convex shapes) and small triangle meshes do; a planned motion's midpoint
+        then costs a few distances, as a margin check costs one check. Measured: UR5 meshes
+        (450-1200 triangles) plan as fast or faster with distances, xArm7 meshes (3700-8000)
+        two to three times slower. Octrees keep the margin checks (a distance there walks the
+        cloud's cells; not measured)."""
+        import coal
+
+        if isinstance(shape, coal.OcTree):
+            return False
+        triangles = getattr(shape, "num_tris", None)
+        return triangles is None or triangles <= cls.EXACT_MAX_TRIANGLES
 
     def _clearance_arrays(self, moving: list[int]) -> tuple[np.ndarray, np.ndarray] | None:
         """What :func:`core.compiled.chain_clearance_bounds` takes (chains only), packed:

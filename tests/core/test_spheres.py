@@ -15,7 +15,7 @@ from core.collision import CollisionWorld
 from core.compiled import chain_clearance_bounds, chain_close_pairs, pack_clearance
 from core.errors import InvalidInputError
 from core.robot import Robot
-from core.scene import Box, Capsule, Cylinder, Mesh, Pose, Sphere
+from core.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Pose, Sphere
 from core.spheres import BOX, CAPSULE, CYLINDER, SPHERE, robot_spheres, spheres_around
 
 
@@ -181,6 +181,36 @@ def test_the_measured_clearance_is_coals_smallest_pair_distance(panda: Robot,
         assert measured >= world.clearance_bound(x, cap) - 1e-12
         near += brute < cap
     assert near > 30  # the distances, not the cap, decided often
+
+
+def test_distances_replace_margin_checks_only_where_they_are_cheap(panda: Robot) -> None:
+    """Convex robots among solids and small meshes measure distances; large meshes and point
+    clouds keep the margin checks, and so does a world told not to use the spheres. Either
+    way a free motion past an obstacle is certified with the same verdict."""
+    from robots.builtin import load_builtin
+
+    assert CollisionWorld(panda, _scene()).exact
+    assert not CollisionWorld(panda, _scene(), sphere_bounds=False).exact
+    cloud = PointCloud(name="cloud", pose=Pose(position=[0.5, 0.3, 0.3]),
+                       points=np.random.default_rng(0).uniform(-0.1, 0.1, (50, 3)),
+                       resolution=0.04)
+    assert not CollisionWorld(panda, [cloud]).exact
+    assert CollisionWorld(load_builtin("ur5")).exact  # meshes of 450-1200 triangles
+    assert not CollisionWorld(load_builtin("xarm7")).exact  # 3700-8000
+    measured, margins = CollisionWorld(panda, _scene()), CollisionWorld(panda, _scene())
+    margins.exact = False
+    rng = np.random.default_rng(8)
+    verdicts = []
+    for _ in range(30):
+        a = rng.uniform(panda.lower, panda.upper)
+        X = np.array([a, np.clip(a + rng.normal(scale=0.3, size=panda.dof), panda.lower,
+                                 panda.upper)])
+        verdict = measured.path_collision(X, resolution_m=0.01) is None
+        assert verdict == (margins.path_collision(X, resolution_m=0.01) is None)
+        verdicts.append(verdict)
+    assert 0 < sum(verdicts) < len(verdicts)
+    assert measured.distances > 0 and margins.distances == 0
+    assert measured.checks < margins.checks
 
 
 def test_the_close_pairs_are_those_the_bound_cannot_hold_apart(panda: Robot) -> None:
