@@ -16,7 +16,7 @@ import bisect
 import enum
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +39,10 @@ from core.scene import Obstacle
 from core.spheres import obstacle_primitives, robot_spheres
 
 __all__ = ["CollisionWorld", "ContactPair", "PairKind"]
+
+
+#: Where a path's plain probes go (:meth:`CollisionWorld._probe`), in eighths of its length.
+_PROBES = (4, 2, 6, 1, 3, 5, 7)
 
 
 def _check_resolution(resolution_m: float) -> None:
@@ -668,18 +672,33 @@ class CollisionWorld:
         """Plain checks of the polyline ``X`` at its middle, quarters and eighths (by the
         per-joint measure ``loose`` at its rows), in that order: the fractional row index of
         the first one in collision, or None. Paths shorter than eight resolutions get none."""
-        if loose[-1] <= 8.0 * resolution_m:
+        length = float(loose[-1])
+        if length <= 8.0 * resolution_m:
             return None
-        rows = np.arange(len(X), dtype=float)
-        at = np.interp(np.array([4, 2, 6, 1, 3, 5, 7]) / 8.0 * loose[-1], loose, rows)
-        i = np.minimum(at.astype(int), len(X) - 2)
-        probes = X[i] + (at - i)[:, None] * (X[i + 1] - X[i])
-        # Those the spheres certify free need no check (a tiny cap: only the sign matters).
-        # One at a time: most refused paths are found by the first or second probe, and the
-        # bound of one configuration costs about a fifth of the batch of seven.
-        for row, x in zip(at.tolist(), probes, strict=True):
-            if (self.clearance_bound(x, 1e-6, floor=1e-6) < 1e-6
-                    and not self.is_free(x, validate=False)):
+        if len(X) == 2:
+            # One segment (a connection): each probe made only when the one before it is
+            # free, as np.interp and the general case below would place it, to the last bit.
+            slope, a, d = 1.0 / length, X[0], X[1] - X[0]
+            probes: Iterable[tuple[float, np.ndarray]] = (
+                (row, a + row * d) for row in (slope * (k / 8.0 * length) for k in _PROBES))
+        else:
+            rows = np.arange(len(X), dtype=float)
+            at = np.interp(np.array(_PROBES) / 8.0 * length, loose, rows)
+            i = np.minimum(at.astype(int), len(X) - 2)
+            probes = zip(at.tolist(), X[i] + (at - i)[:, None] * (X[i + 1] - X[i]),
+                         strict=True)
+        # Those the spheres certify free need no check (a tiny cap: only the sign matters;
+        # the kernel straight, as these configurations are made here). One at a time: most
+        # refused paths are found by the first or second probe, and the bound of one
+        # configuration costs about a fifth of the batch of seven.
+        arrays = self._bound_arrays
+        for row, x in probes:
+            if arrays is not None:
+                self.bounds += 1
+                if chain_clearance_bound(x, 1e-6, 1e-6, *arrays, self.margin_m,
+                                         self._self_scale) >= 1e-6:
+                    continue
+            if not self.is_free(x, validate=False):
                 return row
         return None
 
@@ -755,24 +774,27 @@ class CollisionWorld:
             return self._segment_cover(X[0], d, float(np.abs(d) @ np.asarray(weights, dtype=float)),
                                        resolution_m, max_margin_m)
         w = self._motion_radii if weights is None else np.asarray(weights, dtype=float)
-        per_segment = np.abs(np.diff(X, axis=0)) @ w
-        rows = np.arange(len(X), dtype=float)
+        # (Row differences as np.diff makes them, without its call's overhead: a refused
+        # connection costs little more than its bookkeeping.)
+        per_segment = np.abs(X[1:] - X[:-1]) @ w
         s = np.concatenate([[0.0], np.cumsum(per_segment)])
         # The direction-aware measure costs a few Jacobians per segment, which only pays where
         # the per-joint bound would need checks inside it: on segments longer than one ball
         # of the largest margin by that bound. And before it is computed, a path that
         # collides in the middle (most refused ones) is looked for by plain checks.
         tight = per_segment > max(resolution_m, 2.0 * max_margin_m)
-        if weights is None and self._direction_aware and np.any(tight):
+        if weights is None and self._direction_aware and tight.any():
             hit = self._probe(X, s, resolution_m)
             if hit is not None:
                 return hit
             X, s, rows = self._arc(X, per_segment, tight)
+        else:
+            rows = np.arange(len(X), dtype=float)
         if s[-1] <= resolution_m:
             return None
 
         # Plain floats and the row differences up front: this runs once per check.
-        marks, places, steps = s.tolist(), rows.tolist(), np.diff(X, axis=0)
+        marks, places, steps = s.tolist(), rows.tolist(), X[1:] - X[:-1]
         last = len(marks) - 2
 
         def at(u: float) -> tuple[float, np.ndarray]:
