@@ -833,8 +833,11 @@ class CollisionWorld:
         Coal's distances for the pairs it could not hold apart (:meth:`exact_clearance`), or
         without them a margin check, may still cover more; where that is not positive either,
         the plain check decides."""
-        margins = tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
-        margins = margins or self.CERTIFY_MARGINS_M[-1:]
+        # The margin checks' levels, where the world does not measure distances (an edge's
+        # cover runs a hundred times a plan: no need to make them otherwise).
+        margins = () if self.exact else (
+            tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
+            or self.CERTIFY_MARGINS_M[-1:])
         level = [(0.0, length)]
         while level:
             level = [(a, b) for a, b in level if b - a > resolution_m]

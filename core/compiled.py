@@ -20,9 +20,8 @@ from numba import njit
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
 __all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE", "brake_reach",
-           "chain_arc", "chain_cartesian_line", "chain_clearance_bound",
-           "chain_clearance_bounds", "chain_close_pairs", "chain_hands", "chain_null_projector",
-           "chain_placements",
+           "chain_arc", "chain_cartesian_line", "chain_clearance_bound", "chain_clearance_bounds",
+           "chain_close_pairs", "chain_hands", "chain_null_projector", "chain_placements",
            "chain_position_ik", "chain_position_iks", "chain_single_joint_radii",
            "chain_speed_bounds", "curvature_bound", "eikonal_distance", "energy_costs",
            "field_values", "hand_distance", "log3", "nearest_row_distance", "occupy_primitive",
