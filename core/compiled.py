@@ -19,13 +19,14 @@ from numba import njit
 #: Numba's decorator, compiled code cached on disk; typed for the checker as what it gives.
 _compiled = cast(Callable[[Callable[..., Any]], Callable[..., Any]], njit(cache=True))
 
-__all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE", "brake_reach",
-           "chain_arc", "chain_cartesian_line", "chain_clearance_bound", "chain_clearance_bounds",
-           "chain_close_pairs", "chain_hands", "chain_null_projector", "chain_placements",
-           "chain_position_ik", "chain_position_iks", "chain_single_joint_radii",
-           "chain_speed_bounds", "curvature_bound", "eikonal_distance", "energy_costs",
-           "field_values", "hand_distance", "log3", "nearest_row_distance", "occupy_primitive",
-           "pack_clearance", "push_speed", "time_costs", "warm_up"]
+__all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE",
+           "brake_reach", "chain_arc", "chain_cartesian_line", "chain_clearance_bound",
+           "chain_clearance_bounds", "chain_close_pairs", "chain_hands",
+           "chain_null_projector", "chain_placements", "chain_position_ik",
+           "chain_position_iks", "chain_single_joint_radii", "chain_speed_bounds",
+           "curvature_bound", "eikonal_distance", "energy_costs", "field_corners",
+           "field_values", "hand_distance", "log3", "nearest_row_distance",
+           "occupy_primitives", "pack_clearance", "push_speed", "time_costs", "warm_up"]
 
 
 @_compiled
@@ -495,40 +496,83 @@ def eikonal_distance(blocked: np.ndarray, goal: np.ndarray, h: float) -> np.ndar
     return out
 
 
-#: Primitive kinds of :func:`occupy_primitive`.
+#: Primitive kinds of :func:`occupy_primitives`.
 OCCUPY_BOX, OCCUPY_SPHERE, OCCUPY_CYLINDER, OCCUPY_CAPSULE = 0, 1, 2, 3
 
 
 @_compiled
-def occupy_primitive(occ: np.ndarray, origin: np.ndarray, voxel: float, i0: np.ndarray,
-                     i1: np.ndarray, kind: int, R: np.ndarray, t: np.ndarray,
-                     limits: np.ndarray) -> None:
-    """Marks in ``occ`` the voxels of the block ``[i0, i1)`` whose centres
-    (``origin + (i + 0.5) voxel``) lie in a primitive at rotation ``R``, position ``t``,
-    already grown by the padding: ``limits`` holds a box's three half sides, or a sphere's,
-    cylinder's or capsule's squared radius (then a cylinder's or capsule's half length)."""
-    for i in range(i0[0], i1[0]):
-        gx = origin[0] + (i + 0.5) * voxel - t[0]
-        for j in range(i0[1], i1[1]):
-            gy = origin[1] + (j + 0.5) * voxel - t[1]
-            for k in range(i0[2], i1[2]):
-                gz = origin[2] + (k + 0.5) * voxel - t[2]
-                # Into the primitive's frame: the rows of R^T.
-                px = gx * R[0, 0] + gy * R[1, 0] + gz * R[2, 0]
-                py = gx * R[0, 1] + gy * R[1, 1] + gz * R[2, 1]
-                pz = gx * R[0, 2] + gy * R[1, 2] + gz * R[2, 2]
-                if kind == 0:
-                    inside = (abs(px) <= limits[0] and abs(py) <= limits[1]
-                              and abs(pz) <= limits[2])
-                elif kind == 1:
-                    inside = px * px + py * py + pz * pz <= limits[0]
-                elif kind == 2:
-                    inside = px * px + py * py <= limits[0] and abs(pz) <= limits[1]
-                else:
-                    z = min(max(pz, -limits[1]), limits[1])
-                    inside = px * px + py * py + (pz - z) * (pz - z) <= limits[0]
-                if inside:
-                    occ[i, j, k] = True
+def occupy_primitives(occ: np.ndarray, origin: np.ndarray, voxel: float, kind: np.ndarray,
+                      R: np.ndarray, t: np.ndarray, limits: np.ndarray,
+                      reach: np.ndarray) -> None:
+    """Marks in ``occ`` the voxels whose centres (``origin + (i + 0.5) voxel``) lie in any of
+    the primitives ``kind`` ``(K,)`` at rotations ``R`` ``(K, 3, 3)`` and positions ``t``
+    ``(K, 3)``, already grown by the padding: ``limits[p]`` holds a box's three half sides, or
+    a sphere's, cylinder's or capsule's squared radius (then a cylinder's or capsule's half
+    length). Each is tested over the block of voxels within ``reach[p]`` ``(3,)`` of its
+    position along each axis (the half sides of its world box, padding included), one voxel
+    more on every side: the test itself decides, so rounding in the block cannot drop a
+    voxel."""
+    n = occ.shape
+    for p in range(kind.shape[0]):
+        lo = np.empty(3, dtype=np.int64)
+        hi = np.empty(3, dtype=np.int64)
+        for a in range(3):
+            lo[a] = max(math.floor((t[p, a] - reach[p, a] - origin[a]) / voxel) - 1, 0)
+            hi[a] = min(math.ceil((t[p, a] + reach[p, a] - origin[a]) / voxel) + 1, n[a])
+        for i in range(lo[0], hi[0]):
+            gx = origin[0] + (i + 0.5) * voxel - t[p, 0]
+            for j in range(lo[1], hi[1]):
+                gy = origin[1] + (j + 0.5) * voxel - t[p, 1]
+                for k in range(lo[2], hi[2]):
+                    gz = origin[2] + (k + 0.5) * voxel - t[p, 2]
+                    # Into the primitive's frame: the rows of R^T.
+                    px = gx * R[p, 0, 0] + gy * R[p, 1, 0] + gz * R[p, 2, 0]
+                    py = gx * R[p, 0, 1] + gy * R[p, 1, 1] + gz * R[p, 2, 1]
+                    pz = gx * R[p, 0, 2] + gy * R[p, 1, 2] + gz * R[p, 2, 2]
+                    c = kind[p]
+                    if c == 0:
+                        inside = (abs(px) <= limits[p, 0] and abs(py) <= limits[p, 1]
+                                  and abs(pz) <= limits[p, 2])
+                    elif c == 1:
+                        inside = px * px + py * py + pz * pz <= limits[p, 0]
+                    elif c == 2:
+                        inside = px * px + py * py <= limits[p, 0] and abs(pz) <= limits[p, 1]
+                    else:
+                        z = min(max(pz, -limits[p, 1]), limits[p, 1])
+                        inside = px * px + py * py + (pz - z) * (pz - z) <= limits[p, 0]
+                    if inside:
+                        occ[i, j, k] = True
+
+
+@_compiled
+def field_corners(field: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """What :class:`core.heuristics.ObstacleAwareDistance` keeps of the marched ``field``
+    ``(nx, ny, nz)`` (inf where blocked or unreached): the penalty (the largest finite value
+    plus one metre; one metre with none), the field with that penalty where it was inf, and
+    the corner values of every interpolation cell ``(nx - 1, ny - 1, nz - 1, 8)``, in (dx,
+    dy, dz) binary order."""
+    nx, ny, nz = field.shape
+    largest = -math.inf
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                v = field[i, j, k]
+                if v != math.inf and v > largest:
+                    largest = v
+    penalty = (largest if largest > -math.inf else 0.0) + 1.0
+    filled = np.empty((nx, ny, nz))
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                v = field[i, j, k]
+                filled[i, j, k] = v if v != math.inf else penalty
+    cells = np.empty((max(nx - 1, 0), max(ny - 1, 0), max(nz - 1, 0), 8))
+    for i in range(nx - 1):
+        for j in range(ny - 1):
+            for k in range(nz - 1):
+                for c in range(8):
+                    cells[i, j, k, c] = filled[i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1)]
+    return penalty, filled, cells
 
 
 @_compiled
@@ -1107,9 +1151,9 @@ def warm_up() -> None:
     field_values(np.zeros((1, 3)), np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0)
     cell = np.array([1, 1, 1], dtype=np.int64)
     occ = np.zeros((3, 3, 3), dtype=np.bool_)
-    occupy_primitive(occ, np.zeros(3), 0.1, cell - 1, cell + 1, OCCUPY_BOX, np.eye(3),
-                     np.zeros(3), np.ones(3))
-    eikonal_distance(occ, cell, 0.1)
+    occupy_primitives(occ, np.zeros(3), 0.1, np.array([OCCUPY_BOX], dtype=np.int64),
+                      np.eye(3)[None], np.zeros((1, 3)), np.ones((1, 3)), np.ones((1, 3)))
+    field_corners(eikonal_distance(occ, cell, 0.1))
     spheres = (np.array([1], dtype=np.int64), np.zeros((1, 3)), np.ones(1),
                np.ones((1, 1), dtype=np.bool_))
     chain_speed_bounds(np.array([[0.1]]), np.array([0], dtype=np.int64), np.array([[1.0]]),

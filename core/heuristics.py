@@ -24,8 +24,9 @@ from core.compiled import (
     OCCUPY_CYLINDER,
     OCCUPY_SPHERE,
     eikonal_distance,
+    field_corners,
     field_values,
-    occupy_primitive,
+    occupy_primitives,
 )
 from core.errors import InvalidInputError
 from core.pointsweep import surface_points
@@ -51,29 +52,35 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
               voxel_m: float) -> np.ndarray:
     """Boolean grid ``shape``: which voxels (centres ``origin + (i + 0.5) voxel_m``) touch an
     obstacle. Each obstacle is dilated by half a voxel diagonal so that thin boards are never
-    missed between two voxel centres. Boxes, spheres, cylinders and capsules are marked by a
-    compiled loop over their block of voxels, the other shapes through :func:`_inside_padded`
-    (the same test, as array operations)."""
+    missed between two voxel centres. Boxes, spheres, cylinders and capsules are marked by
+    one compiled loop over each one's block of voxels, the other shapes through
+    :func:`_inside_padded` (the same test, as array operations)."""
     occ = np.zeros(shape, dtype=bool)
     pad = 0.5 * math.sqrt(3.0) * voxel_m
-    # Fresh writable float copies for the compiled loop: a read-only array would be another
-    # compiled signature.
-    grid_origin = np.array(origin, dtype=float)
+    origin = np.array(origin, dtype=float)  # a fresh writable copy: one compiled signature
+    kinds: list[int] = []
+    rotations: list[np.ndarray] = []
+    positions: list[np.ndarray] = []
+    limits: list[list[float]] = []
+    reaches: list[np.ndarray] = []
     for ob in obstacles:
-        lo, hi = ob.local_bounds()
         R, t = ob.pose.rotation, ob.pose.position
+        primitive = _padded_limits(ob, pad)
+        if primitive is not None:
+            # Centred on its position: its world box is t +- |R| (half sides + pad).
+            kind, lim = primitive
+            kinds.append(kind)
+            rotations.append(R)
+            positions.append(t)
+            limits.append(lim)
+            reaches.append(np.abs(R) @ (ob.local_bounds()[1] + pad))
+            continue
+        lo, hi = ob.local_bounds()
         corners = box_corners(lo, hi) @ R.T + t
         i0 = np.maximum(np.floor((corners.min(axis=0) - pad - origin) / voxel_m), 0).astype(int)
         i1 = np.minimum(np.ceil((corners.max(axis=0) + pad - origin) / voxel_m),
                         np.array(shape)).astype(int)
         if np.any(i1 <= i0):
-            continue
-        primitive = _padded_limits(ob, pad)
-        if primitive is not None:
-            kind, limits = primitive
-            occupy_primitive(occ, grid_origin, float(voxel_m), i0, i1, kind,
-                             np.array(R, dtype=float, order="C"), np.array(t, dtype=float),
-                             limits)
             continue
         axes = [origin[k] + (np.arange(i0[k], i1[k]) + 0.5) * voxel_m for k in range(3)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -81,21 +88,27 @@ def occupancy(obstacles: Sequence[Obstacle], origin: np.ndarray, shape: tuple[in
         inside = _inside_padded(ob, local, pad)
         block = occ[i0[0]:i1[0], i0[1]:i1[1], i0[2]:i1[2]]
         block |= inside.reshape(block.shape)
+    if kinds:
+        occupy_primitives(occ, origin, float(voxel_m), np.array(kinds, dtype=np.int64),
+                          np.array(rotations, dtype=float).reshape(-1, 3, 3),
+                          np.array(positions, dtype=float).reshape(-1, 3),
+                          np.array(limits, dtype=float).reshape(-1, 3),
+                          np.array(reaches, dtype=float).reshape(-1, 3))
     return occ
 
 
-def _padded_limits(ob: Obstacle, pad: float) -> tuple[int, np.ndarray] | None:
-    """The kind and limits :func:`core.compiled.occupy_primitive` tests a primitive grown by
-    ``pad`` with (the same numbers :func:`_inside_padded` compares with), or None for shapes
-    it does not know."""
+def _padded_limits(ob: Obstacle, pad: float) -> tuple[int, list[float]] | None:
+    """The kind and the three limits :func:`core.compiled.occupy_primitives` tests a primitive
+    grown by ``pad`` with (the same numbers :func:`_inside_padded` compares with; unused ones
+    zero), or None for shapes it does not know."""
     if isinstance(ob, Box):
-        return OCCUPY_BOX, 0.5 * np.asarray(ob.size, dtype=float) + pad
+        return OCCUPY_BOX, (0.5 * np.asarray(ob.size, dtype=float) + pad).tolist()
     if isinstance(ob, Sphere):
-        return OCCUPY_SPHERE, np.array([(ob.radius + pad) ** 2])
+        return OCCUPY_SPHERE, [(ob.radius + pad) ** 2, 0.0, 0.0]
     if isinstance(ob, Cylinder):
-        return OCCUPY_CYLINDER, np.array([(ob.radius + pad) ** 2, 0.5 * ob.length + pad])
+        return OCCUPY_CYLINDER, [(ob.radius + pad) ** 2, 0.5 * ob.length + pad, 0.0]
     if isinstance(ob, Capsule):
-        return OCCUPY_CAPSULE, np.array([(ob.radius + pad) ** 2, 0.5 * ob.length])
+        return OCCUPY_CAPSULE, [(ob.radius + pad) ** 2, 0.5 * ob.length, 0.0]
     return None
 
 
@@ -160,14 +173,10 @@ class ObstacleAwareDistance:
             field = eikonal_distance(occ, gi.astype(np.int64), float(voxel_m))
         else:
             field = np.full(self.shape, np.inf)
-        finite = field[np.isfinite(field)]
-        self.penalty = (float(finite.max()) if finite.size else 0.0) + 1.0
-        self.field = np.where(np.isfinite(field), field, self.penalty)
-        f = self.field
-        nx, ny, nz = self.shape
-        # Corner values of every interpolation cell, in (dx, dy, dz) binary order.
-        self._cells = np.stack([f[a:nx - 1 + a, b:ny - 1 + b, c:nz - 1 + c]
-                                for a in (0, 1) for b in (0, 1) for c in (0, 1)], axis=-1)
+        # Blocked and unreached voxels read the penalty; the corner values of every
+        # interpolation cell, in (dx, dy, dz) binary order, for the compiled reads.
+        penalty, self.field, self._cells = field_corners(field)
+        self.penalty = float(penalty)
 
     @property
     def cells(self) -> np.ndarray:

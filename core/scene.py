@@ -10,6 +10,7 @@ quaternions) before any native call is made.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -109,15 +110,17 @@ class Pose:
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "orientation", quat)
 
-    @property
+    @functools.cached_property
     def rotation(self) -> np.ndarray:
-        """The ``(3, 3)`` rotation matrix."""
-        x, y, z, w = self.orientation
-        return np.array([
+        """The ``(3, 3)`` rotation matrix (made once, read-only, like the pose)."""
+        x, y, z, w = self.orientation.tolist()
+        R = np.array([
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
             [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ])
+        R.flags.writeable = False
+        return R
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -126,3 +126,35 @@ def test_compiled_voxels_of_primitives_are_those_the_array_test_marks() -> None:
             np.testing.assert_array_equal(ours, plain, err_msg=type(ob).__name__)
             marked += int(plain.sum())
     assert marked > 1000
+
+
+def test_primitives_marked_together_are_the_union_of_each_alone() -> None:
+    """One compiled call marks many primitives: the voxels of each one alone, and no others
+    (each primitive keeps its own kind, limits and block)."""
+    rng = np.random.default_rng(11)
+    origin, voxel, shape = np.array([-0.5, -0.45, -0.4]), 0.05, (20, 18, 17)
+    obstacles = [Box(pose=_random_pose(rng), size=rng.uniform(0.02, 0.3, size=3)),
+                 Sphere(pose=_random_pose(rng), radius=0.08),
+                 Cylinder(pose=_random_pose(rng), radius=0.05, length=0.3),
+                 Capsule(pose=_random_pose(rng), radius=0.04, length=0.2),
+                 Box(pose=_random_pose(rng), size=[0.3, 0.02, 0.2])]
+    alone = [occupancy([ob], origin, shape, voxel) for ob in obstacles]
+    together = occupancy(obstacles, origin, shape, voxel)
+    np.testing.assert_array_equal(together, np.logical_or.reduce(alone))
+    assert all(a.any() for a in alone)
+
+
+def test_field_keeps_penalty_where_blocked_and_corner_values_of_every_cell() -> None:
+    """The kept field reads the penalty (largest finite value plus one metre) where the march
+    left inf, and each interpolation cell's corners are its eight voxels, (dx, dy, dz) in
+    binary order."""
+    field = ObstacleAwareDistance(GOAL, [WALL], centre=CENTRE, radius_m=1.0)
+    blocked = occupancy([WALL], field.origin, field.shape, field.voxel_m)
+    assert blocked.any()
+    assert np.all(field.field[blocked] == field.penalty)
+    free = field.field[~blocked]
+    assert field.penalty == pytest.approx(free[free < field.penalty].max() + 1.0, abs=0)
+    f, (nx, ny, nz) = field.field, field.shape
+    corners = np.stack([f[a:nx - 1 + a, b:ny - 1 + b, c:nz - 1 + c]
+                        for a in (0, 1) for b in (0, 1) for c in (0, 1)], axis=-1)
+    np.testing.assert_array_equal(field.cells, corners)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import coal
 import numpy as np
 import pytest
@@ -97,3 +99,13 @@ def test_rotation_is_proper(v: list[float]) -> None:
     R = Pose(orientation=q).rotation
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
     assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_rotation_is_made_once_and_cannot_be_changed() -> None:
+    pose = Pose(orientation=[0.0, 0.0, math.sin(0.3), math.cos(0.3)])
+    R = pose.rotation
+    assert pose.rotation is R
+    with pytest.raises(ValueError):
+        R[0, 0] = 2.0
+    np.testing.assert_allclose(R[:2, :2], [[math.cos(0.6), -math.sin(0.6)],
+                                           [math.sin(0.6), math.cos(0.6)]], atol=1e-15)
