@@ -288,6 +288,10 @@ class FieldArrays:
 _NO_FIELD = FieldArrays(np.zeros((1, 1, 1, 8)), np.zeros(3), 1.0, np.zeros(3), 0.0, 1.0)
 
 
+#: The room the search's vertex tables and heaps start with (entries).
+_VERTEX_ROOM, _HEAP_ROOM = 1024, 1024
+
+
 def fits(lattice: Lattice) -> bool:
     """Can the compiled search number this lattice's vertices (int64 keys)?"""
     return lattice.size < 2**62
@@ -345,19 +349,21 @@ def lattice_best_first(
     # Per vertex (numbered as first generated; the start is 0): lattice index, flags, best
     # g, and the open entry (parent and g of the last improvement; kept when a transition to
     # it fails, as the general search keeps it); the parent it was closed with.
-    # Room grows by doubling; it starts small, as most searches end after a few expansions.
-    coords = np.zeros((256, dof), dtype=np.int64)
-    flags = np.zeros(256, dtype=np.int8)
-    best_g = np.full(256, math.inf)
-    open_parent = np.full(256, -1, dtype=np.int64)
-    open_g = np.full(256, math.inf)
-    parent = np.full(256, -1, dtype=np.int64)
-    hf, hh, hg = (np.zeros((nq, 64)) for _ in range(3))
-    hc, hv, hu = (np.zeros((nq, 64), dtype=np.int64) for _ in range(3))
+    # Room grows by doubling. It starts with room for about a hundred expansions, which most
+    # searches need no more than (growing it costs more than the untouched room).
+    coords = np.zeros((_VERTEX_ROOM, dof), dtype=np.int64)
+    flags = np.zeros(_VERTEX_ROOM, dtype=np.int8)
+    best_g = np.full(_VERTEX_ROOM, math.inf)
+    open_parent = np.full(_VERTEX_ROOM, -1, dtype=np.int64)
+    open_g = np.full(_VERTEX_ROOM, math.inf)
+    parent = np.full(_VERTEX_ROOM, -1, dtype=np.int64)
+    hf, hh, hg = (np.zeros((nq, _HEAP_ROOM)) for _ in range(3))
+    hc, hv, hu = (np.zeros((nq, _HEAP_ROOM), dtype=np.int64) for _ in range(3))
     hsize = np.zeros(nq, dtype=np.int64)
     active = np.zeros(nq, dtype=np.bool_)
     counters = np.zeros(5, dtype=np.int64)
     joined: list[int] = []
+    joined_array = np.zeros(0, dtype=np.int64)  # the same, as the compiled push takes them
     spans = index_hi - index_lo + 1
     strides = np.append(np.cumprod(spans[::-1])[::-1][1:], 1)
     index, bad_edges = _new_tables(int(np.dot(-index_lo, strides)))
@@ -391,32 +397,37 @@ def lattice_best_first(
     kinds = np.array([lst.kind for lst in lists], dtype=np.int64)
     target_of = np.array([lst.target for lst in lists], dtype=np.int64)
 
-    def push(queues: list[int], ids: np.ndarray, parents_of: np.ndarray,
-             g_of: np.ndarray) -> None:
+    # What each list aims at, as plain ints for the Python side (TARGET lists: the target's
+    # number; FIELD lists: -1).
+    aims = [lst.target if lst.kind == TARGET else -1 for lst in lists]
+
+    def push(queues: list[int], queue_array: np.ndarray, ids: np.ndarray,
+             parents_of: np.ndarray, g_of: np.ndarray) -> None:
         nonlocal target_array
         # A target list asks for its target whenever it is missing, in the lists' order, as
         # in the general search; a target may also have moved since the last expansion.
         for q in queues:
-            if kinds[q] == TARGET and target_of[q] >= len(target_array):
-                target_array = targets(int(target_of[q]) + 1)
+            if aims[q] >= len(target_array):
+                target_array = targets(aims[q] + 1)
         target_array = targets(0)
         grow_heaps(int(hsize.max()) + len(ids))
         fa = field_arrays
-        _push_estimated(np.array(queues, dtype=np.int64), ids, parents_of, g_of, kinds,
+        _push_estimated(queue_array, ids, parents_of, g_of, kinds,
                         target_of, weight, coords, origin, step, target_array, cost_kind,
                         cost_weights, fa.scale, fa.cells, fa.origin, fa.voxel, fa.goal,
                         fa.penalty, *chain_arrays, hf, hh, hc, hv, hu, hg, hsize, counters)
 
     def join(q: int) -> None:
         """The list joins with every open vertex (in the order they were first opened)."""
-        nonlocal field_arrays
+        nonlocal field_arrays, joined_array
         active[q] = True
         joined.append(q)
+        joined_array = np.array(joined, dtype=np.int64)
         if lists[q].kind == FIELD and field_arrays is _NO_FIELD:
             field_arrays = field()
         n = int(counters[0])
         ids = np.flatnonzero(flags[:n] & _OPEN).astype(np.int64)
-        push([q], ids, open_parent[ids], open_g[ids])
+        push([q], np.array([q], dtype=np.int64), ids, open_parent[ids], open_g[ids])
 
     def vertex(i: int) -> Vertex:
         return tuple(coords[i].tolist())
@@ -438,15 +449,17 @@ def lattice_best_first(
         outcome.seconds = clock() - t0
         return outcome
 
+    # The lists still to join, by when (in the lists' order among those due together).
+    waiting = [(lst.start_after, q) for q, lst in enumerate(lists)]
     for q, lst in enumerate(lists):
         if lst.start_after <= 0:
             join(q)
+    waiting = sorted(w for w in waiting if w[0] > 0)
 
     while True:
         expanded = int(counters[4])
-        for q, lst in enumerate(lists):
-            if not active[q] and expanded >= lst.start_after:
-                join(q)
+        while waiting and expanded >= waiting[0][0]:
+            join(waiting.pop(0)[1])
         status, v, u, g, d = _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active,
                                    counters, budget.max_expansions,
                                    clock() - t0 > budget.timeout_s, coords, origin, step,
@@ -477,7 +490,7 @@ def lattice_best_first(
                                    bad_edges, move_joint, move_steps, move_costs, index_lo,
                                    index_hi, strides, counters)
         if len(fresh):
-            push(joined, fresh, np.full(len(fresh), v, dtype=np.int64), fresh_g)
+            push(joined, joined_array, fresh, np.full(len(fresh), v, dtype=np.int64), fresh_g)
 
 
 def warm_up(chain_arrays: tuple[Any, ...]) -> None:
