@@ -777,13 +777,16 @@ class CollisionWorld:
         # (Row differences as np.diff makes them, without its call's overhead: a refused
         # connection costs little more than its bookkeeping.)
         per_segment = np.abs(X[1:] - X[:-1]) @ w
-        s = np.concatenate([[0.0], np.cumsum(per_segment)])
+        # (One segment, a connection: its measure without cumsum's and concatenate's calls,
+        # the same numbers.)
+        s = (np.array([0.0, float(per_segment[0])]) if len(per_segment) == 1
+             else np.concatenate([[0.0], np.cumsum(per_segment)]))
         # The direction-aware measure costs a few Jacobians per segment, which only pays where
         # the per-joint bound would need checks inside it: on segments longer than one ball
         # of the largest margin by that bound. And before it is computed, a path that
         # collides in the middle (most refused ones) is looked for by plain checks.
         tight = per_segment > max(resolution_m, 2.0 * max_margin_m)
-        if weights is None and self._direction_aware and tight.any():
+        if weights is None and self._direction_aware and bool(np.any(tight)):
             hit = self._probe(X, s, resolution_m)
             if hit is not None:
                 return hit
