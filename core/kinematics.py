@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import math
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,13 +21,25 @@ from core.robot import JointKind, Robot
 __all__ = ["Chain", "IkResult", "cross", "ee_levers", "reach_radius", "solve_position_ik"]
 
 
+_LEVERS: weakref.WeakKeyDictionary[Robot, np.ndarray] = weakref.WeakKeyDictionary()
+
+
 def ee_levers(robot: Robot) -> np.ndarray:
     """Per joint, a bound (m per rad, or 1 for prismatic) on how fast the end-effector point
     moves when that joint moves alone, valid in every configuration.
 
     The bound is the sum of joint-placement lengths from the joint to the end-effector frame
-    (triangle inequality), plus the travel of prismatic joints on the way.
+    (triangle inequality), plus the travel of prismatic joints on the way. Computed once per
+    robot (every plan asks twice) and kept, read-only, while the robot lives.
     """
+    levers = _LEVERS.get(robot)
+    if levers is None:
+        levers = _LEVERS[robot] = _levers(robot)
+        levers.flags.writeable = False
+    return levers
+
+
+def _levers(robot: Robot) -> np.ndarray:
     model = robot.model
     frame = model.frames[robot.ee_frame_id]
     # Distance from each joint's origin to the end-effector point, bounded down the chain.

@@ -283,11 +283,13 @@ class GoalSet:
     """
 
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
-                 options: PlannerOptions, rng: np.random.Generator):
+                 options: PlannerOptions, rng: np.random.Generator,
+                 data: pin.Data | None = None):
         self.world, self.goal, self.start, self.options, self.rng = (world, goal, start,
                                                                      options, rng)
         robot = world.robot
-        self._data = robot.model.createData()
+        # Pinocchio's workspace (a plan's searches share one: making one costs ~35 us).
+        self._data = data if data is not None else robot.model.createData()
         self._lower, self._upper = robot.limits_around(start)
         self._goal_array = np.array(goal, dtype=float)  # writable, as the compiled IK takes it
         self._seeds_used = 0
@@ -429,7 +431,7 @@ class _StepSearch:
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                  options: PlannerOptions, criterion: EnergyCriterion | TimeCriterion,
                  step: float, goal_set: GoalSet, field: Callable[[], Any],
-                 long_moves: tuple[int, ...]):
+                 long_moves: tuple[int, ...], data: pin.Data | None = None):
         self.world, self.goal, self.options = world, goal, options
         self.criterion = criterion
         self.robot = world.robot
@@ -437,7 +439,7 @@ class _StepSearch:
                                upper=self.robot.upper, long_moves=long_moves)
         self.step = step
         self.goal_set = goal_set
-        self.data = self.robot.model.createData()
+        self.data = data if data is not None else self.robot.model.createData()
         self.r1 = StraightLine(goal)
         self._r1: dict[Vertex, float] = {}
         self._radii: dict[Vertex, np.ndarray] = {}
@@ -704,7 +706,8 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                       f"first joint, beyond its reach of {reach:.3f} m")
 
     criterion = _criterion(world, options)
-    goal_set = GoalSet(world, goal, start, options, np.random.default_rng(options.seed))
+    data = robot.model.createData()  # for everything this plan computes through Pinocchio
+    goal_set = GoalSet(world, goal, start, options, np.random.default_rng(options.seed), data)
     if options.heuristic is Heuristic.GOAL_SET:
         goal_set.ensure(options.goal_set_size)
     field_cache: list[tuple[ObstacleAwareDistance, float]] = []
@@ -718,7 +721,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         if not field_cache:
             # Only the region the hand is likely to cross: the box around its start and the
             # goal, padded (a grid over the whole reach costs ten times more to march).
-            hand = robot.ee_position(start)
+            hand = robot.ee_position(start, data)
             pad = options.field_pad_m
             bounds = (np.minimum(hand, goal) - pad, np.maximum(hand, goal) + pad)
             distance = ObstacleAwareDistance(goal, world.obstacles, centre=centre,
@@ -733,7 +736,8 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                     scale = float(criterion.edges(goal_set.target_array() - start).min()) / d0
                 else:
                     steps = np.eye(robot.dof) * options.step_rad
-                    moved = [np.linalg.norm(robot.ee_position(start + s) - hand) for s in steps]
+                    moved = [np.linalg.norm(robot.ee_position(start + s, data) - hand)
+                             for s in steps]
                     costs = criterion.edges(steps)
                     if sum(moved) > 1e-6:
                         scale = float(np.sum(costs) / np.sum(moved))
@@ -750,7 +754,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     long_moves = options.long_moves
     for attempt in range(options.refinements + 1):
         search = _StepSearch(world, goal, start, options, criterion, step, goal_set, field,
-                             long_moves)
+                             long_moves, data)
         # Each step gets an equal share of what is left of the budget, and no more than its
         # share of expansions, unless it is the last.
         share = options.refinements + 1 - attempt
@@ -777,7 +781,10 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 tail = np.vstack([nodes[-1:], outcome.finish])
                 cost += float(np.sum(criterion.edges(np.diff(tail, axis=0))))
                 nodes = np.vstack([nodes, outcome.finish])
-            ee = robot.ee_positions(nodes)
+            # The hand along the plan: compiled on a chain (the same placements as
+            # Pinocchio's, to rounding: core.kinematics.Chain.of checks them).
+            ee = (chain_hands(np.ascontiguousarray(nodes, dtype=float), *world.chain.arrays)
+                  if world.chain is not None else robot.ee_positions(nodes))
             transitions = len(nodes) - 1
             return result(
                 PlanStatus.SOLVED, f"solved at step {step:g} rad", waypoints=nodes,
@@ -803,7 +810,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             # and new goal targets give other ways in.
             step *= 1.5
             goal_set = GoalSet(world, goal, start, options,
-                               np.random.default_rng(options.seed + attempt + 1))
+                               np.random.default_rng(options.seed + attempt + 1), data)
     if last_status is SearchStatus.EXHAUSTED:
         return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
                       f"step {step:g} rad", step_rad=step, lattice_size=lattice_size,

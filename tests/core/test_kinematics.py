@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.kinematics import _solve_spd3, solve_position_ik
+from core.kinematics import _solve_spd3, ee_levers, solve_position_ik
 from core.robot import Robot
 
 
@@ -50,3 +50,19 @@ def test_ik_reports_the_error_it_ends_with_when_the_point_is_out_of_reach(panda:
         assert ik.error_m == pytest.approx(np.linalg.norm(panda.ee_position(ik.x) - target),
                                            abs=1e-12)
         assert ik.error_m > 1.5
+
+
+def test_levers_are_computed_once_per_robot_and_read_only(panda: Robot) -> None:
+    levers = ee_levers(panda)
+    assert ee_levers(panda) is levers
+    with pytest.raises(ValueError):
+        levers[0] = 0.0
+    # Each bounds the hand's speed per unit of its joint's speed, here and anywhere.
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = rng.uniform(panda.lower, panda.upper)
+        for k in range(panda.dof):
+            dx = np.zeros(panda.dof)
+            dx[k] = 1e-6
+            moved = np.linalg.norm(panda.ee_position(x + dx) - panda.ee_position(x))
+            assert moved <= levers[k] * 1e-6 * (1 + 1e-6)

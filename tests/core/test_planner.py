@@ -207,6 +207,12 @@ def check_plan(world: CollisionWorld, problem: MbmProblem, options: PlannerOptio
     assert result.status is PlanStatus.SOLVED, (problem.scene, problem.index, result.message)
     np.testing.assert_array_equal(result.waypoints[0], problem.start)
     assert result.ee_error_m <= options.tolerance_m
+    # The reported hand error and path are Pinocchio's, whatever computed them.
+    ee = world.robot.ee_positions(result.waypoints)
+    assert result.ee_error_m == pytest.approx(np.linalg.norm(ee[-1] - problem.goal_point),
+                                              abs=1e-12)
+    assert result.ee_path_length_m == pytest.approx(
+        np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1)), abs=1e-10)
     assert np.all(world.robot.within_limits(result.waypoints).all(axis=1))
     # Every transition checked again, independently (plain checks, no margins, the per-joint
     # bound) and four times finer than the planner's resolution r. The planner promises that
