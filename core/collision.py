@@ -601,12 +601,14 @@ class CollisionWorld:
         return np.max(np.where(self._carried, bound, 0.0), axis=1)
 
     def single_joint_motion_is_free(self, x: np.ndarray, joint: int, delta: float, *,
-                                    resolution_m: float, radii: np.ndarray | None = None
-                                    ) -> bool:
+                                    resolution_m: float, radii: np.ndarray | None = None,
+                                    clear_ends: tuple[float, float] = (0.0, 0.0)) -> bool:
         """Is the motion of ``joint`` alone by ``delta`` from the free configuration ``x`` free?
         The end configuration is assumed checked; the motion is certified as by
         :meth:`path_is_free` with the exact per-axis bound (``single_joint_radii``) as its
-        weight."""
+        weight. ``clear_ends``: lower bounds on the clearance at ``x`` and at the end (m, as
+        :meth:`clearance_bounds` gives them): no point moves farther than the per-axis bound
+        times the angle, so the stretches that near either end need no check."""
         radius = (radii if radii is not None else self.single_joint_radii(x))[joint]
         _check_resolution(resolution_m)
         if self.static_collisions:
@@ -619,7 +621,7 @@ class CollisionWorld:
         y[joint] += delta
         d = y - a
         return self._segment_cover(a, d, abs(float(d[joint])) * float(radius), resolution_m,
-                                   self.MAX_MARGIN_M) is None
+                                   self.MAX_MARGIN_M, clear_ends) is None
 
     # ------------------------------------------------------------ certified motion checks
     def _speed_bounds(self, Y: np.ndarray, at: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -809,24 +811,28 @@ class CollisionWorld:
         return self._cover(float(s[-1]), at, resolution_m, max_margin_m)
 
     def _segment_cover(self, a: np.ndarray, d: np.ndarray, total: float, resolution_m: float,
-                       max_margin_m: float) -> float | None:
+                       max_margin_m: float, clear_ends: tuple[float, float] = (0.0, 0.0)
+                       ) -> float | None:
         """:meth:`path_collision` of one weighted segment from ``a`` along ``d``, measured
         ``total``, with free ends (the lattice's edges): the same checks in the same order,
         without the polyline's bookkeeping, which costs as much as a check on a segment this
-        short."""
-        if total <= resolution_m:
+        short. ``clear_ends``: the measure that each end's known clearance covers."""
+        lo, hi = max(0.0, clear_ends[0]), total - max(0.0, clear_ends[1])
+        if total <= resolution_m or hi <= lo:
             return None
 
         def at(u: float) -> tuple[float, np.ndarray]:
             f = min(1.0, max(0.0, u / total))
             return f, a + f * d
 
-        return self._cover(total, at, resolution_m, max_margin_m)
+        return self._cover(total, at, resolution_m, max_margin_m, lo, hi)
 
     def _cover(self, length: float, at: Callable[[float], tuple[float, np.ndarray]],
-               resolution_m: float, max_margin_m: float) -> float | None:
+               resolution_m: float, max_margin_m: float, lo: float = 0.0,
+               hi: float | None = None) -> float | None:
         """The covering of :meth:`path_collision`: ``at(u)`` gives the fractional row index
-        and the configuration at measure ``u`` in ``[0, length]``.
+        and the configuration at measure ``u`` in ``[0, length]``; only ``[lo, hi]`` needs
+        covering (the rest is known clear; by default the whole path).
 
         Level by level (breadth first: the whole path coarse to fine, so a hit comes early),
         each level's midpoints first get the spheres' clearance bound
@@ -841,7 +847,7 @@ class CollisionWorld:
         margins = () if self.exact else (
             tuple(m for m in self.CERTIFY_MARGINS_M if m <= max_margin_m + 1e-12)
             or self.CERTIFY_MARGINS_M[-1:])
-        level = [(0.0, length)]
+        level = [(lo, length if hi is None else hi)]
         while level:
             level = [(a, b) for a, b in level if b - a > resolution_m]
             if not level:

@@ -255,6 +255,59 @@ def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
     assert world.single_joint_motion_is_free(x, 0, -0.5, resolution_m=0.005)
 
 
+def wall_across_the_arc(angle: float) -> Box:
+    """A 1 cm wall across the arm tip's arc (0.8 m out) at ``angle`` (rad) from the x axis."""
+    return Box(name="wall", pose=Pose(position=[0.8 * math.cos(angle), 0.8 * math.sin(angle),
+                                                0.0],
+                                      orientation=[0, 0, math.sin(angle / 2),
+                                                   math.cos(angle / 2)]),
+               size=[0.3, 0.01, 0.1])
+
+
+@pytest.mark.parametrize("angle", [0.07, 0.25, 0.42])
+def test_single_joint_motion_with_clear_ends_finds_a_thin_wall(arm: Robot,
+                                                               angle: float) -> None:
+    """The ends' clearances (the spheres' bounds) spare only what they cover: a 1 cm wall
+    across the turn is still found wherever it stands, and with clearances too large to be
+    true the check would not look at all (so the test can see them used)."""
+    world = CollisionWorld(arm, [wall_across_the_arc(angle)])
+    x, y = np.zeros(3), np.array([0.5, 0.0, 0.0])
+    ends = (world.clearance_bound(x, 1.0), world.clearance_bound(y, 1.0))
+    assert 0.0 < max(ends) < 1.0  # at least one end clear by the spheres
+    assert not world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005,
+                                                 clear_ends=ends)
+    turn = 0.5 * world.single_joint_radii(x)[0]
+    assert world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005,
+                                             clear_ends=(0.5 * turn, 0.5 * turn))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), joint=st.integers(0, 2))
+def test_single_joint_motion_with_clear_ends_keeps_clear(arm: Robot, seed: int,
+                                                         joint: int) -> None:
+    """With each end's clearance from the spheres, a motion the check passes touches nothing
+    anywhere along it (twentieth-resolution samples), and the verdicts agree with the check
+    that covers the whole turn."""
+    rng = np.random.default_rng(seed)
+    boxes = [box_at(*rng.uniform(-1.0, 1.0, size=2), side=0.1, name=f"b{i}")
+             for i in range(3)]
+    world = CollisionWorld(arm, boxes)
+    x = rng.uniform(arm.lower, arm.upper)
+    delta = float(rng.uniform(-0.6, 0.6))
+    y = x.copy()
+    y[joint] += delta
+    if not (world.is_free(x) and world.is_free(y)):
+        return
+    ends = (world.clearance_bound(x, 1.0, floor=0.0), world.clearance_bound(y, 1.0, floor=0.0))
+    free = world.single_joint_motion_is_free(x, joint, delta, resolution_m=0.01,
+                                             clear_ends=ends)
+    if free:
+        samples = x + np.linspace(0.0, 1.0, 400)[:, None] * (y - x)
+        assert np.all(world.are_free(samples))
+    else:
+        assert not world.single_joint_motion_is_free(x, joint, delta, resolution_m=0.01)
+
+
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["panda", "ur5", "xarm7"]))
 def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -> None:
@@ -433,12 +486,7 @@ def test_certified_motion_finds_a_thin_wall_anywhere(arm: Robot, angle: float,
                                                      max_margin: float) -> None:
     """A 1 cm wall across the tip's arc, wherever it stands along the turn: the margins'
     balls never reach past what they certified."""
-    wall = Box(name="wall", pose=Pose(position=[0.8 * math.cos(angle), 0.8 * math.sin(angle),
-                                                0.0],
-                                      orientation=[0, 0, math.sin(angle / 2),
-                                                   math.cos(angle / 2)]),
-               size=[0.3, 0.01, 0.1])
-    world = CollisionWorld(arm, [wall])
+    world = CollisionWorld(arm, [wall_across_the_arc(angle)])
     x, y = np.zeros(3), np.array([0.5, 0.0, 0.0])
     assert world.is_free(x) and world.is_free(y)
     weights = np.zeros(3)
