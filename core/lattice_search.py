@@ -362,8 +362,7 @@ def lattice_best_first(
     hsize = np.zeros(nq, dtype=np.int64)
     active = np.zeros(nq, dtype=np.bool_)
     counters = np.zeros(5, dtype=np.int64)
-    joined: list[int] = []
-    joined_array = np.zeros(0, dtype=np.int64)  # the same, as the compiled push takes them
+    joined = np.zeros(0, dtype=np.int64)  # the lists that have joined, in that order
     spans = index_hi - index_lo + 1
     strides = np.append(np.cumprod(spans[::-1])[::-1][1:], 1)
     index, bad_edges = _new_tables(int(np.dot(-index_lo, strides)))
@@ -401,33 +400,32 @@ def lattice_best_first(
     # number; FIELD lists: -1).
     aims = [lst.target if lst.kind == TARGET else -1 for lst in lists]
 
-    def push(queues: list[int], queue_array: np.ndarray, ids: np.ndarray,
-             parents_of: np.ndarray, g_of: np.ndarray) -> None:
+    def push(queues: np.ndarray, ids: np.ndarray, parents_of: np.ndarray,
+             g_of: np.ndarray) -> None:
         nonlocal target_array
         # A target list asks for its target whenever it is missing, in the lists' order, as
         # in the general search; a target may also have moved since the last expansion.
-        for q in queues:
+        for q in queues.tolist():
             if aims[q] >= len(target_array):
                 target_array = targets(aims[q] + 1)
         target_array = targets(0)
         grow_heaps(int(hsize.max()) + len(ids))
         fa = field_arrays
-        _push_estimated(queue_array, ids, parents_of, g_of, kinds,
+        _push_estimated(queues, ids, parents_of, g_of, kinds,
                         target_of, weight, coords, origin, step, target_array, cost_kind,
                         cost_weights, fa.scale, fa.cells, fa.origin, fa.voxel, fa.goal,
                         fa.penalty, *chain_arrays, hf, hh, hc, hv, hu, hg, hsize, counters)
 
     def join(q: int) -> None:
         """The list joins with every open vertex (in the order they were first opened)."""
-        nonlocal field_arrays, joined_array
+        nonlocal field_arrays, joined
         active[q] = True
-        joined.append(q)
-        joined_array = np.array(joined, dtype=np.int64)
+        joined = np.append(joined, q)
         if lists[q].kind == FIELD and field_arrays is _NO_FIELD:
             field_arrays = field()
         n = int(counters[0])
         ids = np.flatnonzero(flags[:n] & _OPEN).astype(np.int64)
-        push([q], np.array([q], dtype=np.int64), ids, open_parent[ids], open_g[ids])
+        push(np.array([q], dtype=np.int64), ids, open_parent[ids], open_g[ids])
 
     def vertex(i: int) -> Vertex:
         return tuple(coords[i].tolist())
@@ -449,12 +447,11 @@ def lattice_best_first(
         outcome.seconds = clock() - t0
         return outcome
 
-    # The lists still to join, by when (in the lists' order among those due together).
-    waiting = [(lst.start_after, q) for q, lst in enumerate(lists)]
     for q, lst in enumerate(lists):
         if lst.start_after <= 0:
             join(q)
-    waiting = sorted(w for w in waiting if w[0] > 0)
+    # The lists still to join, by when (in the lists' order among those due together).
+    waiting = sorted((lst.start_after, q) for q, lst in enumerate(lists) if lst.start_after > 0)
 
     while True:
         expanded = int(counters[4])
@@ -490,7 +487,7 @@ def lattice_best_first(
                                    bad_edges, move_joint, move_steps, move_costs, index_lo,
                                    index_hi, strides, counters)
         if len(fresh):
-            push(joined, joined_array, fresh, np.full(len(fresh), v, dtype=np.int64), fresh_g)
+            push(joined, fresh, np.full(len(fresh), v, dtype=np.int64), fresh_g)
 
 
 def warm_up(chain_arrays: tuple[Any, ...]) -> None:

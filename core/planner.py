@@ -621,10 +621,8 @@ class _StepSearch:
             radii = self._radii[u] = self.world.single_joint_radii(x, validate=False)
         # Joint k alone turns: no point moves farther than radii[k] times the angle from u
         # or from v (a turn about the joint's axis keeps every point's distance to it), so
-        # the spheres' clearance at the free u holds the stretch of the move within it, and
-        # that at the free v the stretch before v.
-        # Together the two balls hold what is within either's reach of its end; the motion
-        # check covers what is left between them.
+        # the spheres' clearance at the free u holds the first stretch of the move and that
+        # at the free v the last; the motion check covers what is left between them.
         clear_u, clear_v = self._bounds.get(u, 0.0), self._bounds.get(v, 0.0)
         if radii[k] * self.step * abs(v[k] - u[k]) <= max(0.0, clear_u) + max(0.0, clear_v):
             return True
