@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
-from core.pointsweep import PointSweepChecker  # noqa: E402
+from core.collision.pointsweep import PointSweepChecker  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
 

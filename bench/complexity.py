@@ -8,9 +8,9 @@ against n and m.
   with small boxes placed around the Panda (out of reach, so no check stops early), |P|max with a
   finer spacing. Time per check (median of ``--configs`` random postures) against the pairs
   actually swept times |P|max, and against the paper's |K|^2 |P|max.
-- Smoother (``core.smoothing.fit_piece``, one polynomial of degree m through n nodes with fixed
-  ends): time against n at m = 6 and against m at n = 400. The paper: forming the system O(n),
-  solving it O(m^3); the fitted log-log slopes say what this implementation does.
+- Smoother (``core.motion.smoothing.fit_piece``, one polynomial of degree m through n
+  nodes with fixed ends): time against n at m = 6 and against m at n = 400. The paper: forming the
+  system O(n), solving it O(m^3); the fitted log-log slopes say what this implementation does.
 
 Writes Markdown and a PNG.
 """
@@ -30,9 +30,9 @@ sys.path.insert(0, str(ROOT))
 
 from bench.report import emit  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
-from core.pointsweep import PointSweepChecker  # noqa: E402
-from core.scene import Box, Pose  # noqa: E402
-from core.smoothing import fit_piece  # noqa: E402
+from core.collision.pointsweep import PointSweepChecker  # noqa: E402
+from core.model.scene import Box, Pose  # noqa: E402
+from core.motion.smoothing import fit_piece  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
 

@@ -33,9 +33,9 @@ sys.path.insert(0, str(ROOT))
 from bench.report import emit  # noqa: E402
 from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
-from core.costs import Criterion  # noqa: E402
-from core.planner import Heuristic, PlannerOptions, plan_path  # noqa: E402
-from core.scene import Box, Pose  # noqa: E402
+from core.model.scene import Box, Pose  # noqa: E402
+from core.search.costs import Criterion  # noqa: E402
+from core.search.planner import Heuristic, PlannerOptions, plan_path  # noqa: E402
 from robots.build import build_robot  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 from tests.robots_planar import planar_urdf  # noqa: E402

@@ -27,8 +27,8 @@ from bench.report import emit  # noqa: E402
 from bench.toppra_timing import toppra_table  # noqa: E402
 from core.benchmarks import MBM_SCENES, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
-from core.compiled import warm_up  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
+from core.warmup import warm_up  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
 

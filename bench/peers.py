@@ -16,9 +16,10 @@ other so machine noise falls on both alike:
 
 Both tables then go through the same checks: torques by RNEA, mechanical energy
 (integral of sum |tau qd|), worst |qd|, |qdd|, |tau| over their limits, and the dense collision
-check of ``core.verification`` (no robot point moves more than 5 mm between checks, Coal on the
-example-robot-data meshes). "Time" is the wall time to the verified table. Ratios reachplan /
-RRTConnect are per problem. Writes Markdown and PNG plots. Needs ``pip install -e .[bench]``.
+check of ``core.motion.verification`` (no robot point moves more than 5 mm between checks,
+Coal on the example-robot-data meshes). "Time" is the wall time to the verified table. Ratios
+reachplan / RRTConnect are per problem. Writes Markdown and PNG plots. Needs ``pip install -e
+.[bench]``.
 """
 
 from __future__ import annotations
@@ -44,11 +45,11 @@ from bench.report import emit, nearest_rank  # noqa: E402
 from bench.toppra_timing import toppra_table  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
-from core.compiled import warm_up  # noqa: E402
-from core.dynamics import mechanical_energy, torques  # noqa: E402
+from core.motion.dynamics import mechanical_energy, torques  # noqa: E402
+from core.motion.verification import verify  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
-from core.planner import PlannerOptions  # noqa: E402
-from core.verification import verify  # noqa: E402
+from core.search.planner import PlannerOptions  # noqa: E402
+from core.warmup import warm_up  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
 SAMPLE_PERIOD_S = 0.01

@@ -31,9 +31,9 @@ sys.path.insert(0, str(ROOT))
 from bench.report import emit  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
-from core.compiled import warm_up  # noqa: E402
-from core.planner import PlannerOptions, plan_path  # noqa: E402
-from core.robot import Robot  # noqa: E402
+from core.model.robot import Robot  # noqa: E402
+from core.search.planner import PlannerOptions, plan_path  # noqa: E402
+from core.warmup import warm_up  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
 

@@ -40,8 +40,8 @@ sys.path.insert(0, str(ROOT))
 from bench.report import emit, nearest_rank  # noqa: E402
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
+from core.model.scene import obstacle_to_dict  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
-from core.scene import obstacle_to_dict  # noqa: E402
 from robots.builtin import load_builtin  # noqa: E402
 
 

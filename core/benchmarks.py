@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from core.errors import InvalidInputError
-from core.scene import Box, Cylinder, Obstacle, Pose
+from core.model.scene import Box, Cylinder, Obstacle, Pose
 
 __all__ = ["MBM_SCENES", "MbmProblem", "load_mbm_scene", "obstacle_from_dict"]
 

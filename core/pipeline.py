@@ -1,14 +1,14 @@
 """One call from a scene and a goal point to a verified, timed joint table.
 
-``plan_motion`` joins the steps, each its own module: search (``core.planner``), smoothing
-(``core.smoothing``), timing (``core.timing``), dynamics (``core.dynamics``) and verification
-(``core.verification``). A smoothed motion that fails the dense collision check is smoothed
-again with a tighter deviation bound (half the step, up to ``tighten_steps`` times; a curve is
-screened for collisions before it is timed, so a curve that cuts into an obstacle costs no
-timing); if it still fails, the discrete plan is cut into chunks of a few transitions, each
-smoothed and timed from rest to rest, and a chunk whose curve still collides is timed node to
-node (each straight transition was checked by the planner). A motion is never returned
-unverified.
+``plan_motion`` joins the steps, each its own module: search (``core.search.planner``),
+smoothing (``core.motion.smoothing``), timing (``core.motion.timing``), dynamics
+(``core.motion.dynamics``) and verification (``core.motion.verification``). A smoothed motion that
+fails the dense collision check is smoothed again with a tighter deviation bound (half the step, up
+to ``tighten_steps`` times; a curve is screened for collisions before it is timed, so a curve that
+cuts into an obstacle costs no timing); if it still fails, the discrete plan is cut into chunks of
+a few transitions, each smoothed and timed from rest to rest, and a chunk whose curve still
+collides is timed node to node (each straight transition was checked by the planner). A motion is
+never returned unverified.
 """
 
 from __future__ import annotations
@@ -23,13 +23,13 @@ from typing import TypeVar
 import numpy as np
 
 from core.collision import CollisionWorld
-from core.dynamics import mechanical_energy, torques
 from core.errors import InvalidInputError, ReachplanError
-from core.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
-from core.robot import Robot
-from core.smoothing import SmoothPath, smooth
-from core.timing import TimedPath, time_path
-from core.verification import Verification, table_clearance, verify
+from core.model.robot import Robot
+from core.motion.dynamics import mechanical_energy, torques
+from core.motion.smoothing import SmoothPath, smooth
+from core.motion.timing import TimedPath, time_path
+from core.motion.verification import Verification, table_clearance, verify
+from core.search.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
 
 __all__ = ["MotionOptions", "MotionPlan", "plan_motion"]
 

@@ -1,4 +1,4 @@
-"""Build an immutable :class:`core.robot.Robot` from URDF (+ SRDF) text.
+"""Build an immutable :class:`core.model.robot.Robot` from URDF (+ SRDF) text.
 
 One path serves the built-in robots and uploaded ones: pre-parse and validate (``robots.urdf``),
 build the Pinocchio model and Coal geometry, check that every ``<collision>`` element became a
@@ -16,9 +16,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
+from core.collision.pointsweep import mesh_triangles
 from core.errors import InvalidRobotError
-from core.pointsweep import mesh_triangles
-from core.robot import JointKind, Robot
+from core.model.robot import JointKind, Robot
 from robots.urdf import (
     DEFAULT_URDF_LIMITS,
     PLANNABLE_TYPES,

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from functools import cache
 
 from core.errors import InvalidRobotError, UnknownRobotError
-from core.robot import Robot
+from core.model.robot import Robot
 from robots.build import build_robot
 
 __all__ = ["BUILTIN_ROBOTS", "BuiltinSpec", "load_builtin"]

@@ -24,7 +24,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from core.errors import InvalidRobotError, ResourceLimitError, UnknownRobotError
-from core.robot import Robot
+from core.model.robot import Robot
 from robots.build import build_robot
 from robots.builtin import BUILTIN_ROBOTS, load_builtin
 from robots.urdf import DEFAULT_URDF_LIMITS, UrdfLimits, normalise_mesh_name

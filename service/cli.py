@@ -17,9 +17,9 @@ import time
 import numpy as np
 
 from core.collision import CollisionWorld
+from core.collision.pointsweep import PointSweepChecker
 from core.errors import ReachplanError
-from core.pointsweep import PointSweepChecker
-from core.scene import Box, Cylinder, Pose
+from core.model.scene import Box, Cylinder, Pose
 from robots.registry import RobotRegistry
 
 

@@ -9,8 +9,8 @@ import math
 import coal
 import numpy as np
 
-from core.pointsweep import mesh_triangles
-from core.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
+from core.collision.pointsweep import mesh_triangles
+from core.model.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
 
 __all__ = ["MAX_DRAWN_CELLS", "box_mesh", "coal_mesh", "obstacle_mesh"]
 

@@ -18,15 +18,15 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld, ContactPair
-from core.compiled import warm_up
+from core.collision.pointsweep import PointSweepChecker
 from core.errors import InvalidInputError, ReachplanError, ResourceLimitError
-from core.kinematics import solve_position_ik
+from core.model.kinematics import solve_position_ik
+from core.model.robot import Robot
+from core.model.scene import Obstacle
+from core.motion.smoothing import smooth
 from core.pipeline import MotionOptions, MotionPlan, plan_motion
-from core.planner import PlanResult, PlanStatus
-from core.pointsweep import PointSweepChecker
-from core.robot import Robot
-from core.scene import Obstacle
-from core.smoothing import smooth
+from core.search.planner import PlanResult, PlanStatus
+from core.warmup import warm_up
 from robots.registry import CustomRobotSpec, RobotRegistry
 from service.drawing import coal_mesh, obstacle_mesh
 

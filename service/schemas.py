@@ -2,10 +2,10 @@
 
 Requests forbid unknown fields and non-finite numbers and bound every list, so a body is small
 and well-typed before anything else sees it; ranges and geometry are then checked by the core
-types themselves (``core.scene``, ``core.planner``, ``core.pipeline``), whose errors name the
-field, here prefixed with its place in the request (``obstacles[2].size``). Responses are
-declared for the OpenAPI document; the routes build them as plain dicts in the workers, and the
-tests validate the answers against these models.
+types themselves (``core.model.scene``, ``core.search.planner``, ``core.pipeline``), whose
+errors name the field, here prefixed with its place in the request (``obstacles[2].size``).
+Responses are declared for the OpenAPI document; the routes build them as plain dicts in the
+workers, and the tests validate the answers against these models.
 """
 
 from __future__ import annotations
@@ -17,11 +17,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from core.costs import Criterion
 from core.errors import InvalidInputError, ReachplanError
-from core.pipeline import MotionOptions
-from core.planner import PlannerOptions
-from core.scene import (
+from core.model.scene import (
     SCENE_LIMITS,
     Box,
     Capsule,
@@ -32,6 +29,9 @@ from core.scene import (
     Pose,
     Sphere,
 )
+from core.pipeline import MotionOptions
+from core.search.costs import Criterion
+from core.search.planner import PlannerOptions
 from robots.registry import CustomRobotSpec
 from service.jobs import CollisionJob, KinematicsJob, PlanJob, RegisterJob, SmoothJob
 

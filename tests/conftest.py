@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from core.benchmarks import MBM_SCENES, MbmProblem, load_mbm_scene
-from core.compiled import warm_up
-from core.robot import Robot
+from core.model.robot import Robot
+from core.warmup import warm_up
 from robots.builtin import load_builtin
 
 REPO = Path(__file__).resolve().parents[1]

@@ -11,8 +11,8 @@ import pytest
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
 from core.errors import UnknownRobotError
-from core.robot import Robot
-from core.scene import Box
+from core.model.robot import Robot
+from core.model.scene import Box
 from robots.builtin import BUILTIN_ROBOTS, load_builtin
 from robots.registry import RobotRegistry
 

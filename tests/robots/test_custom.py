@@ -12,7 +12,7 @@ import pytest
 
 from core.collision import CollisionWorld
 from core.errors import InvalidRobotError, ResourceLimitError, UnknownRobotError
-from core.robot import JointKind
+from core.model.robot import JointKind
 from robots.build import CONVEX_TOLERANCE_M, _is_convex, build_robot
 from robots.builtin import _share_dir
 from robots.registry import CustomRobotSpec, RobotRegistry

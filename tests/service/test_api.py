@@ -18,8 +18,8 @@ import pytest
 
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
-from core.robot import Robot
-from core.scene import Pose, Sphere, obstacle_to_dict
+from core.model.robot import Robot
+from core.model.scene import Pose, Sphere, obstacle_to_dict
 from service.schemas import (
     CollisionResponse,
     ErrorResponse,

@@ -8,7 +8,16 @@ import pytest
 from pydantic import ValidationError
 
 from core.errors import InvalidInputError
-from core.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Pose, Sphere, obstacle_to_dict
+from core.model.scene import (
+    Box,
+    Capsule,
+    Cylinder,
+    Mesh,
+    PointCloud,
+    Pose,
+    Sphere,
+    obstacle_to_dict,
+)
 from service.schemas import CollisionRequest, PlanRequest
 
 POSE = Pose(position=np.array([0.5, -0.2, 0.3]), orientation=np.array([0.0, 0.0, 0.6, 0.8]))

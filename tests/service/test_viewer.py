@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.robot import Robot
+from core.model.robot import Robot
 from service.schemas import KinematicsResponse
 from tests.service.server import REPO, Server
 

@@ -1,0 +1,539 @@
+"""Compiled kernels of the collision world (Numba): the single-joint radii of the lattice's
+edges, the direction-aware speed bounds and arc measure of a path, and the spheres'
+clearance bound with the pairs it cannot hold apart (:mod:`core.collision.spheres`). Each is
+tested against its plain statement.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from core._jit import compiled
+from core.model._kernels import (
+    fk_axis,
+    fk_placed,
+    fk_placements,
+    fk_sphere_centres,
+    fk_workspace,
+    sample_chain,
+)
+
+__all__ = ["chain_arc", "chain_clearance_bound", "chain_clearance_bounds", "chain_close_pairs",
+           "chain_single_joint_radii", "chain_speed_bounds", "curvature_bound",
+           "pack_clearance", "warm_up"]
+
+
+@compiled
+def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                             translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                             frame_parent: int, frame_offset: np.ndarray,
+                             sphere_joint: np.ndarray, sphere_local: np.ndarray,
+                             sphere_radius: np.ndarray, carried: np.ndarray) -> np.ndarray:
+    """:meth:`core.collision.CollisionWorld.single_joint_radii` for a chain: per joint k,
+    the largest distance from its axis of any bounding sphere it carries (centre's distance
+    plus radius; spheres by joint ``sphere_joint``, centre ``sphere_local`` in that joint's
+    frame; ``carried[k, g]``), ``(dof,)``."""
+    n = parents.shape[0]
+    dof = x.shape[0]
+    R, o, _ = fk_workspace(n, dof)
+    fk_placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
+                R, o)
+    G = sphere_joint.shape[0]
+    centres = np.empty((G, 3))
+    fk_sphere_centres(R, o, sphere_joint, sphere_local, centres)
+    out = np.zeros(dof)
+    for j in range(1, n):
+        k = j - 1
+        zx, zy, zz = fk_axis(R, axes, j)
+        turn = math.sqrt(zx * zx + zy * zy + zz * zz)
+        for g in range(G):
+            if not carried[k, g]:
+                continue
+            dx, dy, dz = centres[g, 0] - o[j, 0], centres[g, 1] - o[j, 1], centres[g, 2] - o[j, 2]
+            cx, cy, cz = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
+            bound = math.sqrt(cx * cx + cy * cy + cz * cz) + turn * sphere_radius[g]
+            if bound > out[k]:
+                out[k] = bound
+    return out
+
+
+@compiled
+def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_env: bool,
+                       parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
+                       axes: np.ndarray, column: np.ndarray, frame_parent: int,
+                       frame_offset: np.ndarray, sphere_joint: np.ndarray,
+                       sphere_local: np.ndarray, sphere_radius: np.ndarray,
+                       carried: np.ndarray, self_cols: np.ndarray) -> np.ndarray:
+    """:meth:`core.collision.CollisionWorld._speed_bounds` for a chain: at configuration
+    ``Y[at[i]]`` with the joints moving at ``rates[i]``, a bound on every robot point's speed
+    (``with_env``) and on every self pair's mover relative to the other geometry, ``(N,)``.
+
+    A geometry's twist is the sum over the joints carrying it of rate times (o x z, z) (a
+    turn about the axis z through o, linear part at the world origin); within its bounding
+    sphere (centre c, radius r) a point moves at most ``|v + w x c| + r |w|``. Self pairs
+    use the difference of the two twists; column G of ``self_cols`` is the base (no twist).
+    """
+    n = parents.shape[0]
+    dof = Y.shape[1]
+    G = sphere_joint.shape[0]
+    R, o, _ = fk_workspace(n, dof)
+    centres = np.zeros((Y.shape[0], G, 3))
+    lin = np.zeros((Y.shape[0], dof, 3))  # per joint: o x z, and the axis z
+    ang = np.zeros((Y.shape[0], dof, 3))
+    for m in range(Y.shape[0]):
+        fk_placements(Y[m], parents, rotation, translation, axes, column, frame_parent,
+                    frame_offset, R, o)
+        fk_sphere_centres(R, o, sphere_joint, sphere_local, centres[m])
+        for j in range(1, n):
+            k = j - 1
+            zx, zy, zz = fk_axis(R, axes, j)
+            ang[m, k, 0], ang[m, k, 1], ang[m, k, 2] = zx, zy, zz
+            lin[m, k, 0] = o[j, 1] * zz - o[j, 2] * zy
+            lin[m, k, 1] = o[j, 2] * zx - o[j, 0] * zz
+            lin[m, k, 2] = o[j, 0] * zy - o[j, 1] * zx
+    out = np.zeros(at.shape[0])
+    v = np.zeros((G + 1, 3))
+    w = np.zeros((G + 1, 3))
+    for i in range(at.shape[0]):
+        m = at[i]
+        v[:, :] = 0.0
+        w[:, :] = 0.0
+        for g in range(G):
+            for k in range(dof):
+                if carried[k, g]:
+                    d = rates[i, k]
+                    for r in range(3):
+                        v[g, r] += d * lin[m, k, r]
+                        w[g, r] += d * ang[m, k, r]
+        best = 0.0
+        if with_env:
+            for g in range(G):
+                c = centres[m, g]
+                px = v[g, 0] + w[g, 1] * c[2] - w[g, 2] * c[1]
+                py = v[g, 1] + w[g, 2] * c[0] - w[g, 0] * c[2]
+                pz = v[g, 2] + w[g, 0] * c[1] - w[g, 1] * c[0]
+                speed = (math.sqrt(px * px + py * py + pz * pz) + sphere_radius[g]
+                         * math.sqrt(w[g, 0] ** 2 + w[g, 1] ** 2 + w[g, 2] ** 2))
+                if speed > best:
+                    best = speed
+        for q in range(self_cols.shape[0]):
+            a, b = self_cols[q, 0], self_cols[q, 1]
+            dvx, dvy, dvz = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1], v[b, 2] - v[a, 2]
+            dwx, dwy, dwz = w[b, 0] - w[a, 0], w[b, 1] - w[a, 1], w[b, 2] - w[a, 2]
+            cx = cy = cz = rb = 0.0
+            if b < G:
+                cx, cy, cz = centres[m, b, 0], centres[m, b, 1], centres[m, b, 2]
+                rb = sphere_radius[b]
+            px = dvx + dwy * cz - dwz * cy
+            py = dvy + dwz * cx - dwx * cz
+            pz = dvz + dwx * cy - dwy * cx
+            speed = (math.sqrt(px * px + py * py + pz * pz)
+                     + rb * math.sqrt(dwx * dwx + dwy * dwy + dwz * dwz))
+            if speed > best:
+                best = speed
+        out[i] = best
+    return out
+
+
+@compiled
+def _small_sum(a: np.ndarray) -> float:
+    """``np.sum`` of a short vector (up to 128 entries), term for term as NumPy adds them:
+    in order below 8 entries, else in eight interleaved partial sums paired at the end."""
+    n = a.shape[0]
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += a[i]
+        return total
+    r = a[:8].copy()
+    i = 8
+    while i + 8 <= n:
+        for k in range(8):
+            r[k] += a[i + k]
+        i += 8
+    total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        total += a[i]
+        i += 1
+    return total
+
+
+@compiled
+def curvature_bound(rates: np.ndarray, motion_radii: np.ndarray) -> float:
+    """A bound on how fast any of :func:`chain_speed_bounds`' speeds can change along the
+    straight motion at ``rates`` (per unit of its parameter, squared).
+
+    A point p carried by turning joints j (axis z_j through o_j, ``|p - o_j| <= R_j``, the
+    world's ``motion_radii``) moves at ``sum_j d_j z_j x (p - o_j)``; differentiating, each
+    axis turns with the joints before it and ``p - o_j`` changes with those and the joints
+    after, so the acceleration is at most
+    ``sum_j |d_j| (2 R_j sum_{i<j} |d_i| + sum_{i>=j} |d_i| R_i)``. A self pair's relative
+    motion is that of the joints between the two, so no larger. Summed as NumPy would
+    (:func:`_small_sum`), so the plain statement in the tests gives the same bits."""
+    dof = rates.shape[0]
+    a = np.abs(rates)
+    before = np.empty(dof)
+    running = 0.0
+    for j in range(dof):
+        running += a[j]
+        before[j] = running - a[j]
+    after = np.empty(dof)
+    running = 0.0
+    for j in range(dof - 1, -1, -1):
+        running += a[j] * motion_radii[j]
+        after[j] = running
+    terms = np.empty(dof)
+    for j in range(dof):
+        terms[j] = a[j] * (2.0 * motion_radii[j] * before[j] + after[j])
+    return _small_sum(terms)
+
+
+@compiled
+def chain_arc(X: np.ndarray, loose: np.ndarray, tight: np.ndarray, motion_radii: np.ndarray,
+              with_env: bool, parents: np.ndarray, rotation: np.ndarray,
+              translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+              frame_parent: int, frame_offset: np.ndarray, sphere_joint: np.ndarray,
+              sphere_local: np.ndarray, sphere_radius: np.ndarray, carried: np.ndarray,
+              self_cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`core.collision.CollisionWorld._arc` on a chain, operation for operation: the
+    rows ``Y``, the displacement bound at each and each row's fractional index in ``X``."""
+    n_seg, dof = X.shape[0] - 1, X.shape[1]
+    pieces = np.zeros(n_seg, dtype=np.int64)
+    curvature = np.zeros(n_seg)
+    n_rows, n_at = 1, 0
+    for i in range(n_seg):
+        if tight[i]:
+            curvature[i] = curvature_bound(X[i + 1] - X[i], motion_radii)
+            pieces[i] = min(24, max(1, math.ceil(8.0 * curvature[i] / loose[i])))
+            n_rows += pieces[i]
+            n_at += pieces[i] + 1
+        else:
+            n_rows += 1
+    # The speeds' places: the rows of X (each once) and the points inside tight segments.
+    configs = np.empty((n_at, dof))
+    known = np.full(n_seg + 1, -1, dtype=np.int64)
+    at = np.empty(n_at, dtype=np.int64)
+    rates = np.empty((n_at, dof))
+    first = np.zeros(n_seg, dtype=np.int64)
+    n_conf, m = 0, 0
+    for i in range(n_seg):
+        if not tight[i]:
+            continue
+        d = X[i + 1] - X[i]
+        p = pieces[i]
+        first[i] = m
+        for j in range(p + 1):
+            if j == 0 or j == p:
+                row = i if j == 0 else i + 1
+                if known[row] < 0:
+                    known[row] = n_conf
+                    configs[n_conf] = X[row]
+                    n_conf += 1
+                at[m] = known[row]
+            else:
+                configs[n_conf] = X[i] + (j / p) * d
+                at[m] = n_conf
+                n_conf += 1
+            rates[m] = d
+            m += 1
+    u = chain_speed_bounds(configs[:n_conf], at, rates, with_env, parents, rotation,
+                           translation, axes, column, frame_parent, frame_offset,
+                           sphere_joint, sphere_local, sphere_radius, carried, self_cols)
+    Y = np.empty((n_rows, dof))
+    arc = np.empty(n_rows)
+    where = np.empty(n_rows)
+    Y[0] = X[0]
+    arc[0] = 0.0
+    where[0] = 0.0
+    total = 0.0
+    r = 1
+    for i in range(n_seg):
+        if not tight[i]:
+            total += loose[i]
+            Y[r] = X[i + 1]
+            where[r] = i + 1
+            arc[r] = total
+            r += 1
+            continue
+        p = pieces[i]
+        d = X[i + 1] - X[i]
+        running = 0.0
+        for j in range(p):
+            speed0, speed1 = u[first[i] + j], u[first[i] + j + 1]
+            running += min(loose[i], 0.5 * (speed0 + speed1 + curvature[i] / p))
+            f = (j + 1) / p
+            Y[r] = X[i] + f * d
+            where[r] = i + f
+            arc[r] = total + running / p
+            r += 1
+        total = arc[r - 1]
+    return Y, arc, where
+
+
+@compiled
+def _primitive_distance(lx: float, ly: float, lz: float, kind: int, s0: float, s1: float,
+                        s2: float) -> float:
+    """Distance from the point ``(lx, ly, lz)``, in an obstacle primitive's own frame, to the
+    primitive (see :class:`core.collision.spheres.ObstaclePrimitives`: kind and sizes); zero or less
+    inside it."""
+    if kind == 0:  # box
+        qx, qy, qz = abs(lx) - s0, abs(ly) - s1, abs(lz) - s2
+        if qx <= 0.0 and qy <= 0.0 and qz <= 0.0:
+            return max(qx, max(qy, qz))
+        qx, qy, qz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        return math.sqrt(qx * qx + qy * qy + qz * qz)
+    if kind == 1:  # sphere
+        return math.sqrt(lx * lx + ly * ly + lz * lz) - s0
+    if kind == 2:  # cylinder along local z
+        radial = math.sqrt(lx * lx + ly * ly) - s0
+        axial = abs(lz) - s1
+        if radial <= 0.0 and axial <= 0.0:
+            return max(radial, axial)
+        radial, axial = max(radial, 0.0), max(axial, 0.0)
+        return math.sqrt(radial * radial + axial * axial)
+    # capsule along local z
+    z = max(-s1, min(s1, lz))
+    return math.sqrt(lx * lx + ly * ly + (lz - z) * (lz - z)) - s0
+
+
+@compiled
+def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray,
+                     views: Any, margin: float, self_scale: float, cap: float,
+                     floor: float) -> float:
+    """A lower bound on the clearance at ``x``, as
+    ``min(cap, env - margin, self_scale * self)``: ``env`` the smallest distance from a
+    ``moving`` robot geometry to an obstacle, ``self`` the smallest distance within a pair of
+    ``self_pairs`` (geometry numbers), both bounded by spheres that hold the geometries
+    (:mod:`core.collision.spheres`). Returns as soon as the bound is below ``floor``. The
+    arrays come as :func:`_unpack_clearance`'s ``views`` (a chain's arrays, then the rest in the
+    order named here); ``R``, ``o`` and ``gc`` ``(G, 3)``: room for the placements and the
+    geometries' centres (:func:`_clearance_workspace`)."""
+    return _pair_bounds(x, R, o, gc, views, margin, self_scale, cap, floor,
+                        np.empty(0, dtype=np.int64), np.empty(0))[0]
+
+
+@compiled
+def _pair_bounds(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray, views: Any,
+                 margin: float, self_scale: float, cap: float, floor: float,
+                 pair: np.ndarray, bound: np.ndarray) -> tuple[float, int]:
+    """The spheres' bounds at ``x``, per pair of geometries: with ``pair`` empty, their
+    smallest, at most ``cap`` (:func:`_clearance_bound`), stopping once below ``floor``; else
+    every pair whose bound is below ``cap`` goes into ``pair`` (its number: the self pairs
+    first, in ``self_pairs`` order, then moving geometry ``a`` against obstacle ``k`` as
+    ``n_self + k * M + a``) and its bound into ``bound``. Returns the smallest bound (or
+    ``cap``) and how many pairs went in.
+
+    Each geometry has a sphere around all of its own (joint ``geom_joint``, centre
+    ``geom_local`` in that joint's frame, radius ``geom_radius``), which skips pairs that
+    cannot go below the smallest bound so far (or ``cap``, when listing); its own spheres are
+    ``geom_first[g]:geom_first[g + 1]`` of ``sphere_local`` and ``sphere_radius``. (One loop
+    for both uses: a call per pair would cost more than the pair's bound.)"""
+    (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
+     rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+     sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = views
+    fk_placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
+                R, o)
+    fk_sphere_centres(R, o, geom_joint, geom_local, gc)
+    listing = pair.shape[0] > 0
+    n_self, M = self_pairs.shape[0], moving.shape[0]
+    best = cap
+    n = 0
+    for a in range(M):
+        g = moving[a]
+        j = geom_joint[g]
+        for k in range(ob_kind.shape[0]):
+            limit = cap if listing else best
+            dx, dy, dz = gc[g, 0] - ob_centre[k, 0], gc[g, 1] - ob_centre[k, 1], \
+                gc[g, 2] - ob_centre[k, 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[g] - ob_radius[k] \
+                    - margin >= limit:
+                continue
+            for s in range(geom_first[g], geom_first[g + 1]):
+                c0, c1, c2 = fk_placed(R, o, j, sphere_local, s)
+                d0 = c0 - ob_position[k, 0]
+                d1 = c1 - ob_position[k, 1]
+                d2 = c2 - ob_position[k, 2]
+                d = _primitive_distance(  # in the shape's frame: R^T d
+                    ob_rotation[k, 0, 0] * d0 + ob_rotation[k, 1, 0] * d1
+                    + ob_rotation[k, 2, 0] * d2,
+                    ob_rotation[k, 0, 1] * d0 + ob_rotation[k, 1, 1] * d1
+                    + ob_rotation[k, 2, 1] * d2,
+                    ob_rotation[k, 0, 2] * d0 + ob_rotation[k, 1, 2] * d1
+                    + ob_rotation[k, 2, 2] * d2,
+                    ob_kind[k], ob_size[k, 0], ob_size[k, 1], ob_size[k, 2]
+                ) - sphere_radius[s] - margin
+                if d < limit:
+                    limit = d
+                    if not listing and d < floor:
+                        return d, 0
+            if listing and limit < cap:
+                pair[n], bound[n] = n_self + k * M + a, limit
+                n += 1
+            best = min(best, limit)
+    for q in range(n_self):
+        limit = cap if listing else best
+        a, b = self_pairs[q, 0], self_pairs[q, 1]
+        dx, dy, dz = gc[a, 0] - gc[b, 0], gc[a, 1] - gc[b, 1], gc[a, 2] - gc[b, 2]
+        if self_scale * (math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[a]
+                         - geom_radius[b]) >= limit:
+            continue
+        ja, jb = geom_joint[a], geom_joint[b]
+        for s in range(geom_first[a], geom_first[a + 1]):
+            a0, a1, a2 = fk_placed(R, o, ja, sphere_local, s)
+            for t in range(geom_first[b], geom_first[b + 1]):
+                b0, b1, b2 = fk_placed(R, o, jb, sphere_local, t)
+                d = self_scale * (math.sqrt((a0 - b0) ** 2 + (a1 - b1) ** 2 + (a2 - b2) ** 2)
+                                  - sphere_radius[s] - sphere_radius[t])
+                if d < limit:
+                    limit = d
+                    if not listing and d < floor:
+                        return d, 0
+        if listing and limit < cap:
+            pair[n], bound[n] = q, limit
+            n += 1
+        best = min(best, limit)
+    return best, n
+
+
+@compiled
+def chain_close_pairs(x: np.ndarray, cap: float, ints: np.ndarray, floats: np.ndarray,
+                      margin: float, self_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs the spheres cannot keep ``cap`` apart at ``x`` (numbered as in
+    :func:`_pair_bounds`, which is also how :class:`core.collision.CollisionWorld` orders its
+    collision pairs) and their bounds, smallest first: every pair left out is at least
+    ``cap`` apart (less ``margin``; self pairs times ``self_scale``)."""
+    views = _unpack_clearance(ints, floats)
+    R, o, gc = _clearance_workspace(views, x.shape[0])
+    size = views[7].shape[0] + views[5].shape[0] * views[6].shape[0]
+    pair = np.empty(max(size, 1), dtype=np.int64)
+    bound = np.empty(max(size, 1))
+    _, n = _pair_bounds(x, R, o, gc, views, margin, self_scale, cap, -math.inf, pair, bound)
+    order = np.argsort(bound[:n], kind="mergesort")
+    return pair[:n][order], bound[:n][order]
+
+
+@compiled
+def _clearance_workspace(views: Any, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Room for :func:`_clearance_bound`: placements and the geometries' centres."""
+    R, o, _ = fk_workspace(views[0].shape[0], dof)
+    return R, o, np.empty((views[3].shape[0], 3))
+
+
+@compiled
+def chain_clearance_bounds(X: np.ndarray, caps: np.ndarray, floor: float, ints: np.ndarray,
+                           floats: np.ndarray, margin: float, self_scale: float) -> np.ndarray:
+    """:func:`_clearance_bound` at each configuration of ``X`` ``(N, dof)``, at most
+    ``caps[i]``: one call for many. The chain and the spheres come packed in two flat arrays
+    (:func:`pack_clearance`): a call from Python pays for every argument it passes, and two
+    arrays cost a tenth of the twenty they hold."""
+    views = _unpack_clearance(ints, floats)
+    R, o, gc = _clearance_workspace(views, X.shape[1])
+    out = np.empty(X.shape[0])
+    for i in range(X.shape[0]):
+        out[i] = _clearance_bound(X[i], R, o, gc, views, margin, self_scale, caps[i], floor)
+    return out
+
+
+@compiled
+def chain_clearance_bound(x: np.ndarray, cap: float, floor: float, ints: np.ndarray,
+                          floats: np.ndarray, margin: float, self_scale: float) -> float:
+    """:func:`chain_clearance_bounds` at the one configuration ``x``, without the arrays
+    around it (a call of one costs about half)."""
+    views = _unpack_clearance(ints, floats)
+    R, o, gc = _clearance_workspace(views, x.shape[0])
+    return _clearance_bound(x, R, o, gc, views, margin, self_scale, cap, floor)
+
+
+#: The counts that open :func:`pack_clearance`'s integer array: joints, geometries, spheres,
+#: moving geometries, obstacles, self pairs; then the end-effector frame's joint.
+_PACK_HEADER = 7
+
+
+def pack_clearance(chain: tuple[Any, ...], geom_joint: np.ndarray, geom_local: np.ndarray,
+                   geom_radius: np.ndarray, geom_first: np.ndarray, sphere_local: np.ndarray,
+                   sphere_radius: np.ndarray, moving: np.ndarray, ob_kind: np.ndarray,
+                   ob_rotation: np.ndarray, ob_position: np.ndarray, ob_size: np.ndarray,
+                   ob_centre: np.ndarray, ob_radius: np.ndarray, self_pairs: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The arguments of :func:`_clearance_bound` after the workspace and before the margins
+    (a chain's arrays, :attr:`core.model.kinematics.Chain.arrays`, then the spheres and obstacles)
+    as one integer and one float array, in the order :func:`_unpack_clearance` reads them."""
+    parents, rotation, translation, axes, column, frame_parent, frame_offset = chain
+    counts = [len(parents), len(geom_joint), len(sphere_radius), len(moving), len(ob_kind),
+              len(self_pairs), int(frame_parent)]
+    ints = np.concatenate([np.array(counts), parents, column, geom_joint, geom_first, moving,
+                           ob_kind, np.asarray(self_pairs).reshape(-1)]).astype(np.int64)
+    floats = np.concatenate([np.ravel(a) for a in (
+        rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+        sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)]).astype(float)
+    return ints, floats
+
+
+@compiled
+def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
+    """Views of :func:`pack_clearance`'s two arrays, in :func:`_clearance_bound`'s order
+    (integer arrays first)."""
+    n, G, S, M, K, P, frame_parent = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], \
+        ints[6]
+    i = _PACK_HEADER
+    parents = ints[i:i + n]
+    column = ints[i + n:i + 2 * n]
+    i += 2 * n
+    geom_joint = ints[i:i + G]
+    geom_first = ints[i + G:i + 2 * G + 1]
+    i += 2 * G + 1
+    moving = ints[i:i + M]
+    ob_kind = ints[i + M:i + M + K]
+    i += M + K
+    self_pairs = ints[i:i + 2 * P].reshape((P, 2))
+    f = 0
+    rotation = floats[f:f + 9 * n].reshape((n, 3, 3))
+    f += 9 * n
+    translation = floats[f:f + 3 * n].reshape((n, 3))
+    axes = floats[f + 3 * n:f + 6 * n].reshape((n, 3))
+    frame_offset = floats[f + 6 * n:f + 6 * n + 3]
+    f += 6 * n + 3
+    geom_local = floats[f:f + 3 * G].reshape((G, 3))
+    geom_radius = floats[f + 3 * G:f + 4 * G]
+    f += 4 * G
+    sphere_local = floats[f:f + 3 * S].reshape((S, 3))
+    sphere_radius = floats[f + 3 * S:f + 4 * S]
+    f += 4 * S
+    ob_rotation = floats[f:f + 9 * K].reshape((K, 3, 3))
+    f += 9 * K
+    ob_position = floats[f:f + 3 * K].reshape((K, 3))
+    ob_size = floats[f + 3 * K:f + 6 * K].reshape((K, 3))
+    ob_centre = floats[f + 6 * K:f + 9 * K].reshape((K, 3))
+    ob_radius = floats[f + 9 * K:f + 10 * K]
+    return (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
+            rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+            sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel here, with the callers' argument types."""
+    chain = sample_chain()
+    chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
+                             np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
+    spheres = (np.array([1], dtype=np.int64), np.zeros((1, 3)), np.ones(1),
+               np.ones((1, 1), dtype=np.bool_))
+    chain_speed_bounds(np.array([[0.1]]), np.array([0], dtype=np.int64), np.array([[1.0]]),
+                       True, *chain, *spheres, np.array([[0, 1]], dtype=np.int64))
+    radii = np.ones(1)
+    radii.flags.writeable = False  # as the collision world keeps its motion radii
+    chain_arc(np.array([[0.1], [0.5], [0.6]]), np.array([0.4, 0.1]),
+              np.array([True, False]), radii, True, *chain, *spheres,
+              np.array([[0, 1]], dtype=np.int64))
+    curvature_bound(np.ones(1), radii)
+    one, no = np.array([1], dtype=np.int64), np.zeros(0, dtype=np.int64)
+    ints, floats = pack_clearance(chain, one, np.zeros((1, 3)), np.ones(1),
+                                  np.array([0, 1], dtype=np.int64), np.zeros((1, 3)),
+                                  np.ones(1), np.array([0], dtype=np.int64), no,
+                                  np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
+                                  np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)))
+    chain_clearance_bounds(np.array([[0.1]]), np.ones(1), 0.0, ints, floats, 0.0, 1.0)
+    chain_clearance_bound(np.array([0.1]), 1.0, 0.0, ints, floats, 0.0, 1.0)
+    chain_close_pairs(np.array([0.1]), 1.0, ints, floats, 0.0, 1.0)

@@ -1,0 +1,84 @@
+"""The collision pairs of a world: how they are named and reported, and the security margins
+Coal checks them with.
+
+A world's geometry model holds the robot's geometries first (its self pairs, SRDF-filtered,
+come first among the pairs), then one geometry per obstacle; every moving robot geometry is
+paired with every obstacle. Geometry fixed to the base cannot move, so its pairs with the
+obstacles are checked once, by :func:`static_contacts`.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from core.model.scene import Obstacle
+
+__all__ = ["ContactPair", "PairKind", "contact", "margin_map", "obstacle_name",
+           "static_contacts"]
+
+
+class PairKind(enum.Enum):
+    SELF = "self"
+    ENVIRONMENT = "environment"
+
+
+@dataclass(frozen=True)
+class ContactPair:
+    """Two geometries in contact; ``first`` is always the robot's."""
+
+    first: str
+    second: str
+    kind: PairKind
+    first_link: str
+    second_link: str
+
+
+def obstacle_name(obstacle: Obstacle, index: int) -> str:
+    """The geometry name of the scene's ``index``-th obstacle."""
+    return obstacle.name or f"obstacle_{index}"
+
+
+def contact(geom: pin.GeometryModel, links: list[str], n_robot: int, i: int,
+            j: int) -> ContactPair:
+    """Geometries ``i`` (the robot's) and ``j`` as a reported pair; ``links`` names each
+    geometry's link (an obstacle's own name for an obstacle)."""
+    kind = PairKind.ENVIRONMENT if j >= n_robot else PairKind.SELF
+    return ContactPair(geom.geometryObjects[i].name, geom.geometryObjects[j].name, kind,
+                       links[i], links[j])
+
+
+def margin_map(n_geoms: int, n_robot: int, env: float, self_: float) -> np.ndarray:
+    """Security margins by geometry pair: robot-obstacle pairs ``env``, self pairs ``self_``
+    (symmetric, so the order within a pair does not matter)."""
+    out = np.zeros((n_geoms, n_geoms))
+    out[:n_robot, n_robot:] = env
+    out[n_robot:, :n_robot] = env
+    out[:n_robot, :n_robot] = self_
+    return out
+
+
+def static_contacts(geom: pin.GeometryModel, fixed: list[int], obstacle_ids: list[int],
+                    margin_m: float) -> list[tuple[int, int]]:
+    """Pairs ``(robot geometry, obstacle)`` between base-fixed robot geometry and obstacles
+    that collide (within ``margin_m``): these pairs are not in the model, so they are checked
+    once, by Coal's narrow phase directly."""
+    if not fixed or not obstacle_ids:
+        return []
+    import coal
+
+    hits = []
+    for i in fixed:
+        gi = geom.geometryObjects[i]
+        for o in obstacle_ids:
+            go = geom.geometryObjects[o]
+            request = coal.CollisionRequest()
+            request.security_margin = margin_m
+            result = coal.CollisionResult()
+            if coal.collide(gi.geometry, coal.Transform3s(gi.placement), go.geometry,
+                            coal.Transform3s(go.placement), request, result):
+                hits.append((i, o))
+    return hits

@@ -1,0 +1,412 @@
+"""The collision world of one robot in one scene, checked by Coal through Pinocchio: its
+construction and the queries at one configuration.
+
+A world joins the robot's collision geometry and the scene's obstacles into one
+``pin.GeometryModel`` with two kinds of pairs (:mod:`core.collision.pairs`): the robot's self
+pairs (SRDF-filtered) and every moving robot geometry against every obstacle. Geometry fixed to
+the base (a Panda's link 0) cannot move, so its pairs with obstacles are checked once, when the
+world is built; if one collides, every configuration is in collision and
+:attr:`StateQueries.static_collisions` says why.
+
+:class:`StateQueries` answers for single configurations: free or not, which pairs touch, the
+clearance (Coal's distances, the spheres' lower bounds), and the margin checks. The certified
+checks of motions build on these: :class:`core.collision.cover.CollisionWorld`.
+
+The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request or thread.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from core.collision._kernels import (
+    chain_clearance_bound,
+    chain_clearance_bounds,
+    chain_close_pairs,
+    chain_single_joint_radii,
+)
+from core.collision.layout import sphere_layout
+from core.collision.pairs import ContactPair, contact, margin_map, obstacle_name, static_contacts
+from core.errors import InvalidInputError
+from core.model.kinematics import Chain, cross
+from core.model.robot import Robot
+from core.model.scene import Obstacle
+
+__all__ = ["StateQueries"]
+
+
+class StateQueries:
+    """Collision queries at single configurations of ``robot`` among ``obstacles``.
+
+    Args:
+        robot: the loaded robot; its models are copied, never modified.
+        obstacles: the scene's obstacles, in the base frame.
+        margin_m: safety margin: a robot geometry closer than this to an obstacle counts as
+            colliding. Self pairs are checked without margin, since an arm's adjacent meshes sit
+            millimetres apart by design.
+        n_threads: threads for batch checks (Pinocchio's OpenMP pool).
+        sphere_bounds: let the spheres' clearance bound (:meth:`clearance_bounds`) certify
+            what it can in the motion checks before Coal is asked (chains only); off, every
+            certified stretch comes from Coal's checks. The verdicts agree either way.
+
+    ``checks`` counts the configurations Coal checked so far (plain and with a margin),
+    ``bounds`` those given a clearance bound by spheres (:meth:`clearance_bounds`),
+    ``distances`` those whose clearance Coal measured (:meth:`exact_clearance`).
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), *,
+                 margin_m: float = 0.0, n_threads: int = 1, sphere_bounds: bool = True):
+        if not (math.isfinite(margin_m) and 0.0 <= margin_m <= 1.0):
+            raise InvalidInputError("must lie in [0, 1] m", field="margin_m")
+        if n_threads < 1:
+            raise InvalidInputError("must be at least 1", field="n_threads")
+        self.robot = robot
+        self.obstacles = tuple(obstacles)
+        self.margin_m = float(margin_m)
+        self.n_threads = int(n_threads)
+        self.model = robot.model
+        geom = robot.collision_model.copy()
+        n_robot = geom.ngeoms
+        self._links = list(robot.geometry_links) or [""] * n_robot
+        names: set[str] = {geom.geometryObjects[i].name for i in range(n_robot)}
+        for k, obstacle in enumerate(self.obstacles):
+            name = obstacle_name(obstacle, k)
+            if name in names:
+                raise InvalidInputError(f"duplicate geometry name {name!r}",
+                                        field=f"obstacles[{k}].name")
+            names.add(name)
+            placement = pin.SE3(obstacle.pose.rotation, obstacle.pose.position)
+            obj = pin.GeometryObject(name, 0, 0, placement, obstacle.collision_geometry())
+            geom.addGeometryObject(obj)
+            self._links.append(name)
+        moving = [i for i in range(n_robot) if geom.geometryObjects[i].parentJoint != 0]
+        fixed = [i for i in range(n_robot) if geom.geometryObjects[i].parentJoint == 0]
+        obstacle_ids = list(range(n_robot, geom.ngeoms))
+        self._n_self = len(geom.collisionPairs)
+        for o in obstacle_ids:
+            for i in moving:
+                geom.addCollisionPair(pin.CollisionPair(i, o))
+        self._n_env = len(geom.collisionPairs) - self._n_self
+        self.geometry_model = geom
+        self.data = self.model.createData()
+        self.geometry_data = self._make_geometry_data()
+        # Broad phase (AABBs inflated by the margin) in front of the narrow phase: most of a
+        # scene's pairs are far apart, and skipping them in C++ makes a Panda check in a
+        # MotionBenchMaker scene several times cheaper than visiting every pair.
+        self._broadphase = self._manager(self.geometry_data)
+        self._callback = pin.CollisionCallBackDefault(geom, self.geometry_data, True)
+        self._pool: pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager | None = None
+        self.static_collisions = tuple(
+            self._contact(i, o) for i, o in static_contacts(geom, fixed, obstacle_ids,
+                                                            self.margin_m))
+        # The spheres, the joints that carry them and the arrays of the compiled bounds
+        # (:mod:`core.collision.layout`); kept as attributes, read on every check.
+        layout = sphere_layout(robot, geom, moving, self._n_self, obstacle_ids,
+                               sphere_bounds=sphere_bounds)
+        self.layout = layout
+        self._motion_radii = layout.motion_radii
+        self._moving = moving
+        self._carried = layout.carried
+        self._sphere_radii = layout.sphere_radii
+        self._self_cols = layout.self_cols
+        self._sphere_joints = layout.sphere_joints
+        self._sphere_slot = layout.sphere_slot
+        self._sphere_local = layout.sphere_local
+        self._env_robot = layout.env_robot
+        self._env_obstacle = layout.env_obstacle
+        self._obstacles = layout.obstacles
+        self.checks = 0
+        self.bounds = 0
+        self.distances = 0
+        self._levels: dict[float, tuple[pin.GeometryData, Any,
+                                        pin.CollisionCallBackDefault]] = {}
+        self._self_factor = layout.self_factor
+        self._self_scale = 1.0 / self._self_factor  # the bound's weight on self distances
+        self._chain = layout.chain
+        self._direction_aware = layout.direction_aware
+        self._radii_arrays = layout.radii_arrays
+        self._bound_arrays = layout.bound_arrays
+        self.exact = layout.exact
+
+    def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
+                         floor: float = -math.inf) -> np.ndarray:
+        """Per configuration of ``X`` ``(N, dof)``, a lower bound (m) on how far the robot
+        keeps from collision, by spheres that hold its geometry (:mod:`core.collision.spheres`): no
+        robot geometry comes within ``margin_m`` plus the bound of an obstacle, and no self
+        pair within the bound times the self pairs' margin factor. At most ``caps``; below
+        ``floor`` it may stop early (any value below ``floor`` then). Coal has no part in
+        it; ``-inf`` where the bound is not derived (robots that are not chains)."""
+        X = np.ascontiguousarray(X, dtype=float).reshape(-1, self.robot.dof)
+        if self._bound_arrays is None or self.static_collisions:
+            return np.full(len(X), -math.inf)
+        caps = (np.full(len(X), float(caps)) if isinstance(caps, int | float)
+                else np.ascontiguousarray(caps, dtype=float))
+        if caps.shape != (len(X),):  # the kernel reads one per configuration, unchecked
+            raise InvalidInputError(f"expected {len(X)} caps, got {caps.shape}")
+        self.bounds += len(X)
+        return chain_clearance_bounds(X, caps, float(floor), *self._bound_arrays, self.margin_m,
+                                      self._self_scale)
+
+    def clearance_bound(self, x: np.ndarray, cap: float = math.inf, *,
+                        floor: float = -math.inf) -> float:
+        """:meth:`clearance_bounds` at the one configuration ``x`` ``(dof,)`` (half the
+        cost of a batch of one)."""
+        if self._bound_arrays is None or self.static_collisions:
+            return -math.inf
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.robot.dof,):  # the kernel reads dof values, unchecked
+            raise InvalidInputError(f"expected {self.robot.dof} joint values, got {x.shape}")
+        self.bounds += 1
+        return chain_clearance_bound(x, float(cap), float(floor), *self._bound_arrays,
+                                     self.margin_m, self._self_scale)
+
+    def exact_clearance(self, x: np.ndarray, cap: float) -> float:
+        """How far the robot keeps from collision at ``x`` ``(dof,)``, as
+        :meth:`clearance_bounds` measures it (obstacles less ``margin_m``, self pairs times
+        the self factor), at most ``cap``: Coal's distance for every pair the spheres cannot
+        hold ``cap`` apart, the spheres' bound for the rest (so ``cap`` where they hold every
+        pair). Zero or less: some pair touches (by Coal's distance; ask :meth:`is_free` for
+        the verdict). ``-inf`` where it is not derived (see :attr:`exact`)."""
+        if not self.exact or self.static_collisions:
+            return -math.inf
+        assert self._bound_arrays is not None
+        pairs, bounds = chain_close_pairs(x, float(cap), *self._bound_arrays, self.margin_m,
+                                          self._self_scale)
+        if not len(pairs):
+            return float(cap)
+        self.distances += 1
+        gm, gdata = self.geometry_model, self.geometry_data
+        pin.updateGeometryPlacements(self.model, self.data, gm, gdata, self.robot.to_q(x))
+        best = float(cap)
+        n_self, scale, margin = self._n_self, self._self_scale, self.margin_m
+        slack = self.DISTANCE_SLACK_M
+        # Nearest by the spheres first; once a pair's bound reaches the smallest distance
+        # found, no later pair can go below it.
+        for k, bound in zip(pairs.tolist(), bounds.tolist(), strict=True):
+            if bound >= best:
+                break
+            d = pin.computeDistance(gm, gdata, k).min_distance
+            value = (d - margin if k >= n_self else scale * d) - slack
+            if value < best:
+                best = value
+                if best <= 0.0:
+                    return best
+        return best
+
+    #: Taken off Coal's distances before they certify anything (m): GJK stops within a
+    #: relative 1e-6 of the distance, far below this.
+    DISTANCE_SLACK_M = 1e-5
+
+    #: Up to this many geometries (robot and obstacles), the broad phase tests every AABB pair;
+    #: beyond, it keeps a dynamic AABB tree. Rebuilding the tree after each placement update
+    #: costs ~18 us on its own: a Panda check among 10 small boxes took 8.5 us with every pair
+    #: tested against 24 us with the tree, among 60 boxes 22 against 29, among 100 41 against
+    #: 37, among 200 141 against 55 (quadratic).
+    ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES = 80
+
+    # ----------------------------------------------------------------- construction helpers
+    def _manager(self, gdata: pin.GeometryData) -> Any:
+        """A broad-phase manager over this world's geometries, reading ``gdata``."""
+        kind = (pin.BroadPhaseManager_NaiveCollisionManager
+                if self.geometry_model.ngeoms <= self.ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES
+                else pin.BroadPhaseManager_DynamicAABBTreeCollisionManager)
+        return kind(self.model, self.geometry_model, gdata)
+
+    def _configure(self, gdata: pin.GeometryData) -> None:
+        """Request settings every geometry data of this world gets.
+
+        Pinocchio turns on Coal's cached GJK guess for every pair. With it, a box-box pair that
+        collides was reported free right after a query at a free configuration (a silent wrong
+        answer, reproduced in the tests); the default guess costs a few percent, no more.
+        """
+        with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for request in gdata.collisionRequests:
+                request.enable_cached_gjk_guess = False
+            for request in gdata.distanceRequests:
+                request.enable_cached_gjk_guess = False
+        if self.margin_m > 0.0:
+            gdata.setSecurityMargins(self.geometry_model, self._margin_map(0.0, 0.0), True, True)
+
+
+    def _margin_map(self, extra_env: float, extra_self: float) -> np.ndarray:
+        """Security margins by geometry pair: robot-obstacle pairs ``margin_m + extra_env``,
+        self pairs ``extra_self``."""
+        return margin_map(self.geometry_model.ngeoms, self.robot.collision_model.ngeoms,
+                          self.margin_m + extra_env, extra_self)
+
+    def _make_geometry_data(self) -> pin.GeometryData:
+        gdata = pin.GeometryData(self.geometry_model)
+        self._configure(gdata)
+        return gdata
+
+
+    # ------------------------------------------------------------------------ queries
+    @property
+    def n_pairs(self) -> int:
+        """Pairs checked per configuration (self + robot-obstacle)."""
+        return len(self.geometry_model.collisionPairs)
+
+    @property
+    def chain(self) -> Chain | None:
+        """The robot's forward kinematics for many configurations at once (:class:`Chain`),
+        or None where its joints do not allow it."""
+        return self._chain
+
+    @property
+    def motion_radii(self) -> np.ndarray:
+        """See :meth:`_displacement_radii`: ``(dof,)``, m per unit joint motion."""
+        return self._motion_radii
+
+    def _world_sphere_centres(self) -> np.ndarray:
+        """Centres ``(G, 3)`` of the moving geometries' bounding spheres, from the joint
+        placements in ``self.data`` (forward kinematics must have run)."""
+        if not self._moving:
+            return np.zeros((0, 3))
+        H = np.array([self.data.oMi[j].homogeneous for j in self._sphere_joints])
+        H = H[self._sphere_slot]
+        return np.einsum("gij,gj->gi", H[:, :3, :3], self._sphere_local) + H[:, :3, 3]
+
+
+    def _contact(self, i: int, j: int) -> ContactPair:
+        return contact(self.geometry_model, self._links, self.robot.collision_model.ngeoms,
+                       i, j)
+
+    def _check_dof(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.robot.dof,):
+            raise InvalidInputError(f"expected {self.robot.dof} joint values, got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise InvalidInputError("joint values must be finite")
+        return x
+
+    def is_free(self, x: np.ndarray, *, validate: bool = True) -> bool:
+        """True when configuration ``x`` (joint coordinates, ``(dof,)``) touches nothing.
+
+        ``validate=False`` skips the shape and finiteness checks, for callers that made ``x``
+        themselves (the planner's lattice, the motion samples).
+        """
+        if self.static_collisions:
+            return False
+        q = self.robot.to_q(self._check_dof(x) if validate else x)
+        self.checks += 1
+        return not pin.computeCollisions(self.model, self.data, self._broadphase,
+                                         self._callback, q)
+
+    def colliding_pairs(self, x: np.ndarray) -> list[ContactPair]:
+        """Every pair in contact at ``x``, base-fixed ones included, in pair order."""
+        q = self.robot.to_q(self._check_dof(x))
+        pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data,
+                              q, False)
+        hits = list(self.static_collisions)
+        for k, result in enumerate(self.geometry_data.collisionResults):
+            if result.isCollision():
+                pair = self.geometry_model.collisionPairs[k]
+                hits.append(self._contact(pair.first, pair.second))
+        return hits
+
+    def clearance(self, x: np.ndarray) -> float:
+        """Smallest distance (m) from the robot to any obstacle at ``x``; ``inf`` without
+        obstacles. Zero or negative means contact (Coal's signed distance where it gives one)."""
+        if not self._n_env:
+            return math.inf
+        q = self.robot.to_q(self._check_dof(x))
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
+                                     self.geometry_data, q)
+        # Bounding spheres give each pair a lower bound on its distance; pairs are measured
+        # nearest bound first, until the bound reaches the smallest distance found (a scene
+        # of a thousand obstacles then costs a few distance queries, not thousands).
+        centres = self._world_sphere_centres()
+        obstacles = self._obstacles
+        gap = (np.linalg.norm(centres[self._env_robot] - obstacles.centre[self._env_obstacle],
+                              axis=1)
+               - self._sphere_radii[self._env_robot] - obstacles.radius[self._env_obstacle])
+        best = math.inf
+        for k in np.argsort(gap, kind="stable"):
+            if gap[k] >= best:
+                break
+            best = min(best, pin.computeDistance(self.geometry_model, self.geometry_data,
+                                                 self._n_self + int(k)).min_distance)
+        return best
+
+    def are_free(self, X: np.ndarray) -> np.ndarray:
+        """Flags ``(N,)`` for a batch of configurations ``(N, dof)``.
+
+        With ``n_threads > 1`` the batch runs on Pinocchio's parallel checker (a pool of
+        broad-phase managers, created on first use); otherwise configuration by configuration.
+        """
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.robot.dof:
+            raise InvalidInputError(f"expected an (N, {self.robot.dof}) array")
+        if not np.all(np.isfinite(X)):
+            raise InvalidInputError("joint values must be finite")
+        if self.static_collisions:
+            return np.zeros(len(X), dtype=bool)
+        if len(X) == 0:
+            return np.zeros(0, dtype=bool)
+        if self.n_threads == 1:
+            return np.array([self.is_free(x, validate=False) for x in X], dtype=bool)
+        if self._pool is None:
+            self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+                self.model, self.geometry_model, self.n_threads)
+            # Every pooled data gets this world's request settings (margins, no cached guess).
+            self._pool.update(self.geometry_data)
+        Q = np.asfortranarray(self.robot.to_q(X).T)
+        hits = pin.computeCollisionsInParallel(self.n_threads, self._pool, Q, True)
+        return ~np.asarray(hits, dtype=bool)
+
+    def single_joint_radii(self, x: np.ndarray, *, validate: bool = True) -> np.ndarray:
+        """Per joint k, the largest speed (m/s per rad/s) of any robot point when joint k alone
+        moves at configuration ``x``, ``(dof,)``.
+
+        Turning joint k alone turns everything it carries rigidly about its axis, so every
+        point keeps its distance to that axis: the value holds along the whole single-joint
+        motion, not only at ``x``. Each geometry is bounded by its local bounding sphere.
+        ``validate=False`` skips the shape and finiteness checks (as for :meth:`is_free`).
+        """
+        robot = self.robot
+        x = self._check_dof(x) if validate else x
+        if self._radii_arrays is not None and self._chain is not None:
+            return chain_single_joint_radii(np.array(x, dtype=float),
+                                            *self._chain.arrays, *self._radii_arrays)
+        q = robot.to_q(x)
+        J = np.asarray(pin.computeJointJacobians(self.model, self.data, q)).reshape(6, -1)
+        # (6, nv) (Pinocchio returns a vector when nv = 1), world frame:
+        # linear part at the world origin, then angular
+        centres = self._world_sphere_centres()
+        V, W = J[:3, :robot.dof].T, J[3:, :robot.dof].T  # (dof, 3) each
+        # Speed of each sphere centre for each joint alone, |v_k + w_k x c| (dof, G), expanded
+        # as |v|^2 + |w|^2 |c|^2 - (w.c)^2 + 2 c.(v x w) so that it is a few matrix products.
+        ww = np.einsum("ij,ij->i", W, W)
+        wc = W @ centres.T
+        vw = cross(V, W) @ centres.T
+        squared = (np.einsum("ij,ij->i", V, V)[:, None]
+                   + ww[:, None] * np.einsum("ij,ij->i", centres, centres)[None, :]
+                   - wc * wc + 2.0 * vw)
+        speed = np.sqrt(np.maximum(squared, 0.0))
+        bound = speed + np.sqrt(ww)[:, None] * self._sphere_radii[None, :]
+        return np.max(np.where(self._carried, bound, 0.0), axis=1)
+
+
+    def _free_with_margin(self, x: np.ndarray, margin: float) -> bool:
+        """Is ``x`` free with every pair held ``margin`` apart (on top of ``margin_m``)?"""
+        checker = self._levels.get(margin)
+        if checker is None:
+            gdata = self.geometry_data.copy()  # the plain settings (no cached guess), then:
+            gdata.setSecurityMargins(self.geometry_model,
+                                     self._margin_map(margin, margin * self._self_factor),
+                                     True, True)
+            # The data is kept beside the manager and callback that point into it.
+            checker = self._levels[margin] = (
+                gdata,
+                self._manager(gdata),
+                pin.CollisionCallBackDefault(self.geometry_model, gdata, True))
+        self.checks += 1
+        return not pin.computeCollisions(self.model, self.data, checker[1], checker[2],
+                                         self.robot.to_q(x))

@@ -1,0 +1,495 @@
+"""Planning to a goal point: the paper's best-first search over the joint lattice.
+
+``plan_path(world, goal, options)`` searches the lattice of step ``step_rad`` rooted at the
+start with the energy (1), time (2) or weighted (3) evaluation function, lazily checking states
+and transitions against the collision world and accumulating the forbidden ones. Two additions
+make it finish in clutter:
+
+- Goal snapping: when an expanded vertex brings the end effector closer to the goal than any
+  before it, a position-only inverse kinematics solution is sought from that vertex and the
+  straight joint-space motion to it is checked; if it is free the plan ends there. This is how
+  the plan reaches a 1 cm tolerance that a 0.1 rad lattice cannot hit by itself.
+- Restarts (``refinements``): when the search at one step exhausts its lattice, it starts again
+  at half the step; when it runs out of its share of the budget instead, it starts again with
+  single steps only (if it had long moves), then at 1.5 times the step with freshly drawn goal
+  targets (the forbidden states found so far are not reused: the new lattice has other
+  vertices). An attempt's share is counted in expansions (``restart_expansions``, doubling
+  from one attempt to the next), so when a search restarts does not depend on the machine's
+  speed.
+
+Every transition of the plan, lattice steps and the final snap alike, is checked as a motion:
+no robot point moves more than ``motion_resolution_m`` between two checked configurations.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from core.collision import CollisionWorld, ContactPair
+from core.errors import InvalidInputError
+from core.model._kernels import chain_hands
+from core.model.kinematics import (
+    ee_levers,
+    reach_radius,
+    solve_position_ik,
+)
+from core.search.best_first import Queue, SearchBudget, SearchOutcome, SearchStatus, best_first
+from core.search.costs import Criterion, EnergyCriterion, TimeCriterion
+from core.search.goal_set import GoalSet
+from core.search.heuristics import ObstacleAwareDistance, StraightLine
+from core.search.lattice import Lattice, Vertex
+from core.search.lattice_search import (
+    ENERGY,
+    FIELD,
+    TARGET,
+    TIME,
+    FieldArrays,
+    OpenList,
+    fits,
+    lattice_best_first,
+)
+from core.search.options import Heuristic, PlannerOptions, PlanResult, PlanStatus
+
+__all__ = ["GoalSet", "Heuristic", "PlanResult", "PlanStatus", "PlannerOptions", "plan_path"]
+
+
+def _criterion(world: CollisionWorld, options: PlannerOptions) -> EnergyCriterion | TimeCriterion:
+    robot = world.robot
+    levers = ee_levers(robot)
+    if options.criterion is Criterion.ENERGY:
+        force = np.array(options.force if options.force is not None else robot.effort_limit)
+        if force.shape != (robot.dof,):
+            raise InvalidInputError(f"expected {robot.dof} values", field="force")
+        return EnergyCriterion(force=force, lever_m=float(levers.max()))
+    velocity = np.array(options.velocity if options.velocity is not None
+                        else robot.velocity_limit)
+    if velocity.shape != (robot.dof,):
+        raise InvalidInputError(f"expected {robot.dof} values", field="velocity")
+    return TimeCriterion(velocity=velocity, ee_speed_mps=float(np.dot(levers, velocity)))
+
+
+def _start_problems(world: CollisionWorld, x: np.ndarray) -> tuple[str, tuple[ContactPair, ...]]:
+    robot = world.robot
+    outside = np.flatnonzero(~robot.within_limits(x))
+    if outside.size:
+        k = int(outside[0])
+        return (f"joint {robot.joint_names[k]} is at {x[k]:.4f}, outside "
+                f"[{robot.lower[k]:.4f}, {robot.upper[k]:.4f}]"), ()
+    if not world.is_free(x):
+        pairs = tuple(world.colliding_pairs(x))
+        names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
+        return f"the start configuration is in collision: {names}", pairs
+    return "", ()
+
+
+def _split(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
+    """Points from a (excluded) to b (included), no joint moving more than ``step`` apart."""
+    n = max(1, math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9))
+    s = np.arange(1, n + 1)[:, None] / n
+    return a + s * (b - a)
+
+
+class _StepSearch:
+    """The search at one lattice step: caches, heuristic, checks and goal snapping."""
+
+    def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+                 options: PlannerOptions, criterion: EnergyCriterion | TimeCriterion,
+                 step: float, goal_set: GoalSet, field: Callable[[], Any],
+                 long_moves: tuple[int, ...], data: pin.Data | None = None):
+        self.world, self.goal, self.options = world, goal, options
+        self.criterion = criterion
+        self.robot = world.robot
+        self.lattice = Lattice(origin=start, step_rad=step, lower=self.robot.lower,
+                               upper=self.robot.upper, long_moves=long_moves)
+        self.step = step
+        self.goal_set = goal_set
+        self.data = data if data is not None else self.robot.model.createData()
+        self.r1 = StraightLine(goal)
+        self._r1: dict[Vertex, float] = {}
+        self._radii: dict[Vertex, np.ndarray] = {}
+        # Per checked vertex, the spheres' clearance bound (CollisionWorld.clearance_bound),
+        # capped at the longest single move's reach: no move needs more.
+        self._bounds: dict[Vertex, float] = {}
+        self._edge_cap = float(np.max(world.motion_radii)) * step * max((1, *long_moves))
+        self._step_cost = {(k, s): criterion.edge(np.eye(self.robot.dof)[k] * step * s)
+                           for k, s in self.lattice.moves()}
+        self._best_r1_snap = math.inf
+        self._best_set_snap: dict[int, float] = {}
+        self._field = field  # builds (once) the obstacle-aware distance and its scale
+        self._target_costs: dict[Vertex, list[float]] = {}
+        self._costs_version = goal_set.version
+        self._geo: dict[Vertex, float] = {}
+        self._hands: dict[Vertex, np.ndarray] = {}
+
+    def _ee(self, v: Vertex) -> np.ndarray:
+        hand = self._hands.get(v)
+        if hand is None:
+            hand = self._hands_of([v])[0]
+        return hand
+
+    def _hands_of(self, vertices: list[Vertex]) -> np.ndarray:
+        """Hand positions ``(N, 3)`` of vertices not seen before (compiled forward kinematics
+        where the robot is a chain, else one by one), kept for the straight-line R1."""
+        chain = self.world.chain
+        if chain is None:
+            hands = np.array([self.robot.ee_position(self.lattice.config(v), self.data)
+                              for v in vertices])
+        else:
+            hands = chain_hands(self.lattice.configs(vertices), *chain.arrays)
+        self._hands.update(zip(vertices, hands, strict=True))
+        return hands
+
+    # -- the paper's R1 and the heuristics
+    def distance(self, v: Vertex) -> float:
+        d = self._r1.get(v)
+        if d is None:
+            d = self._r1[v] = self.r1(self._ee(v))
+        return d
+
+    def straight_line(self, v: Vertex) -> float:
+        return self.criterion.heuristic(self.distance(v))
+
+    def to_goal_set(self, v: Vertex) -> float:
+        x = self.lattice.config(v)
+        return float(self.criterion.edges(self.goal_set.target_array() - x).min())
+
+    def around_obstacles(self, v: Vertex) -> float:
+        h = self._geo.get(v)
+        if h is None:
+            distance, scale = self._field()
+            h = self._geo[v] = scale * distance(self._ee(v))
+        return h
+
+    def around_obstacles_many(self, vertices: list[Vertex]) -> list[float]:
+        """``around_obstacles`` of several vertices (the open ones when the list joins, or
+        an expansion's new ones), with the hand positions and field values of all at once."""
+        fresh = [v for v in vertices if v not in self._geo]
+        if fresh:
+            distance, scale = self._field()
+            values = scale * distance.many(self._hands_of(fresh))
+            self._geo.update(zip(fresh, values.tolist(), strict=True))
+        geo = self._geo
+        return [geo[v] for v in vertices]
+
+    def _fresh_target_costs(self) -> None:
+        if self._costs_version != self.goal_set.version:  # a target moved
+            self._target_costs.clear()
+            self._costs_version = self.goal_set.version
+
+    def to_target(self, i: int) -> Queue[Vertex]:
+        """The open list towards target i; its estimate is infinite (the list stays empty)
+        if the target cannot be made. The target is made when the list first asks."""
+
+        def many(vertices: list[Vertex]) -> list[float]:
+            """The estimates of several vertices: the costs to every target of those not
+            known yet, as one array operation (the other lists then read them; a row's cost
+            is the same however many are asked together: :meth:`EnergyCriterion.edges`)."""
+            self._fresh_target_costs()
+            if len(self.goal_set) <= i and self.goal_set.ensure(i + 1) <= i:
+                return [math.inf] * len(vertices)
+            known = self._target_costs
+            todo = [v for v in vertices if len(known.get(v, ())) <= i]
+            if todo:
+                targets = self.goal_set.target_array()
+                X = self.lattice.configs(todo)
+                rows = self.criterion.edges(
+                    (targets[None, :, :] - X[:, None, :]).reshape(-1, X.shape[1])
+                ).reshape(len(todo), len(targets)).tolist()
+                known.update(zip(todo, rows, strict=True))
+            return [known[v][i] for v in vertices]
+
+        def h(v: Vertex) -> float:
+            return many([v])[0]
+
+        return Queue(h, start_after=i * self.options.target_stagger, estimate_many=many)
+
+    def _heuristic(self) -> Heuristic:
+        """The estimate this search runs: the requested one, or the obstacle-aware one where
+        it would aim at goal targets and no free IK solution was found."""
+        kind = self.options.heuristic
+        if kind in (Heuristic.GOAL_SET, Heuristic.COMBINED) and not self.goal_set.ensure(1):
+            return Heuristic.OBSTACLE_AWARE
+        return kind
+
+    def queues(self) -> list[Queue[Vertex]]:
+        kind = self._heuristic()
+        if kind is Heuristic.STRAIGHT_LINE:
+            return [Queue(self.straight_line)]
+        if kind is Heuristic.OBSTACLE_AWARE:
+            return [Queue(self.around_obstacles, estimate_many=self.around_obstacles_many)]
+        if kind is Heuristic.GOAL_SET:
+            return [Queue(self.to_goal_set)]
+        # One open list per target: the nearest target in joint space is not always the
+        # easiest to reach, and each list pursues its own while sharing what is found.
+        # Later targets join one by one, so easy problems never pay for them.
+        return [*(self.to_target(i) for i in range(self.options.goal_set_size)),
+                Queue(self.around_obstacles, start_after=self.options.second_queue_after,
+                      estimate_many=self.around_obstacles_many)]
+
+    def run(self, budget: SearchBudget, clock: Callable[[], float]) -> SearchOutcome[Vertex]:
+        """The search at this step: compiled (:mod:`core.search.lattice_search`) for the
+        obstacle-aware and combined estimates on a chain, else the general search."""
+        kind = self._heuristic()
+        chain = self.world.chain
+        if (not self.options.compiled_search or chain is None or not fits(self.lattice)
+                or kind not in (Heuristic.COMBINED, Heuristic.OBSTACLE_AWARE)):
+            return best_first(tuple([0] * self.robot.dof), neighbours=self.neighbours,
+                              heuristic=self.queues(), weight=self.options.weight,
+                              is_goal=self.is_goal, accept_vertex=self.accept_vertex,
+                              accept_edge=self.accept_edge, finish=self.finish,
+                              budget=budget, clock=clock)
+        opts = self.options
+        lists = [OpenList(FIELD, 0, 0)] if kind is Heuristic.OBSTACLE_AWARE else [
+            *(OpenList(TARGET, i, i * opts.target_stagger) for i in range(opts.goal_set_size)),
+            OpenList(FIELD, 0, opts.second_queue_after)]
+        crit = self.criterion
+        cost_kind, cost_weights = ((ENERGY, crit.force) if isinstance(crit, EnergyCriterion)
+                                   else (TIME, crit.velocity))
+        dof = self.robot.dof
+
+        def targets(n: int) -> np.ndarray:
+            if n:
+                self.goal_set.ensure(n)
+            return np.ascontiguousarray(self.goal_set.target_array(),
+                                        dtype=float).reshape(-1, dof)
+
+        def field() -> FieldArrays:
+            distance, scale = self._field()
+            return FieldArrays(distance.cells, distance.origin, float(distance.voxel_m),
+                               distance.goal, float(distance.penalty), float(scale))
+
+        return lattice_best_first(
+            self.lattice, move_cost=[self._step_cost[m] for m in self.lattice.moves()],
+            cost_kind=cost_kind, cost_weights=np.asarray(cost_weights, dtype=float),
+            lists=lists, weight=opts.weight, targets=targets, field=field,
+            chain_arrays=chain.arrays, goal=self.goal, is_goal=self.is_goal_at,
+            accept_vertex=self.accept_vertex, accept_edge=self.accept_edge,
+            finish=lambda v, _: self.finish(v), budget=budget, clock=clock)
+
+    def neighbours(self, v: Vertex) -> list[tuple[Vertex, float]]:
+        return [(n, self._step_cost[(k, s)]) for n, k, s in self.lattice.neighbours(v)]
+
+    # -- lazy checks
+    def accept_vertex(self, v: Vertex) -> bool:
+        # The spheres' bound first: positive, the vertex is free, and every move into it
+        # that no robot point makes longer than the bound is free too (accept_edge).
+        x = self.lattice.config(v)
+        bound = self._bounds[v] = self.world.clearance_bound(x, self._edge_cap, floor=0.0)
+        return bound > 0.0 or self.world.is_free(x, validate=False)
+
+    def accept_edge(self, u: Vertex, v: Vertex) -> bool:
+        k = next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
+        x = self.lattice.config(u)
+        radii = self._radii.get(u)
+        if radii is None:
+            radii = self._radii[u] = self.world.single_joint_radii(x, validate=False)
+        # Joint k alone turns: no point moves farther than radii[k] times the angle from u
+        # or from v (a turn about the joint's axis keeps every point's distance to it), so
+        # the spheres' clearance at the free u holds the first stretch of the move and that
+        # at the free v the last; the motion check covers what is left between them.
+        clear_u, clear_v = self._bounds.get(u, 0.0), self._bounds.get(v, 0.0)
+        if radii[k] * self.step * abs(v[k] - u[k]) <= max(0.0, clear_u) + max(0.0, clear_v):
+            return True
+        return self.world.single_joint_motion_is_free(
+            x, k, self.step * (v[k] - u[k]), resolution_m=self.options.motion_resolution_m,
+            radii=radii, clear_ends=(clear_u, clear_v))
+
+    def is_goal(self, v: Vertex) -> bool:
+        return self.distance(v) <= self.options.tolerance_m
+
+    def is_goal_at(self, v: Vertex, distance: float) -> bool:
+        """:meth:`is_goal` where the compiled search measured the hand's distance (the same
+        value :meth:`distance` computes, kept for the snap that follows)."""
+        self._r1[v] = distance
+        return distance <= self.options.tolerance_m
+
+    # -- goal snapping
+    def _connect(self, x: np.ndarray, target: np.ndarray, *, target_free: bool) -> bool:
+        """Is the straight motion from the expanded (so free) ``x`` to ``target`` free?
+        ``target_free``: the target is known free (goal targets are checked when made)."""
+        if not target_free and not self.world.is_free(target, validate=False):
+            return False
+        return self.world.path_is_free(np.array([x, target]),
+                                       resolution_m=self.options.motion_resolution_m,
+                                       ends_free=True)
+
+    def finish(self, v: Vertex) -> np.ndarray | None:
+        """The rest of the plan from ``v`` as waypoints ``(m, dof)``, or None."""
+        x = self.lattice.config(v)
+        if len(self.goal_set):
+            costs = self.criterion.edges(self.goal_set.target_array() - x).tolist()
+            # Per target, try again only after getting markedly closer to it: a failed
+            # connection from nearby usually fails for the same obstacle. (A stable sort of
+            # a dozen floats: Python's own costs a third of NumPy's call.)
+            for i in sorted(range(len(costs)), key=costs.__getitem__):
+                if costs[i] < 0.7 * self._best_set_snap.get(i, math.inf):
+                    self._best_set_snap[i] = costs[i]
+                    target = self.goal_set.targets[i]
+                    if self._connect(x, target, target_free=True):
+                        if self.goal_set.approach_ok(i):
+                            return np.vstack([_split(x, target, self.step),
+                                              self.goal_set.approaches[i]])
+                        self._best_set_snap.pop(i)  # the target moved: try it afresh
+        d = self.distance(v)
+        if d < self._best_r1_snap - 1e-6 and self.options.snap_ik_iterations > 0:
+            self._best_r1_snap = d
+            ik = solve_position_ik(self.robot, self.goal, x,
+                                   tolerance_m=0.25 * self.options.tolerance_m,
+                                   max_iterations=self.options.snap_ik_iterations,
+                                   data=self.data, chain=self.world.chain)
+            if ik.error_m <= self.options.tolerance_m and self._connect(x, ik.x,
+                                                                        target_free=False):
+                return _split(x, ik.x, self.step)
+        return None
+
+
+def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+              options: PlannerOptions = PlannerOptions(),
+              clock: Callable[[], float] = time.perf_counter) -> PlanResult:
+    """Plan from joint coordinates ``start`` until the end effector is within
+    ``options.tolerance_m`` of the point ``goal`` (m, base frame)."""
+    t0 = clock()
+    robot = world.robot
+    goal = np.asarray(goal, dtype=float)
+    start = np.asarray(start, dtype=float)
+    if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+        raise InvalidInputError("expected [x, y, z] in m", field="goal")
+    if start.shape != (robot.dof,) or not np.all(np.isfinite(start)):
+        raise InvalidInputError(f"expected {robot.dof} finite joint values", field="start")
+    empty = np.zeros((0, robot.dof))
+
+    def result(status: PlanStatus, message: str, **kw) -> PlanResult:
+        return PlanResult(status=status, message=message,
+                          waypoints=kw.pop("waypoints", empty),
+                          planning_time_s=clock() - t0, **kw)
+
+    problem, pairs = _start_problems(world, start)
+    if problem:
+        return result(PlanStatus.START_INVALID, problem, collisions=pairs)
+    centre, reach = reach_radius(robot)
+    if np.linalg.norm(goal - centre) > reach + options.tolerance_m:
+        return result(PlanStatus.GOAL_UNREACHABLE,
+                      f"the goal is {np.linalg.norm(goal - centre):.3f} m from the arm's "
+                      f"first joint, beyond its reach of {reach:.3f} m")
+
+    criterion = _criterion(world, options)
+    data = robot.model.createData()  # for everything this plan computes through Pinocchio
+    goal_set = GoalSet(world, goal, start, options, np.random.default_rng(options.seed), data)
+    if options.heuristic is Heuristic.GOAL_SET:
+        goal_set.ensure(options.goal_set_size)
+    field_cache: list[tuple[ObstacleAwareDistance, float]] = []
+
+    def field() -> tuple[ObstacleAwareDistance, float]:
+        """The obstacle-aware distance and its scale (cost per metre), built on first use.
+
+        In the lever's unit for OBSTACLE_AWARE alone; for COMBINED the scale makes the start's
+        estimate equal the goal-set estimate, so both open lists weigh g and h alike.
+        """
+        if not field_cache:
+            # Only the region the hand is likely to cross: the box around its start and the
+            # goal, padded (a grid over the whole reach costs ten times more to march).
+            hand = robot.ee_position(start, data)
+            pad = options.field_pad_m
+            bounds = (np.minimum(hand, goal) - pad, np.maximum(hand, goal) + pad)
+            distance = ObstacleAwareDistance(goal, world.obstacles, centre=centre,
+                                             radius_m=reach,
+                                             bounds=bounds if pad > 0 else None)
+            scale = criterion.heuristic(1.0)
+            if options.heuristic is Heuristic.COMBINED:
+                # Cost per metre of hand motion, from the start: to the nearest target if
+                # there is one, else the mean lattice step's cost over its hand motion.
+                d0 = distance(hand)
+                if len(goal_set) and d0 > 1e-3:
+                    scale = float(criterion.edges(goal_set.target_array() - start).min()) / d0
+                else:
+                    steps = np.eye(robot.dof) * options.step_rad
+                    moved = [np.linalg.norm(robot.ee_position(start + s, data) - hand)
+                             for s in steps]
+                    costs = criterion.edges(steps)
+                    if sum(moved) > 1e-6:
+                        scale = float(np.sum(costs) / np.sum(moved))
+            field_cache.append((distance, scale))
+        return field_cache[0]
+
+    deadline = t0 + options.timeout_s
+    expansions_left = options.max_expansions
+    totals = {"expanded": 0, "generated": 0, "forbidden_states": 0, "forbidden_transitions": 0}
+    step = options.step_rad
+    lattice_size = Lattice(origin=start, step_rad=step, lower=robot.lower,
+                           upper=robot.upper).size
+    last_status = SearchStatus.EXHAUSTED
+    long_moves = options.long_moves
+    for attempt in range(options.refinements + 1):
+        search = _StepSearch(world, goal, start, options, criterion, step, goal_set, field,
+                             long_moves, data)
+        # Each step gets an equal share of what is left of the budget, and no more than its
+        # share of expansions, unless it is the last.
+        share = options.refinements + 1 - attempt
+        expansions = expansions_left // share
+        if options.restart_expansions and share > 1:
+            expansions = min(expansions, options.restart_expansions << attempt)
+        budget = SearchBudget(max_expansions=max(1, expansions),
+                              timeout_s=max(0.0, (deadline - clock()) / share))
+        outcome = search.run(budget, clock)
+        totals["expanded"] += outcome.expanded
+        totals["generated"] += outcome.generated
+        totals["forbidden_states"] += outcome.forbidden_vertices
+        totals["forbidden_transitions"] += outcome.forbidden_edges
+        expansions_left -= outcome.expanded
+        last_status = outcome.status
+        if outcome.status is SearchStatus.FOUND:
+            configs = search.lattice.configs(outcome.path)
+            # Long moves are split into lattice steps too: the smoothing bounds its
+            # deviation at the nodes, so they keep one step apart along the whole plan.
+            nodes = np.vstack([configs[:1], *(_split(a, b, step)
+                                              for a, b in itertools.pairwise(configs))])
+            cost = outcome.cost
+            if outcome.finish is not None:
+                tail = np.vstack([nodes[-1:], outcome.finish])
+                cost += float(np.sum(criterion.edges(np.diff(tail, axis=0))))
+                nodes = np.vstack([nodes, outcome.finish])
+            # The hand along the plan: compiled on a chain (the same placements as
+            # Pinocchio's, to rounding: core.model.kinematics.Chain.of checks them).
+            ee = (chain_hands(np.ascontiguousarray(nodes, dtype=float), *world.chain.arrays)
+                  if world.chain is not None else robot.ee_positions(nodes))
+            transitions = len(nodes) - 1
+            return result(
+                PlanStatus.SOLVED, f"solved at step {step:g} rad", waypoints=nodes,
+                transitions=transitions,
+                goal_directedness=transitions / max(1, totals["expanded"]),
+                joint_path_length_rad=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0),
+                                                                  axis=1))),
+                ee_path_length_m=float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))),
+                cost=cost, cost_unit=criterion.unit,
+                ee_error_m=float(np.linalg.norm(ee[-1] - goal)), step_rad=step,
+                lattice_size=lattice_size, goal_set_size=len(goal_set), **totals)
+        if clock() >= deadline or expansions_left <= 0:
+            break
+        if outcome.status is SearchStatus.EXHAUSTED:
+            step *= 0.5  # no path on this lattice: a finer one may pass where it could not
+        elif long_moves:
+            # Long moves cross open space quickly but can also carry a greedy search deep
+            # into a dead end: the same lattice and targets again, with single steps only.
+            long_moves = ()
+        else:
+            # Out of its share of the budget: the search is stuck in a basin, or aims at
+            # targets it cannot reach. A coarser lattice crosses basins in fewer expansions,
+            # and new goal targets give other ways in.
+            step *= 1.5
+            goal_set = GoalSet(world, goal, start, options,
+                               np.random.default_rng(options.seed + attempt + 1), data)
+    if last_status is SearchStatus.EXHAUSTED:
+        return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
+                      f"step {step:g} rad", step_rad=step, lattice_size=lattice_size,
+                      goal_set_size=len(goal_set), **totals)
+    reason = "timeout" if last_status is SearchStatus.TIMEOUT else "expansion limit"
+    return result(PlanStatus.BUDGET_EXHAUSTED, f"budget exhausted ({reason}) before a plan "
+                  "was found", step_rad=step, lattice_size=lattice_size,
+                  goal_set_size=len(goal_set), **totals)

@@ -1,0 +1,43 @@
+"""Shared by the collision world's tests: boxes on the planar arm's plane and the points of
+every robot geometry at a configuration."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from core.collision import CollisionWorld
+from core.collision.pointsweep import mesh_triangles
+from core.model.scene import Box, Pose
+
+
+def box_at(x: float, y: float, side: float = 0.1, name: str = "box") -> Box:
+    return Box(name=name, pose=Pose(position=[x, y, 0.0]), size=[side, side, side])
+
+
+def points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.ndarray],
+                                                                         list[pin.SE3]]:
+    """Per robot geometry at x: points of it in the world (mesh vertices, box corners; the
+    Panda's other geometries are boxes), and its placement."""
+    robot = world.robot
+    data = robot.model.createData()
+    gdata = pin.GeometryData(robot.collision_model)
+    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, robot.to_q(x))
+    points = []
+    for k, obj in enumerate(robot.collision_model.geometryObjects):
+        g = obj.geometry
+        if isinstance(g, coal.BVHModelBase | coal.ConvexBase):
+            local = mesh_triangles(g)[0]
+        else:
+            h = np.asarray(g.halfSide)
+            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
+                              for c in (-h[2], h[2])])
+        M = gdata.oMg[k]
+        points.append(local @ np.asarray(M.rotation).T + np.asarray(M.translation))
+    return points, [gdata.oMg[k].copy() for k in range(robot.collision_model.ngeoms)]
+
+
+def geometry_points(world: CollisionWorld, x: np.ndarray) -> np.ndarray:
+    """World positions of points of every robot geometry at x: mesh vertices, box corners."""
+    return np.vstack(points_by_geometry(world, x)[0])

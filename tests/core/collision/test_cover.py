@@ -1,0 +1,395 @@
+"""The certified cover of motions: single-joint edges, the direction-aware measure and
+certified paths, on hand-built cases and the real robots."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core.collision import CollisionWorld
+from core.collision._kernels import curvature_bound
+from core.model._kernels import chain_hands
+from core.model.kinematics import cartesian_line
+from core.model.robot import Robot
+from core.model.scene import Box, Pose
+from robots.build import build_robot
+from robots.builtin import load_builtin
+from tests.core.collision.helpers import box_at, geometry_points, points_by_geometry
+from tests.robots_planar import link, planar_urdf
+
+
+def test_motion_through_box_is_not_free(arm: Robot) -> None:
+    world = CollisionWorld(arm, [box_at(0.25, 0.3)])
+    a, b = np.array([-0.5, 0.0, 0.0]), np.array([1.5, 0.0, 0.0])
+    assert world.is_free(a) and world.is_free(b)
+    assert not world.motion_is_free(a, b, resolution_m=0.01)
+    assert world.motion_is_free(a, np.array([-1.5, 0.0, 0.0]), resolution_m=0.01)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), resolution=st.sampled_from([0.005, 0.01, 0.03]))
+def test_motion_samples_bound_cartesian_displacement(panda: Robot, seed: int,
+                                                     resolution: float) -> None:
+    """No point of the Panda's geometry moves more than the resolution between two samples."""
+    world = CollisionWorld(panda)
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(panda.lower, panda.upper)
+    b = np.clip(a + rng.normal(scale=0.3, size=panda.dof), panda.lower, panda.upper)
+    samples = world.motion_samples(a, b, resolution_m=resolution)
+    np.testing.assert_allclose(samples[0], a)
+    np.testing.assert_allclose(samples[-1], b)
+    # Check sub-steps too: the bound is on the path between samples, not only at them.
+    fine = np.linspace(0.0, 1.0, 5)
+    for s0, s1 in itertools.pairwise(samples):
+        p0 = geometry_points(world, s0)
+        for f in fine[1:]:
+            p = geometry_points(world, s0 + f * (s1 - s0))
+            assert np.max(np.linalg.norm(p - p0, axis=1)) <= resolution + 1e-9
+
+
+def test_single_joint_motion_check_finds_a_thin_wall(arm: Robot) -> None:
+    # A 1 cm wall on the arm's sweep between two free end postures: only inner samples see it.
+    wall = Box(name="wall", pose=Pose(position=[0.8 * math.cos(0.25), 0.8 * math.sin(0.25),
+                                                0.0],
+                                      orientation=[0, 0, math.sin(0.125), math.cos(0.125)]),
+               size=[0.3, 0.01, 0.1])
+    world = CollisionWorld(arm, [wall])
+    x = np.zeros(3)
+    assert world.is_free(x) and world.is_free(np.array([0.5, 0.0, 0.0]))
+    assert not world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005)
+    assert world.single_joint_motion_is_free(x, 0, -0.5, resolution_m=0.005)
+
+
+def wall_across_the_arc(angle: float) -> Box:
+    """A 1 cm wall across the arm tip's arc (0.8 m out) at ``angle`` (rad) from the x axis."""
+    return Box(name="wall", pose=Pose(position=[0.8 * math.cos(angle), 0.8 * math.sin(angle),
+                                                0.0],
+                                      orientation=[0, 0, math.sin(angle / 2),
+                                                   math.cos(angle / 2)]),
+               size=[0.3, 0.01, 0.1])
+
+
+@pytest.mark.parametrize("angle", [0.07, 0.25, 0.42])
+def test_single_joint_motion_with_clear_ends_finds_a_thin_wall(arm: Robot,
+                                                               angle: float) -> None:
+    """The ends' clearances (the spheres' bounds) spare only what they cover: a 1 cm wall
+    across the turn is still found wherever it stands, and with clearances too large to be
+    true the check would not look at all (so the test can see them used)."""
+    world = CollisionWorld(arm, [wall_across_the_arc(angle)])
+    x, y = np.zeros(3), np.array([0.5, 0.0, 0.0])
+    ends = (world.clearance_bound(x, 1.0), world.clearance_bound(y, 1.0))
+    assert 0.0 < max(ends) < 1.0  # at least one end clear by the spheres
+    assert not world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005,
+                                                 clear_ends=ends)
+    turn = 0.5 * world.single_joint_radii(x)[0]
+    assert world.single_joint_motion_is_free(x, 0, 0.5, resolution_m=0.005,
+                                             clear_ends=(0.5 * turn, 0.5 * turn))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), joint=st.integers(0, 2))
+def test_single_joint_motion_with_clear_ends_keeps_clear(arm: Robot, seed: int,
+                                                         joint: int) -> None:
+    """With each end's clearance from the spheres, a motion the check passes touches nothing
+    anywhere along it (twentieth-resolution samples), and the verdicts agree with the check
+    that covers the whole turn."""
+    rng = np.random.default_rng(seed)
+    boxes = [box_at(*rng.uniform(-1.0, 1.0, size=2), side=0.1, name=f"b{i}")
+             for i in range(3)]
+    world = CollisionWorld(arm, boxes)
+    x = rng.uniform(arm.lower, arm.upper)
+    delta = float(rng.uniform(-0.6, 0.6))
+    y = x.copy()
+    y[joint] += delta
+    if not (world.is_free(x) and world.is_free(y)):
+        return
+    ends = (world.clearance_bound(x, 1.0, floor=0.0), world.clearance_bound(y, 1.0, floor=0.0))
+    free = world.single_joint_motion_is_free(x, joint, delta, resolution_m=0.01,
+                                             clear_ends=ends)
+    if free:
+        samples = x + np.linspace(0.0, 1.0, 400)[:, None] * (y - x)
+        assert np.all(world.are_free(samples))
+    else:
+        assert not world.single_joint_motion_is_free(x, joint, delta, resolution_m=0.01)
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["panda", "ur5", "xarm7"]))
+def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -> None:
+    """Between any two places on a straight joint motion, no point of a built-in arm's
+    geometry moves, and no self pair's moving geometry moves relative to the other, by more
+    than the direction-aware measure says; and it is never longer than the per-joint bound."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, mbm["table_pick"][0].obstacles)
+    assert world._direction_aware
+    rng = np.random.default_rng(seed)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    a = rng.uniform(lower, upper)
+    b = np.clip(a + rng.uniform(-1.2, 1.2, size=robot.dof), lower, upper)
+    per_joint = float(np.abs(b - a) @ world.motion_radii)
+    _, s, rows = world._arc(np.array([a, b]), np.array([per_joint]), np.array([True]))
+    assert s[-1] <= per_joint + 1e-12
+    f = np.linspace(0.0, 1.0, 97)
+    measure = np.interp(f, rows, s)
+    samples = [points_by_geometry(world, a + t * (b - a)) for t in f]
+    n_robot = robot.collision_model.ngeoms
+    moving = world._moving
+    movers = [(moving[i] if i < len(moving) else None, moving[j])
+              for i, j in world._self_cols]
+    assert len(movers) == len(robot.self_pairs)
+
+    def relative(k: int) -> list[np.ndarray]:
+        points, placements = samples[k]
+        out = []
+        for other, mover in movers:
+            M = pin.SE3.Identity() if other is None else placements[other]
+            out.append((points[mover] - np.asarray(M.translation)) @ np.asarray(M.rotation))
+        return out
+
+    for i in range(0, len(f), 12):
+        start, start_rel = samples[i][0], relative(i)
+        for j in range(i + 1, len(f)):
+            allowed = measure[j] - measure[i] + 1e-9
+            moved = max(float(np.max(np.linalg.norm(p - p0, axis=1)))
+                        for p, p0 in zip(samples[j][0][:n_robot], start, strict=True))
+            assert moved <= allowed
+            moved = max(float(np.max(np.linalg.norm(p - p0, axis=1)))
+                        for p, p0 in zip(relative(j), start_rel, strict=True))
+            assert moved <= allowed
+
+
+def test_direction_aware_measure_checks_a_retreat_sparsely(panda: Robot) -> None:
+    """A 10 cm straight retreat of the hand turns several joints against each other: the
+    per-joint bound adds up every joint's swing, the direction-aware measure follows what the
+    points do. The same verdict from fewer than half the checks (Coal's alone: no sphere
+    bounds)."""
+    world = CollisionWorld(panda, sphere_bounds=False)
+    x = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    line = cartesian_line(panda, x, panda.ee_position(x) + np.array([0.0, 0.0, 0.1]))
+    assert line is not None
+    before = world.checks
+    assert world.path_is_free(line, resolution_m=0.005, ends_free=True)
+    direction_aware = world.checks - before
+    before = world.checks
+    assert world.path_is_free(line, resolution_m=0.005, ends_free=True,
+                              weights=world.motion_radii)
+    per_joint = world.checks - before
+    assert direction_aware < per_joint / 2
+
+
+def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
+    """Its curvature bound is derived for turning joints along a serial chain: a sliding
+    joint, or a branch whose link can meet another branch's, keeps the per-joint bound."""
+    # The side link ends 5 cm short of link2 at the zero posture (touching it exactly, the
+    # reference check's verdict was borderline and depended on which tests ran before).
+    side = (link("side", 0.25) + '<joint name="js" type="revolute"><parent link="link1"/>'
+            '<child link="side"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3.1" upper="3.1" velocity="2.0" effort="10"/></joint>')
+    robots = {"serial": arm,
+              "branch": build_robot(planar_urdf(extra=side), name="branch", ee_frame="tip",
+                                    planning_joints=["j1", "j2", "j3", "js"]),
+              "slider": build_robot(planar_urdf(joint3="prismatic"), name="slider",
+                                    ee_frame="tip")}
+    for name, robot in robots.items():
+        world = CollisionWorld(robot)
+        # Two joints turning against each other: the far link barely moves.
+        a = np.zeros(robot.dof)
+        b = a.copy()
+        b[1], b[2] = 0.8, -0.8
+        per_joint = float(np.abs(b - a) @ world.motion_radii)
+        _, s, _ = world._arc(np.array([a, b]), np.array([per_joint]), np.array([True]))
+        if name == "serial":
+            assert s[-1] < 0.9 * per_joint
+        else:
+            assert s[-1] == pytest.approx(per_joint)
+
+
+@pytest.mark.parametrize("name", ["panda", "planar_continuous"])
+def test_compiled_speed_bounds_match_pinocchios_twists(panda: Robot, name: str) -> None:
+    """The direction-aware measure's speeds, compiled on the chain, against the same bound
+    computed from Pinocchio's joint Jacobians and sphere centres (continuous joints
+    included): each geometry's twist summed over the joints that carry it, a point of its
+    bounding sphere at most |v + w x c| + r |w|, self pairs by the twists' difference."""
+    robot = panda if name == "panda" else build_robot(planar_urdf(joint3="continuous"),
+                                                      name=name, ee_frame="tip")
+    world = CollisionWorld(robot, [Box(name="far", pose=Pose(position=np.array([3.0, 0, 0])),
+                                       size=np.array([0.1, 0.1, 0.1]))])
+    assert world._chain is not None
+    rng = np.random.default_rng(11)
+    Y = rng.uniform(-3.0, 3.0, size=(6, robot.dof))
+    rates = rng.normal(size=(6, robot.dof))
+    got = world._speed_bounds(Y, np.arange(6), rates)
+    carried = world._carried.astype(float)
+    for k, (y, d) in enumerate(zip(Y, rates, strict=True)):
+        J = np.asarray(pin.computeJointJacobians(robot.model, world.data,
+                                                 robot.to_q(y))).reshape(6, -1)[:, :robot.dof]
+        centres = world._world_sphere_centres()
+        v = (carried * d[:, None]).T @ J[:3].T  # (G, 3): each geometry's twist
+        w = (carried * d[:, None]).T @ J[3:].T
+        r = world._sphere_radii
+        best = np.max(np.linalg.norm(v + np.cross(w, centres), axis=1)
+                      + r * np.linalg.norm(w, axis=1))
+        v, w = np.vstack([v, np.zeros(3)]), np.vstack([w, np.zeros(3)])
+        c, r = np.vstack([centres, np.zeros(3)]), np.append(r, 0.0)
+        for a, b in world._self_cols:
+            dv, dw = v[b] - v[a], w[b] - w[a]
+            best = max(best, np.linalg.norm(dv + np.cross(dw, c[b])) + r[b] * np.linalg.norm(dw))
+        assert got[k] == pytest.approx(best, rel=1e-12, abs=1e-12)
+        assert got[k] > 0
+    np.testing.assert_allclose(chain_hands(Y, *world.chain.arrays), robot.ee_positions(Y),
+                               atol=1e-12)
+
+
+def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.ndarray:
+    return np.vstack([world.motion_samples(a, b, resolution_m=spacing_m)
+                      for a, b in itertools.pairwise(X)])
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), resolution=st.sampled_from([0.01, 0.04]),
+       rows=st.integers(2, 5))
+def test_certified_path_keeps_clear_with_half_the_resolution(arm: Robot, seed: int,
+                                                            resolution: float,
+                                                            rows: int) -> None:
+    """With a margin of half the resolution, a polyline the certified check passes touches
+    nothing anywhere along it (checked at a twentieth of the resolution without margin);
+    and one it refuses really comes within that margin of an obstacle at the place it names."""
+    rng = np.random.default_rng(seed)
+    boxes = [box_at(*rng.uniform(-1.0, 1.0, size=2), side=0.1, name=f"b{i}")
+             for i in range(2)]
+    strict = CollisionWorld(arm, boxes, margin_m=0.5 * resolution)
+    plain = CollisionWorld(arm, boxes)
+    # Rows around one posture: about a third of such paths are free.
+    centre = rng.uniform(arm.lower, arm.upper)
+    X = np.clip(centre + rng.uniform(-0.6, 0.6, size=(rows, arm.dof)), arm.lower, arm.upper)
+    where = strict.path_collision(X, resolution_m=resolution, max_margin_m=0.08)
+    if where is None:
+        assert np.all(plain.are_free(_fine_samples(plain, X, resolution / 20)))
+    else:
+        i = min(int(where), rows - 2)
+        x = X[i] + (where - i) * (X[i + 1] - X[i])
+        assert not strict.is_free(x)
+
+
+@pytest.mark.parametrize("spheres", [False, True])
+def test_certified_path_checks_open_space_sparsely(panda: Robot, spheres: bool) -> None:
+    """Far from everything, margins (and the spheres' bound, where it is used) cover long
+    stretches: far fewer checks than samples at the resolution, and the same verdict."""
+    world = CollisionWorld(panda, sphere_bounds=spheres)
+    a = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    b = a + np.array([1.0, 0.3, 0.0, 0.3, 0.0, 0.0, 0.0])
+    samples = len(world.motion_samples(a, b, resolution_m=0.005))
+    assert world.path_is_free(np.array([a, b]), resolution_m=0.005, max_margin_m=0.04)
+    assert 0 < world.checks + world.bounds < samples / 3
+    assert (world.bounds > 0) == spheres
+    assert world.motion_is_free(a, b, resolution_m=0.005)
+
+
+@pytest.mark.parametrize("angle", [0.07, 0.13, 0.31, 0.42])
+@pytest.mark.parametrize("max_margin", [0.01, 0.08])
+def test_certified_motion_finds_a_thin_wall_anywhere(arm: Robot, angle: float,
+                                                     max_margin: float) -> None:
+    """A 1 cm wall across the tip's arc, wherever it stands along the turn: the margins'
+    balls never reach past what they certified."""
+    world = CollisionWorld(arm, [wall_across_the_arc(angle)])
+    x, y = np.zeros(3), np.array([0.5, 0.0, 0.0])
+    assert world.is_free(x) and world.is_free(y)
+    weights = np.zeros(3)
+    weights[0] = world.single_joint_radii(x)[0]
+    assert world.path_collision(np.array([x, y]), resolution_m=0.005, weights=weights,
+                                ends_free=True, max_margin_m=max_margin) is not None
+    assert world.path_collision(np.array([x, y]), resolution_m=0.005,
+                                max_margin_m=max_margin) is not None
+
+
+def _plain_curvature(rates: np.ndarray, radii: np.ndarray) -> float:
+    a = np.abs(rates)
+    before = np.cumsum(a) - a
+    after = np.cumsum((a * radii)[::-1])[::-1]
+    return float(np.sum(a * (2.0 * radii * before + after)))
+
+
+def _plain_arc(world: CollisionWorld, X: np.ndarray, loose: np.ndarray, tight: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The direction-aware measure of a polyline, stated plainly: per tight segment its
+    curvature bound, pieces enough for it (up to 24), the speeds at the pieces' ends, each
+    piece's rate the smaller of the per-joint one and the speeds' mean plus the curvature's
+    share; loose segments keep the per-joint measure."""
+    configs: list[np.ndarray] = []
+    known: dict[int, int] = {}
+
+    def row_config(i: int) -> int:
+        if i not in known:
+            known[i] = len(configs)
+            configs.append(X[i])
+        return known[i]
+
+    at: list[int] = []
+    rates: list[np.ndarray] = []
+    plans: list[tuple[np.ndarray, float, int] | None] = []
+    for i in range(len(X) - 1):
+        if not tight[i]:
+            plans.append(None)
+            continue
+        d = X[i + 1] - X[i]
+        curvature = _plain_curvature(d, world.motion_radii)
+        pieces = min(24, max(1, math.ceil(8.0 * curvature / loose[i])))
+        f = np.arange(pieces + 1) / pieces
+        plans.append((f, curvature, len(at)))
+        at.append(row_config(i))
+        for g in f[1:-1]:
+            at.append(len(configs))
+            configs.append(X[i] + g * d)
+        at.append(row_config(i + 1))
+        rates.extend([d] * len(f))
+    u = world._speed_bounds(np.array(configs), np.array(at), np.array(rates))
+    rows = np.arange(len(X), dtype=float)
+    out, where, arc = [X[:1]], [rows[:1]], [np.zeros(1)]
+    total = 0.0
+    for i, plan in enumerate(plans):
+        if plan is None:
+            total += loose[i]
+            out.append(X[i + 1:i + 2])
+            where.append(rows[i + 1:i + 2])
+            arc.append(np.array([total]))
+            continue
+        f, curvature, first = plan
+        pieces = len(f) - 1
+        speed = u[first:first + pieces + 1]
+        rate = np.minimum(loose[i], 0.5 * (speed[:-1] + speed[1:] + curvature / pieces))
+        out.append(X[i] + f[1:, None] * (X[i + 1] - X[i]))
+        where.append(i + f[1:])
+        arc.append(total + np.cumsum(rate) / pieces)
+        total = float(arc[-1][-1])
+    return np.vstack(out), np.concatenate(arc), np.concatenate(where)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_compiled_arc_is_the_plain_statement_bit_for_bit(mbm, name: str) -> None:
+    """Polylines of tight and loose segments (a Cartesian line's rows, random joint paths):
+    the compiled measure gives the plain statement's rows, measure and places exactly, so
+    the checks land on the same configurations."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, mbm["table_pick"][0].obstacles)
+    rng = np.random.default_rng(12)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    for _ in range(6):
+        X = np.clip(rng.uniform(lower, upper) + np.cumsum(
+            rng.normal(scale=0.3, size=(int(rng.integers(2, 9)), robot.dof)), axis=0),
+            lower, upper)
+        loose = np.abs(np.diff(X, axis=0)) @ world.motion_radii
+        tight = rng.random(len(loose)) < 0.7
+        tight[0] = True
+        got = world._arc(X, loose, tight)
+        want = _plain_arc(world, X, loose, tight)
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_array_equal(g, w)
+    for k in (1, 5, 9, 16, 23):  # the curvature's sum, as NumPy adds 1 to 23 terms
+        rates, radii = rng.normal(size=k), rng.uniform(0.1, 1.0, size=k)
+        assert curvature_bound(rates, radii) == _plain_curvature(rates, radii)

@@ -1,0 +1,295 @@
+"""Spheres around the robot's geometry and the clearance bound built on them: every point of
+the geometry inside its spheres, the bound never above Coal's distances, the same verdicts with
+and without it."""
+
+from __future__ import annotations
+
+import math
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from core.collision import CollisionWorld
+from core.collision._kernels import chain_clearance_bounds, chain_close_pairs, pack_clearance
+from core.collision.spheres import BOX, CAPSULE, CYLINDER, SPHERE, robot_spheres, spheres_around
+from core.errors import InvalidInputError
+from core.model.robot import Robot
+from core.model.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Pose, Sphere
+
+
+def _inside_hull(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points of the convex hull of ``points``: random convex combinations, weighted
+    towards single vertices and edges so the hull's boundary is sampled too."""
+    w = rng.dirichlet(np.full(len(points), 0.05), size=n)
+    return w @ points
+
+
+def _held(centres: np.ndarray, radii: np.ndarray, P: np.ndarray) -> np.ndarray:
+    d = np.linalg.norm(P[:, None, :] - centres[None, :, :], axis=2) - radii[None, :]
+    return np.min(d, axis=1) <= 1e-12
+
+
+def test_slab_spheres_hold_an_elongated_hull() -> None:
+    """A rod of random points: several spheres, together holding every point of its hull,
+    each far smaller than one sphere around the whole."""
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-1.0, 1.0, size=(60, 3)) * np.array([0.4, 0.05, 0.08])
+    centres, radii = spheres_around(points)
+    assert len(radii) >= 4
+    one = spheres_around(points, max_slabs=1)[1][0]
+    assert np.max(radii) < 0.5 * one
+    assert np.all(_held(centres, radii, _inside_hull(points, 4000, rng)))
+    assert np.all(_held(centres, radii, points))
+
+
+def test_only_the_hull_counts_and_flat_sets_get_one_sphere() -> None:
+    """Points inside the hull change no sphere (only its corners count); a flat set, which
+    has no hull, gets one sphere around all of it."""
+    rng = np.random.default_rng(5)
+    corners = rng.uniform(-1.0, 1.0, size=(40, 3)) * np.array([0.4, 0.05, 0.08])
+    inner = _inside_hull(corners, 3000, rng) * 0.9
+    a, b = spheres_around(corners), spheres_around(np.vstack([inner, corners]))
+    np.testing.assert_allclose(a[0], b[0])
+    np.testing.assert_allclose(a[1], b[1])
+    flat = np.column_stack([rng.uniform(-0.3, 0.3, size=(50, 2)), np.zeros(50)])
+    centres, radii = spheres_around(flat)
+    assert len(radii) == 1 and np.all(_held(centres, radii, flat))
+
+
+def test_the_pandas_spheres_hold_its_geometry(panda: Robot) -> None:
+    """Per collision geometry, in its joint's frame: hull vertices and points inside (boxes:
+    their corners), all within that geometry's own spheres."""
+    spheres = robot_spheres(panda.collision_model)
+    rng = np.random.default_rng(0)
+    for g, obj in enumerate(panda.collision_model.geometryObjects):
+        shape = obj.geometry
+        if isinstance(shape, coal.ConvexBase):
+            local = np.asarray(shape.points(), dtype=float)
+        else:
+            h = np.asarray(shape.halfSide)
+            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
+                              for c in (-h[2], h[2])])
+        P = np.vstack([local, _inside_hull(local, 2000, rng)])
+        P = P @ np.asarray(obj.placement.rotation).T + np.asarray(obj.placement.translation)
+        c = spheres.centres[spheres.first[g]:spheres.first[g + 1]]
+        r = spheres.radii[spheres.first[g]:spheres.first[g + 1]]
+        assert np.all(_held(c, r, P)), obj.name
+
+
+@pytest.mark.parametrize("kind", ["box", "sphere", "cylinder", "capsule"])
+def test_primitive_distances_match_coals(kind: str) -> None:
+    """One point-sized sphere on a one-joint arm against each primitive: the bound is Coal's
+    distance outside the primitive, and not positive inside it."""
+    rng = np.random.default_rng(7)
+    shapes = {"box": (BOX, coal.Box(0.4, 0.2, 0.6), [0.2, 0.1, 0.3]),
+              "sphere": (SPHERE, coal.Sphere(0.25), [0.25, 0.0, 0.0]),
+              "cylinder": (CYLINDER, coal.Cylinder(0.2, 0.5), [0.2, 0.25, 0.0]),
+              "capsule": (CAPSULE, coal.Capsule(0.15, 0.4), [0.15, 0.2, 0.0])}
+    code, shape, size = shapes[kind]
+    q = pin.Quaternion(*rng.normal(size=4)).normalized()
+    R, p = q.toRotationMatrix(), np.array([0.3, -0.2, 0.1])
+    # The chain: one joint at the origin turning about z (the warm-up's chain).
+    chain = (np.array([0, 0], dtype=np.int64), np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)),
+             np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), np.array([0, 0], dtype=np.int64),
+             1, np.zeros(3))
+    point = coal.Sphere(1e-9)
+    for _ in range(60):
+        c = p + rng.uniform(-0.8, 0.8, size=3)
+        ints, floats = pack_clearance(
+            chain, np.array([1], dtype=np.int64), c[None, :], np.zeros(1),
+            np.array([0, 1], dtype=np.int64), c[None, :], np.zeros(1),
+            np.array([0], dtype=np.int64), np.array([code], dtype=np.int64), R[None], p[None],
+            np.array([size], dtype=float), p[None], np.array([2.0]),
+            np.zeros((0, 2), dtype=np.int64))
+        bound = chain_clearance_bounds(np.zeros((1, 1)), np.array([math.inf]), -math.inf,
+                                       ints, floats, 0.0, 1.0)[0]
+        result = coal.DistanceResult()
+        exact = coal.distance(point, coal.Transform3s(np.eye(3), c), shape,
+                              coal.Transform3s(R, p), coal.DistanceRequest(), result)
+        if exact > 1e-6:
+            assert bound == pytest.approx(exact, abs=1e-6)
+        else:
+            assert bound <= 1e-6
+
+
+def _scene() -> list:
+    """Obstacles of every kind around the Panda's usual workspace."""
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    return [
+        Box(name="table", pose=Pose(position=[0.5, 0.0, -0.05]), size=[0.8, 1.2, 0.1]),
+        Sphere(name="ball", pose=Pose(position=[0.45, 0.3, 0.35]), radius=0.08),
+        Cylinder(name="can", pose=Pose(position=[0.55, -0.25, 0.15],
+                                       orientation=[0.3, 0.0, 0.0, 0.954]),
+                 radius=0.05, length=0.3),
+        Capsule(name="bar", pose=Pose(position=[0.3, 0.0, 0.6],
+                                      orientation=[0.0, 0.707, 0.0, 0.707]),
+                radius=0.03, length=0.5),
+        Mesh(name="crate", pose=Pose(position=[0.35, -0.45, 0.2]),
+             vertices=(0.15 * cube).tolist(), triangles=faces.tolist()),
+    ]
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.02])
+def test_the_bound_never_exceeds_coals_clearance(panda: Robot, margin: float) -> None:
+    """Random postures among obstacles of every kind: the bound is at most Coal's smallest
+    robot-obstacle distance less the margin (not positive in contact); where it is positive
+    Coal finds no contact (self pairs included), and it is positive at most free postures."""
+    world = CollisionWorld(panda, _scene(), margin_m=margin)
+    rng = np.random.default_rng(11)
+    X = rng.uniform(panda.lower, panda.upper, size=(600, panda.dof))
+    bounds = world.clearance_bounds(X)
+    free = world.are_free(X)
+    for x, bound in zip(X, bounds, strict=True):
+        clearance = world.clearance(x)  # in contact: Coal's (negative) depth, not comparable
+        assert bound <= (clearance - margin if clearance > 0 else 0.0) + 1e-9
+    assert not np.any((bounds > 0) & ~free)
+    assert np.mean(bounds[free] > 0) > 0.5
+    assert np.any(~free)
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.02])
+def test_the_measured_clearance_is_coals_smallest_pair_distance(panda: Robot,
+                                                                margin: float) -> None:
+    """``exact_clearance`` against Coal's distance for every pair (obstacles less the
+    margin, self pairs as they are), among obstacles of every kind: the same up to the cap
+    where free, never below the spheres' bound, and not positive where Coal finds contact."""
+    world = CollisionWorld(panda, _scene(), margin_m=margin)
+    gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+    n_robot = panda.collision_model.ngeoms
+    rng = np.random.default_rng(12)
+    X = rng.uniform(panda.lower, panda.upper, size=(300, panda.dof))
+    near = 0
+    for x in X:
+        pin.updateGeometryPlacements(panda.model, panda.model.createData(), gm, gd,
+                                     panda.to_q(x))
+        brute = min(pin.computeDistance(gm, gd, k).min_distance
+                    - (margin if p.second >= n_robot else 0.0)
+                    for k, p in enumerate(gm.collisionPairs))
+        cap = 0.1
+        measured = world.exact_clearance(x, cap)
+        if not world.is_free(x):
+            assert measured <= 0.0
+            continue
+        assert measured > 0.0
+        # (GJK stops at slightly different points from different starting guesses: a few
+        # tenths of a micrometre, far below the slack.)
+        assert measured == pytest.approx(min(brute - world.DISTANCE_SLACK_M, cap), abs=2e-6)
+        assert measured >= world.clearance_bound(x, cap) - 1e-12
+        near += brute < cap
+    assert near > 30  # the distances, not the cap, decided often
+
+
+def test_distances_replace_margin_checks_only_where_they_are_cheap(panda: Robot) -> None:
+    """Convex robots among solids and small meshes measure distances; large meshes and point
+    clouds keep the margin checks, and so does a world told not to use the spheres. Either
+    way a free motion past an obstacle is certified with the same verdict."""
+    from robots.builtin import load_builtin
+
+    assert CollisionWorld(panda, _scene()).exact
+    assert not CollisionWorld(panda, _scene(), sphere_bounds=False).exact
+    cloud = PointCloud(name="cloud", pose=Pose(position=[0.5, 0.3, 0.3]),
+                       points=np.random.default_rng(0).uniform(-0.1, 0.1, (50, 3)),
+                       resolution=0.04)
+    assert not CollisionWorld(panda, [cloud]).exact
+    assert CollisionWorld(load_builtin("ur5")).exact  # meshes of 450-1200 triangles
+    assert not CollisionWorld(load_builtin("xarm7")).exact  # 3700-8000
+    measured, margins = CollisionWorld(panda, _scene()), CollisionWorld(panda, _scene())
+    margins.exact = False
+    rng = np.random.default_rng(8)
+    verdicts = []
+    for _ in range(30):
+        a = rng.uniform(panda.lower, panda.upper)
+        X = np.array([a, np.clip(a + rng.normal(scale=0.3, size=panda.dof), panda.lower,
+                                 panda.upper)])
+        verdict = measured.path_collision(X, resolution_m=0.01) is None
+        assert verdict == (margins.path_collision(X, resolution_m=0.01) is None)
+        verdicts.append(verdict)
+    assert 0 < sum(verdicts) < len(verdicts)
+    assert measured.distances > 0 and margins.distances == 0
+    assert measured.checks < margins.checks
+
+
+def test_the_close_pairs_are_those_the_bound_cannot_hold_apart(panda: Robot) -> None:
+    """The pairs listed are exactly those whose own spheres' bound is below the cap (the
+    smallest of them is the clearance bound), nearest first, numbered as the world's
+    collision pairs: Coal's distance of each is at least its bound."""
+    world = CollisionWorld(panda, _scene())
+    gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+    n_robot = panda.collision_model.ngeoms
+    rng = np.random.default_rng(3)
+    listed = 0
+    for x in rng.uniform(panda.lower, panda.upper, size=(100, panda.dof)):
+        pairs, bounds = chain_close_pairs(x, 0.05, *world._bound_arrays, 0.0, 1.0)
+        assert np.all(np.diff(bounds) >= 0) and np.all(bounds < 0.05)
+        assert len(set(pairs.tolist())) == len(pairs)
+        bound = world.clearance_bound(x, 0.05)
+        assert (bounds[0] if len(bounds) else 0.05) == bound
+        pin.updateGeometryPlacements(panda.model, panda.model.createData(), gm, gd,
+                                     panda.to_q(x))
+        distances = [pin.computeDistance(gm, gd, k).min_distance for k in pairs.tolist()]
+        for k, b, d in zip(pairs.tolist(), bounds.tolist(), distances, strict=True):
+            pair = gm.collisionPairs[k]
+            assert (pair.second >= n_robot) == (k >= world._n_self)
+            if d > 0:
+                assert b <= d + 1e-9
+        # Every pair left out is at least the cap apart.
+        others = set(range(len(gm.collisionPairs))) - set(pairs.tolist())
+        assert all(pin.computeDistance(gm, gd, k).min_distance >= 0.05 - 1e-9
+                   for k in others)
+        listed += len(pairs)
+    assert listed > 50
+
+
+def test_the_bound_stops_at_its_cap_and_floor(panda: Robot, mbm) -> None:
+    """A cap is never exceeded; a floor may cut the search short, but only below it; one
+    configuration at a time gives the same as a batch."""
+    world = CollisionWorld(panda, mbm["bookshelf_small"][0].obstacles)
+    rng = np.random.default_rng(2)
+    X = rng.uniform(panda.lower, panda.upper, size=(200, panda.dof))
+    full = world.clearance_bounds(X)
+    capped = world.clearance_bounds(X, 0.05)
+    assert np.allclose(capped, np.minimum(full, 0.05))
+    floored = world.clearance_bounds(X, floor=0.02)
+    assert np.all((floored == full) | ((floored < 0.02) & (full < 0.02)))
+    one = [world.clearance_bound(x, 0.05, floor=0.02) for x in X]  # one at a time
+    np.testing.assert_array_equal(one, world.clearance_bounds(X, 0.05, floor=0.02))
+    with pytest.raises(InvalidInputError):  # the kernels read what they are told to
+        world.clearance_bound(X[0][:3])
+    with pytest.raises(InvalidInputError):
+        world.clearance_bounds(X, np.ones(3))
+
+
+def test_motion_verdicts_are_the_same_without_spheres(panda: Robot, mbm) -> None:
+    """Straight motions between random postures of a shelf scene: certified free or not,
+    the same with the spheres' bound as with Coal alone, and with fewer Coal checks."""
+    obstacles = mbm["bookshelf_small"][3].obstacles
+    fast = CollisionWorld(panda, obstacles)
+    plain = CollisionWorld(panda, obstacles, sphere_bounds=False)
+    rng = np.random.default_rng(4)
+    start = np.array(mbm["bookshelf_small"][3].start)
+    verdicts = []
+    for _ in range(40):
+        a = np.clip(start + rng.normal(scale=0.6, size=panda.dof), panda.lower, panda.upper)
+        b = np.clip(a + rng.normal(scale=0.6, size=panda.dof), panda.lower, panda.upper)
+        X = np.array([a, b])
+        verdict = fast.path_collision(X, resolution_m=0.01) is None
+        assert verdict == (plain.path_collision(X, resolution_m=0.01) is None)
+        verdicts.append(verdict)
+    assert 0 < sum(verdicts) < len(verdicts)
+    assert fast.checks < 0.7 * plain.checks
+
+
+def test_robots_without_a_chain_get_no_bound() -> None:
+    """The bound rides on the chain's compiled kinematics: elsewhere it says nothing
+    (``-inf``) and every check is Coal's."""
+    from robots.build import build_robot
+    from tests.robots_planar import planar_urdf
+
+    robot = build_robot(planar_urdf(joint3="prismatic"), name="slider", ee_frame="tip")
+    world = CollisionWorld(robot)
+    assert world.chain is None
+    assert np.all(world.clearance_bounds(np.zeros((3, robot.dof))) == -math.inf)

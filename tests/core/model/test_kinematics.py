@@ -1,0 +1,68 @@
+"""Inverse kinematics on the real Panda, and the small solver inside it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core.model.kinematics import _solve_spd3, ee_levers, solve_position_ik
+from core.model.robot import Robot
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_spd3_solve_matches_a_general_solver(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(3, 7)) * rng.uniform(0.01, 2.0)
+    if seed == 0:
+        J[2] = J[0] + J[1]  # singular J J^T: the damping alone keeps it solvable
+    A = J @ J.T
+    b = rng.normal(size=3)
+    damping = 10.0 ** -rng.uniform(1, 4)
+    np.testing.assert_allclose(_solve_spd3(A, damping, b),
+                               np.linalg.solve(A + damping * np.eye(3), b), rtol=1e-7,
+                               atol=1e-9 * np.abs(b).max() / damping)
+
+
+def test_ik_reaches_points_the_arm_can_reach(panda: Robot) -> None:
+    rng = np.random.default_rng(1)
+    data = panda.model.createData()
+    reached = 0
+    for _ in range(10):
+        x = rng.uniform(panda.lower, panda.upper)
+        target = panda.ee_position(x)
+        ik = solve_position_ik(panda, target, panda.reference, tolerance_m=1e-3, data=data)
+        # The reported error is the true distance, whatever the outcome.
+        assert ik.error_m == pytest.approx(np.linalg.norm(panda.ee_position(ik.x) - target),
+                                           abs=1e-12)
+        assert np.all(panda.within_limits(ik.x))
+        reached += ik.error_m <= 1e-3
+        again = solve_position_ik(panda, target, panda.reference, tolerance_m=1e-3, data=data)
+        np.testing.assert_array_equal(again.x, ik.x)
+    assert reached >= 8
+
+
+def test_ik_reports_the_error_it_ends_with_when_the_point_is_out_of_reach(panda: Robot
+                                                                          ) -> None:
+    target = np.array([3.0, 0.0, 0.5])
+    for iterations in (1, 5, 60):
+        ik = solve_position_ik(panda, target, panda.reference, max_iterations=iterations)
+        assert ik.iterations == iterations
+        assert ik.error_m == pytest.approx(np.linalg.norm(panda.ee_position(ik.x) - target),
+                                           abs=1e-12)
+        assert ik.error_m > 1.5
+
+
+def test_levers_are_computed_once_per_robot_and_read_only(panda: Robot) -> None:
+    levers = ee_levers(panda)
+    assert ee_levers(panda) is levers
+    with pytest.raises(ValueError):
+        levers[0] = 0.0
+    # Each bounds the hand's speed per unit of its joint's speed, here and anywhere.
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = rng.uniform(panda.lower, panda.upper)
+        for k in range(panda.dof):
+            dx = np.zeros(panda.dof)
+            dx[k] = 1e-6
+            moved = np.linalg.norm(panda.ee_position(x + dx) - panda.ee_position(x))
+            assert moved <= levers[k] * 1e-6 * (1 + 1e-6)

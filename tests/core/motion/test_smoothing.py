@@ -1,0 +1,124 @@
+"""The paper's smoother: system (9), degree raising, pieces, and its invariants."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from core.errors import InvalidInputError
+from core.motion.smoothing import MAX_DEGREE, fit_piece, smooth
+
+
+def paper_system_9(x: np.ndarray, m: int) -> np.ndarray:
+    """System (9) as printed, in raw monomials i^(m-j): coefficients a_0..a_m of one
+    coordinate, F(i) = sum_j a_j i^(m-j)."""
+    n = len(x)
+    i = np.arange(n, dtype=float)
+    V = np.column_stack([i ** (m - j) for j in range(m + 1)])  # F(i) = V @ a
+    rows, rhs = [], []
+    inner = slice(1, n - 1)
+    for j in range(m - 1):  # sum_{i=1}^{n-2} (F(i) - x_i) i^(m-j) = 0
+        w = i[inner] ** (m - j)
+        rows.append(w @ V[inner])
+        rhs.append(w @ x[inner])
+    rows.append(V[n - 1])  # F(n-1) = x_{n-1}
+    rhs.append(x[n - 1])
+    rows.append(V[0])  # F(0) = x_0
+    rhs.append(x[0])
+    return np.linalg.solve(np.array(rows), np.array(rhs))
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4, 5])
+def test_solves_the_same_problem_as_system_9(m: int) -> None:
+    rng = np.random.default_rng(m)
+    x = np.cumsum(rng.normal(size=(12, 2)), axis=0)
+    piece = fit_piece(x, m)
+    i = np.arange(len(x), dtype=float)
+    for k in range(x.shape[1]):
+        a = paper_system_9(x[:, k], m)
+        literal = np.column_stack([i ** (m - j) for j in range(m + 1)]) @ a
+        np.testing.assert_allclose(piece.evaluate(i)[:, k], literal, atol=1e-8)
+
+
+def test_a_polynomial_path_is_recovered_exactly() -> None:
+    i = np.arange(15, dtype=float)
+    x = np.column_stack([0.5 - 0.2 * i + 0.03 * i**2 - 0.001 * i**3,
+                         1.0 + 0.01 * i**2, 0.1 * i])
+    path = smooth(x, step=1e-7)  # a bound so tight that only the exact degree passes
+    assert path.degrees == (3,)
+    u = np.linspace(0.0, 14.0, 57)
+    expected = np.column_stack([0.5 - 0.2 * u + 0.03 * u**2 - 0.001 * u**3,
+                                1.0 + 0.01 * u**2, 0.1 * u])
+    np.testing.assert_allclose(path.evaluate(u), expected, atol=1e-9)
+
+
+def test_the_degree_rises_until_the_bound_holds() -> None:
+    # An L-shaped grid path (3-D, step 0.1): a straight line between the ends misses the
+    # corner by far more than 0.5 sqrt(3) r.
+    r = 0.1
+    x = np.array([[k * r, 0.0, 0.0] for k in range(6)]
+                 + [[5 * r, k * r, 0.0] for k in range(1, 6)])
+    path = smooth(x, step=r)
+    (m,) = path.degrees
+    assert m > 1
+    assert path.max_deviation < path.bound == pytest.approx(0.5 * math.sqrt(3) * r)
+    dev_below = np.max(np.linalg.norm(fit_piece(x, m - 1).evaluate(np.arange(11.0)) - x,
+                                      axis=1))
+    assert dev_below >= path.bound  # the degree below did not do
+
+
+def test_long_paths_are_split_into_c2_pieces() -> None:
+    u = np.arange(120, dtype=float)
+    x = np.column_stack([np.sin(u / 4.0), np.cos(u / 7.0), 0.01 * u])
+    path = smooth(x, step=0.02)
+    assert len(path.pieces) > 1
+    assert max(path.degrees) <= MAX_DEGREE
+    assert path.max_deviation < path.bound
+    for a, b in zip(path.pieces[:-1], path.pieces[1:], strict=True):
+        assert a.u1 == b.u0
+        joint = np.array([a.u1])
+        for d in (0, 1, 2):
+            np.testing.assert_allclose(a.evaluate(joint, d), b.evaluate(joint, d),
+                                       atol=1e-7, rtol=1e-6)
+
+
+def test_joint_tables_use_the_joint_space_bound() -> None:
+    rng = np.random.default_rng(1)
+    steps = rng.choice([-1, 0, 1], size=(30, 7)) * 0.1
+    x = np.vstack([np.zeros(7), np.cumsum(steps, axis=0)])
+    path = smooth(x, step=0.1)
+    assert path.bound == pytest.approx(0.5 * math.sqrt(7) * 0.1)
+    assert path.max_deviation < path.bound
+
+
+def test_bad_input() -> None:
+    with pytest.raises(InvalidInputError) as err:
+        smooth(np.zeros((1, 3)), step=0.1)
+    assert err.value.field == "nodes"
+    with pytest.raises(InvalidInputError) as err:
+        smooth(np.array([[0.0, 0.0], [np.nan, 1.0]]), step=0.1)
+    assert err.value.field == "nodes"
+    with pytest.raises(InvalidInputError) as err:
+        smooth(np.zeros((3, 3)), step=0.0)
+    assert err.value.field == "step"
+
+
+node_tables = st.integers(2, 40).flatmap(lambda n: st.integers(1, 7).flatmap(
+    lambda d: arrays(np.float64, (n, d), elements=st.floats(-3, 3))))
+
+
+@settings(max_examples=150, deadline=None)
+@given(x=node_tables, step=st.sampled_from([0.01, 0.05, 0.1, 0.3]))
+def test_endpoints_exact_and_deviation_bounded(x: np.ndarray, step: float) -> None:
+    path = smooth(x, step=step)
+    ends = path.evaluate(np.array([0.0, len(x) - 1.0]))
+    np.testing.assert_allclose(ends, x[[0, -1]], atol=1e-7)
+    u = np.arange(len(x), dtype=float)
+    deviation = np.max(np.linalg.norm(path.evaluate(u) - x, axis=1))
+    assert deviation == pytest.approx(path.max_deviation)
+    assert deviation < path.bound or deviation < 1e-7
