@@ -74,10 +74,17 @@ def _budget(count: int) -> None:
                                  field="spacing_m")
 
 
-def _grid(lo: np.ndarray, hi: np.ndarray, spacing: float) -> np.ndarray:
-    """Points of a grid covering the box [lo, hi], centred in it, at most ``spacing`` apart."""
+def _grid_counts(lo: np.ndarray, hi: np.ndarray, spacing: float) -> list[int]:
+    """Grid points per axis covering [lo, hi] at most ``spacing`` apart; refused beyond the
+    budget."""
     counts = [max(1, math.ceil((b - a) / spacing)) for a, b in zip(lo, hi, strict=True)]
     _budget(math.prod(counts))
+    return counts
+
+
+def _grid(lo: np.ndarray, hi: np.ndarray, spacing: float) -> np.ndarray:
+    """Points of a grid covering the box [lo, hi], centred in it, at most ``spacing`` apart."""
+    counts = _grid_counts(lo, hi, spacing)
     axes = []
     for a, b, n in zip(lo, hi, counts, strict=True):
         axes.append(a + (np.arange(n) + 0.5) * (b - a) / n)
@@ -95,12 +102,18 @@ def _solid(lo: np.ndarray, hi: np.ndarray, contains: Callable[[np.ndarray], np.n
     return Component(name, points, contains, radius)
 
 
-def surface_points(vertices: np.ndarray, triangles: np.ndarray, spacing: float) -> np.ndarray:
-    """Points on every triangle, no two neighbours farther apart than ``spacing``."""
+def _surface_budget(vertices: np.ndarray, triangles: np.ndarray, spacing: float) -> None:
+    """Refuse a surface sampling at ``spacing`` that would exceed the budget (integers only)."""
     t = vertices[triangles]  # (T, 3 corners, 3)
-    longest = np.max(np.linalg.norm(t - np.roll(t, 1, axis=1), axis=2), axis=1)
+    longest = np.max(np.linalg.norm(t - np.roll(t, 1, axis=1), axis=2), axis=1) if len(t) \
+        else np.zeros(0)
     per = np.maximum(1, np.ceil(longest / spacing)).astype(np.int64)
     _budget(len(vertices) + int(np.sum((per + 1) * (per + 2) // 2)))
+
+
+def surface_points(vertices: np.ndarray, triangles: np.ndarray, spacing: float) -> np.ndarray:
+    """Points on every triangle, no two neighbours farther apart than ``spacing``."""
+    _surface_budget(vertices, triangles, spacing)
     out = [vertices]
     for tri in triangles:
         a, b, c = vertices[tri]
@@ -222,6 +235,17 @@ class PointSweepChecker:
         self.broad_phase = broad_phase
         gm = world.geometry_model
         n_robot = world.robot.collision_model.ngeoms
+        # Every mesh's finest sampling is checked against the budget before any is sampled:
+        # sampling the meshes that fit costs seconds, which a refusal should not.
+        for i in range(n_robot):
+            geometry = gm.geometryObjects[i].geometry
+            if isinstance(geometry, coal.BVHModelBase | coal.ConvexBase):
+                _surface_budget(*mesh_triangles(geometry), 0.5 * spacing_m)
+        for ob in world.obstacles:
+            if isinstance(ob, Mesh):
+                _surface_budget(ob.vertices, ob.triangles, 0.5 * spacing_m)
+            elif not isinstance(ob, PointCloud):
+                _grid_counts(*ob.local_bounds(), spacing_m)
         components = [_from_coal(gm.geometryObjects[i].geometry, spacing_m,
                                  gm.geometryObjects[i].name) for i in range(n_robot)]
         components += [_from_shape(ob, spacing_m, gm.geometryObjects[n_robot + k].name)

@@ -107,3 +107,28 @@ def test_samplings_beyond_the_point_budget_are_refused_before_allocation(
         PointSweepChecker(world, spacing_m=0.001)
     assert err.value.field == "spacing_m"
     PointSweepChecker(world, spacing_m=0.05)  # the same scene at a coarse spacing is fine
+
+
+@pytest.mark.parametrize("obstacle", [
+    Box(name="big", pose=Pose(position=np.array([3.0, 0.0, 0.0])), size=np.array([2.0, 2, 2])),
+    None])
+def test_a_refused_sampling_samples_nothing_first(panda: Robot, obstacle: Box | None,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every component's budget is checked before any mesh is sampled: sampling the Panda's
+    meshes that fit would cost seconds before the one that does not is reached."""
+    from core.collision import pointsweep
+
+    sampled: list[int] = []
+    real = pointsweep.surface_points
+
+    def counting(*args, **kwargs):  # type: ignore[no-untyped-def]
+        sampled.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pointsweep, "surface_points", counting)
+    # 1 mm: the Panda's finest mesh needs too many points; 4 mm: only the 2 m box does.
+    spacing = 0.001 if obstacle is None else 0.004
+    world = CollisionWorld(panda, [] if obstacle is None else [obstacle])
+    with pytest.raises(ResourceLimitError) as err:
+        PointSweepChecker(world, spacing_m=spacing)
+    assert err.value.field == "spacing_m" and sampled == []
