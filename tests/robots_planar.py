@@ -91,3 +91,29 @@ def pendulum_urdf(*, mass: float = 2.0, length: float = 0.5) -> str:
     <origin xyz="{length} 0 0"/></joint>
 </robot>
 """
+
+
+def slider_urdf() -> str:
+    """A lift (a prismatic joint along z, 0 to 0.4 m, like a torso) carrying the two-link arm,
+    both links turning about z with limits of +-2 rad."""
+    return f"""<?xml version="1.0"?>
+<robot name="slider">
+  <link name="base"/>
+  <link name="carriage">
+    <inertial><mass value="2.0"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  {link("link1", 0.4)}
+  {link("link2", 0.3)}
+  <link name="tip"/>
+  <joint name="lift" type="prismatic"><parent link="base"/><child link="carriage"/>
+    <axis xyz="0 0 1"/><limit lower="0.0" upper="0.4" velocity="0.3" effort="200"/></joint>
+  <joint name="j1" type="revolute"><parent link="carriage"/><child link="link1"/>
+    <axis xyz="0 0 1"/><limit lower="-2" upper="2" velocity="2.0" effort="20"/></joint>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" velocity="2.0" effort="10"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/>
+    <origin xyz="0.3 0 0"/></joint>
+</robot>
+"""

@@ -26,6 +26,13 @@ Where one polynomial would need a degree above ``max_degree``, the nodes are spl
 that meet at a node; there both pieces take the same first and second derivative (central
 differences of the nodes), so the path is continuous in position, velocity and acceleration
 (in the node index).
+
+Position limits (``lower``, ``upper``) are a further condition of acceptance, as the deviation
+bound is: a piece whose range (exact, from the real roots of its derivative) leaves the limits
+is not taken; a higher degree (which follows the nodes more closely) is tried, then the split.
+Nodes inside the limits do not always allow that: where even the smallest pieces leave them,
+:attr:`SmoothPath.limit_excess` says by how much, and the caller keeps to the straight lines
+between the nodes there (:func:`core.pipeline.plan_motion`).
 """
 
 from __future__ import annotations
@@ -39,7 +46,8 @@ from numpy.polynomial import chebyshev as cheb
 
 from core.errors import InvalidInputError
 
-__all__ = ["MAX_DEGREE", "Piece", "SmoothPath", "fit_piece", "smooth"]
+__all__ = ["LIMIT_TOLERANCE", "MAX_DEGREE", "Piece", "SmoothPath", "fit_piece", "hold_within",
+           "limit_excess", "piece_range", "smooth"]
 
 #: Degree cap. Beyond about a dozen, an interpolating polynomial through evenly spaced nodes
 #: swings between them (Runge's phenomenon) even while the node deviation shrinks, so the path
@@ -78,6 +86,9 @@ class SmoothPath:
     nodes: np.ndarray  # (n, d), the original nodes
     bound: float  # 0.5 sqrt(d) r
     max_deviation: float  # largest node-to-polynomial distance at the node indices
+    # How far the curve leaves the position limits it was fitted within (0: it stays inside,
+    # or none were given).
+    limit_excess: float = 0.0
 
     @property
     def degrees(self) -> tuple[int, ...]:
@@ -126,6 +137,16 @@ def _basis(t: np.ndarray | float, degree: int, derivative: int = 0,
     return out if np.ndim(t) else out[0]
 
 
+def _conditions(n: int, degree: int, scale: float, starts: np.ndarray,
+                ends: np.ndarray) -> np.ndarray:
+    """The rows of the end conditions in the Chebyshev coefficients: the value at each end,
+    then the given derivatives at the first and at the last node."""
+    rows = [_basis(-1.0, degree), _basis(1.0, degree)]
+    rows.extend(_basis(-1.0, degree, derivative=j + 1, scale=scale) for j in range(len(starts)))
+    rows.extend(_basis(1.0, degree, derivative=j + 1, scale=scale) for j in range(len(ends)))
+    return np.array(rows)
+
+
 def fit_piece(x: np.ndarray, degree: int, *, u0: float = 0.0,
               start_derivatives: np.ndarray | None = None,
               end_derivatives: np.ndarray | None = None) -> Piece:
@@ -150,14 +171,8 @@ def fit_piece(x: np.ndarray, degree: int, *, u0: float = 0.0,
     scale = 2.0 / (u1 - u0)  # dt/du
     s = np.arange(n) / (n - 1)
     t = 2.0 * s - 1.0
-    rows = [_basis(-1.0, degree), _basis(1.0, degree)]
-    rhs = [x[0], x[-1]]
-    for j, value in enumerate(starts):
-        rows.append(_basis(-1.0, degree, derivative=j + 1, scale=scale))
-        rhs.append(value)
-    for j, value in enumerate(ends):
-        rows.append(_basis(1.0, degree, derivative=j + 1, scale=scale))
-        rhs.append(value)
+    rows = list(_conditions(n, degree, scale, starts, ends))
+    rhs = [x[0], x[-1], *starts, *ends]
     n_orth = degree + 1 - n_cond
     if n_orth > 0:
         inner = slice(1, n - 1)
@@ -169,6 +184,68 @@ def fit_piece(x: np.ndarray, degree: int, *, u0: float = 0.0,
         rhs.extend(Q.T @ x[inner])
     coef = np.linalg.solve(np.array(rows), np.array(rhs))
     return Piece(u0, u1, coef)
+
+
+#: Samples per node interval at which a fit held within position limits is constrained.
+LIMIT_SAMPLES = 6
+
+
+def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
+                start_derivatives: np.ndarray | None = None,
+                end_derivatives: np.ndarray | None = None) -> Piece | None:
+    """``piece`` (fitted to nodes ``x``) with each coordinate that leaves ``[lower, upper]``
+    refitted within them: the same degree and end conditions (kept exactly), the least
+    squares of the node deviations, the limits as constraints at :data:`LIMIT_SAMPLES` points
+    per node interval (SLSQP, a small quadratic programme), from the fit itself. The range
+    is then taken exactly; where it still leaves the limits between samples, the constraints
+    move inwards by what is missing (twice at most). None where no such fit is found."""
+    from scipy.linalg import null_space
+    from scipy.optimize import minimize
+
+    x = np.asarray(x, dtype=float)
+    n, degree = len(x), piece.degree
+    zero = np.zeros((0, x.shape[1]))
+    starts = zero if start_derivatives is None else np.asarray(start_derivatives, dtype=float)
+    ends = zero if end_derivatives is None else np.asarray(end_derivatives, dtype=float)
+    A = _conditions(n, degree, 2.0 / (piece.u1 - piece.u0), starts, ends)
+    N = null_space(A)
+    if N.shape[1] == 0:
+        return None
+    B = _basis(np.linspace(-1.0, 1.0, n), degree)
+    V = _basis(np.linspace(-1.0, 1.0, LIMIT_SAMPLES * (n - 1) + 1)[1:-1], degree)
+    lo, hi = piece_range(piece)
+    coef = piece.coef.copy()
+    for k in np.flatnonzero((lo < lower - LIMIT_TOLERANCE) | (hi > upper + LIMIT_TOLERANCE)):
+        b = np.concatenate([[x[0, k], x[-1, k]], starts[:, k], ends[:, k]])
+        particular = np.linalg.lstsq(A, b, rcond=None)[0]
+        base, target = B @ particular, x[:, k]
+        BN, VN, Vp = B @ N, V @ N, V @ particular
+        shift = 0.0
+        for _ in range(3):
+            rows, bounds = [], []
+            if math.isfinite(lower[k]):
+                rows.append(VN)
+                bounds.append(lower[k] + shift - Vp)
+            if math.isfinite(upper[k]):
+                rows.append(-VN)
+                bounds.append(Vp - upper[k] + shift)
+            G, g = np.vstack(rows), np.concatenate(bounds)
+            result = minimize(
+                lambda z: float(np.sum((base + BN @ z - target) ** 2)),  # noqa: B023
+                N.T @ (piece.coef[:, k] - particular),
+                jac=lambda z: 2.0 * BN.T @ (base + BN @ z - target),  # noqa: B023
+                constraints=[{"type": "ineq", "fun": lambda z: G @ z - g,  # noqa: B023
+                              "jac": lambda z: G}],  # noqa: B023
+                method="SLSQP", options={"maxiter": 200, "ftol": 1e-14})
+            coef[:, k] = particular + N @ result.x
+            one = Piece(piece.u0, piece.u1, coef[:, k:k + 1])
+            excess = limit_excess([one], lower[k:k + 1], upper[k:k + 1])
+            if excess <= LIMIT_TOLERANCE:
+                break
+            shift += 2.0 * excess
+        else:
+            return None
+    return Piece(piece.u0, piece.u1, coef)
 
 
 def _deviation(piece: Piece, x: np.ndarray) -> float:
@@ -196,10 +273,56 @@ def _between_deviation(piece: Piece, x: np.ndarray) -> float:
     return float(np.max(np.linalg.norm(piece.evaluate(piece.u0 + u) - lines, axis=1)))
 
 
+#: How far (rad or m) a curve may pass a position limit and still count as within it: the
+#: rounding of the fit's solve at an end node that lies on a limit.
+LIMIT_TOLERANCE = 1e-9
+
+
+def _coordinate_range(c: np.ndarray) -> tuple[float, float]:
+    """The smallest and largest value over t in [-1, 1] of the Chebyshev series ``c``: at
+    the ends or where its derivative has a real root inside."""
+    t = [-1.0, 1.0]
+    if len(c) > 2:
+        roots = cheb.chebroots(cheb.chebder(c))
+        t.extend(float(r.real) for r in roots if abs(r.imag) <= 1e-9 and -1.0 < r.real < 1.0)
+    values = cheb.chebval(np.array(t), c)
+    return float(np.min(values)), float(np.max(values))
+
+
+def piece_range(piece: Piece) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest and largest value ``(d,)`` of each coordinate over the whole piece: at
+    its ends or where its derivative has a real root inside (exact up to rounding)."""
+    lo, hi = np.empty(piece.coef.shape[1]), np.empty(piece.coef.shape[1])
+    for k in range(piece.coef.shape[1]):
+        lo[k], hi[k] = _coordinate_range(piece.coef[:, k])
+    return lo, hi
+
+
+def limit_excess(pieces: tuple[Piece, ...] | list[Piece], lower: np.ndarray,
+                 upper: np.ndarray) -> float:
+    """How far the curve of ``pieces`` leaves ``[lower, upper]`` at most (0 if it does not);
+    infinite limits never bind. Since |T_k| <= 1, a coordinate stays within c_0 +- sum
+    |c_k|: only where that interval reaches a limit is the exact range taken."""
+    worst = 0.0
+    for piece in pieces:
+        coef = piece.coef
+        spread = np.sum(np.abs(coef[1:]), axis=0)
+        near = (coef[0] - spread < lower) | (coef[0] + spread > upper)
+        for k in np.flatnonzero(near):
+            lo, hi = _coordinate_range(coef[:, k])
+            worst = max(worst, float(lower[k] - lo), float(hi - upper[k]))
+    return worst
+
+
+def _within(piece: Piece, limits: tuple[np.ndarray, np.ndarray] | None) -> bool:
+    return limits is None or limit_excess([piece], *limits) <= LIMIT_TOLERANCE
+
+
 def _fit_raising(x: np.ndarray, bound: float, *, u0: float, max_degree: int,
-                 starts: np.ndarray | None, ends: np.ndarray | None) -> Piece | None:
+                 starts: np.ndarray | None, ends: np.ndarray | None,
+                 limits: tuple[np.ndarray, np.ndarray] | None = None) -> Piece | None:
     """The lowest degree whose fit keeps every node within ``bound`` (and the curve near the
-    lines between nodes), or None."""
+    lines between nodes, and within ``limits`` where given), or None."""
     k = sum(0 if d is None else len(d) for d in (starts, ends))
     spacing = float(np.max(np.linalg.norm(np.diff(x, axis=0), axis=1))) if len(x) > 1 else 0.0
     swing = 2.0 * bound + 0.5 * spacing
@@ -207,8 +330,17 @@ def _fit_raising(x: np.ndarray, bound: float, *, u0: float, max_degree: int,
     highest = min(max_degree, len(x) - 1 + k)
     for m in range(lowest, highest + 1):
         piece = fit_piece(x, m, u0=u0, start_derivatives=starts, end_derivatives=ends)
-        if _deviation(piece, x) < bound and _between_deviation(piece, x) < swing:
+        if not (_deviation(piece, x) < bound and _between_deviation(piece, x) < swing):
+            continue
+        if _within(piece, limits):
             return piece
+        assert limits is not None
+        # The fit leaves the limits: held within them at this degree, if that keeps the
+        # deviation bound; else a higher degree (which follows the nodes more closely).
+        held = hold_within(piece, x, *limits, start_derivatives=starts, end_derivatives=ends)
+        if (held is not None and _deviation(held, x) < bound
+                and _between_deviation(held, x) < swing):
+            return held
     return None
 
 
@@ -217,13 +349,16 @@ def _node_derivatives(x: np.ndarray, i: int) -> np.ndarray:
     return np.array([0.5 * (x[i + 1] - x[i - 1]), x[i + 1] - 2.0 * x[i] + x[i - 1]])
 
 
-def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE) -> SmoothPath:
+def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
+           lower: np.ndarray | None = None, upper: np.ndarray | None = None) -> SmoothPath:
     """The paper's smoothing algorithm for nodes ``(n, d)`` planned on a grid of step ``step``.
 
     Degree raised from 1 until the node deviation is below 0.5 sqrt(d) step; above
     ``max_degree``, the nodes are split in halves (recursively) into pieces that meet at a
     node with the same first and second derivative there (central differences of the nodes),
-    so the path is continuous in position, velocity and acceleration.
+    so the path is continuous in position, velocity and acceleration. With position limits
+    ``lower`` and ``upper`` ``(d,)`` (``-inf``/``inf`` where there is none), a piece must also
+    stay within them; :attr:`SmoothPath.limit_excess` reports what could not be held.
     """
     x = np.asarray(nodes, dtype=float)
     if x.ndim != 2 or len(x) < 2 or x.shape[1] < 1:
@@ -236,15 +371,35 @@ def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE) -> S
         raise InvalidInputError("must lie in [3, 30]", field="max_degree")
     bound = 0.5 * math.sqrt(x.shape[1]) * step
     n = len(x)
+    limits = None
+    if lower is not None or upper is not None:
+        lo = np.full(x.shape[1], -math.inf) if lower is None else np.asarray(lower, dtype=float)
+        hi = np.full(x.shape[1], math.inf) if upper is None else np.asarray(upper, dtype=float)
+        if lo.shape != (x.shape[1],) or hi.shape != (x.shape[1],) or np.any(np.isnan(lo)) \
+                or np.any(np.isnan(hi)) or np.any(lo > hi):
+            raise InvalidInputError(f"expected {x.shape[1]} ordered limits", field="limits")
+        limits = (lo, hi)
 
     def joint(i: int) -> np.ndarray | None:
-        return None if i in (0, n - 1) else _node_derivatives(x, i)
+        if i in (0, n - 1):
+            return None
+        d = _node_derivatives(x, i)
+        if limits is not None:
+            # A curve that meets a limit at a node must not cross it there: no velocity out
+            # of the range, and then no acceleration out of it either.
+            for sign, limit in ((1.0, limits[1]), (-1.0, limits[0])):
+                at = np.abs(x[i] - limit) <= LIMIT_TOLERANCE
+                out = at & (sign * d[0] > 0.0)
+                d[0, out] = 0.0
+                still = at & (d[0] == 0.0) & (sign * d[1] > 0.0)
+                d[1, still] = 0.0
+        return d
 
     def fit(a: int, b: int) -> list[Piece]:
         """Pieces over nodes a..b (inclusive), left to right."""
         starts, ends = joint(a), joint(b)
         piece = _fit_raising(x[a:b + 1], bound, u0=float(a), max_degree=max_degree,
-                             starts=starts, ends=ends)
+                             starts=starts, ends=ends, limits=limits)
         if piece is not None:
             return [piece]
         if b - a < 4:
@@ -260,4 +415,6 @@ def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE) -> S
     path = SmoothPath(pieces=pieces, nodes=x, bound=bound, max_deviation=0.0)
     u = np.arange(n, dtype=float)
     deviation = float(np.max(np.linalg.norm(path.evaluate(u) - x, axis=1)))
-    return SmoothPath(pieces=pieces, nodes=x, bound=bound, max_deviation=deviation)
+    excess = 0.0 if limits is None else limit_excess(pieces, *limits)
+    return SmoothPath(pieces=pieces, nodes=x, bound=bound, max_deviation=deviation,
+                      limit_excess=excess if excess > LIMIT_TOLERANCE else 0.0)

@@ -1,0 +1,178 @@
+"""Position limits in the smoother and the timing: exact ranges, fits held within the limits,
+and random paths that run along and into the limits of every built-in robot and a sliding
+joint."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core.model.robot import Robot
+from core.motion.smoothing import (
+    LIMIT_TOLERANCE,
+    Piece,
+    fit_piece,
+    hold_within,
+    limit_excess,
+    piece_range,
+    smooth,
+)
+from core.motion.timing import time_path
+from robots.build import build_robot
+from robots.builtin import load_builtin
+from tests.robots_planar import planar_urdf, slider_urdf
+
+ROBOTS = ["panda", "ur5", "ur10", "xarm7", "slider"]
+
+
+def _robot(name: str) -> Robot:
+    if name == "slider":
+        return build_robot(slider_urdf(), name="slider", ee_frame="tip",
+                           acceleration_limit=[1.0, 4.0, 4.0])
+    return load_builtin(name)
+
+
+_CACHE: dict[str, Robot] = {}
+
+
+def robot_named(name: str) -> Robot:
+    if name not in _CACHE:
+        _CACHE[name] = _robot(name)
+    return _CACHE[name]
+
+
+def _dense(path, per_node: int = 200) -> np.ndarray:
+    return path.evaluate(np.linspace(0.0, path.length_u, per_node * int(path.length_u) + 1))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), degree=st.integers(1, 12))
+def test_piece_range_is_the_true_range(seed: int, degree: int) -> None:
+    rng = np.random.default_rng(seed)
+    piece = Piece(0.0, 7.0, rng.normal(size=(degree + 1, 3)))
+    lo, hi = piece_range(piece)
+    values = piece.evaluate(np.linspace(0.0, 7.0, 20001))
+    assert np.all(values.min(axis=0) >= lo - 1e-12)
+    assert np.all(values.max(axis=0) <= hi + 1e-12)
+    # Fine samples come within their spacing's worth of the extremes.
+    assert np.allclose(values.min(axis=0), lo, atol=1e-4 * np.abs(piece.coef).sum())
+    assert np.allclose(values.max(axis=0), hi, atol=1e-4 * np.abs(piece.coef).sum())
+
+
+def test_a_fit_that_overshoots_is_held_within_the_limits() -> None:
+    """Nodes that run into a limit and stay there: the paper's fit swings past the limit; held
+    within it, the fit keeps its ends, its degree and the deviation bound."""
+    n = 13
+    x = np.column_stack([np.minimum(np.linspace(0.0, 1.6, n), 1.0), np.linspace(0.0, 0.5, n)])
+    lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    plain = fit_piece(x, 4)
+    assert limit_excess([plain], lower, upper) > 1e-3  # the paper's system overshoots
+    held = hold_within(plain, x, lower, upper)
+    assert held is not None and held.degree == plain.degree
+    assert limit_excess([held], lower, upper) <= LIMIT_TOLERANCE
+    np.testing.assert_allclose(held.evaluate(np.array([0.0, n - 1.0])), x[[0, -1]],
+                               rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(held.coef[:, 1], plain.coef[:, 1])  # inside: untouched
+    assert np.max(np.abs(held.evaluate(np.arange(n)) - x)) < 0.5 * math.sqrt(2) * 0.15
+
+
+def test_smoothing_keeps_the_limits_where_the_plain_fit_leaves_them() -> None:
+    n = 13
+    x = np.column_stack([np.minimum(np.linspace(0.0, 1.6, n), 1.0), np.linspace(0.0, 0.5, n)])
+    lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    step = 0.15
+    assert limit_excess(smooth(x, step).pieces, lower, upper) > 1e-3
+    path = smooth(x, step, lower=lower, upper=upper)
+    assert path.limit_excess == 0.0
+    assert np.all(_dense(path) <= upper + LIMIT_TOLERANCE)
+    assert path.max_deviation < path.bound
+
+
+def test_infinite_limits_change_nothing() -> None:
+    """Continuous joints have no position limit and get none."""
+    rng = np.random.default_rng(4)
+    x = np.cumsum(rng.uniform(-0.1, 0.1, size=(30, 3)), axis=0)
+    plain = smooth(x, 0.1)
+    free = smooth(x, 0.1, lower=np.full(3, -np.inf), upper=np.full(3, np.inf))
+    for a, b in zip(plain.pieces, free.pieces, strict=True):
+        np.testing.assert_array_equal(a.coef, b.coef)
+    continuous = build_robot(planar_urdf(joint3="continuous"), name="c", ee_frame="tip")
+    assert math.isinf(continuous.lower[2]) and math.isinf(continuous.upper[2])
+    tight = continuous.within_margin(0.1, np.zeros(3))
+    assert math.isinf(tight.lower[2]) and tight.lower[0] == pytest.approx(-3.0)
+
+
+def _path_into_limits(robot: Robot, rng: np.random.Generator, step: float) -> np.ndarray:
+    """A lattice-like walk (each joint at most ``step`` a node) that starts near a limit of
+    some joints, runs into them and along them for a while, then leaves."""
+    lower, upper = robot.limits_around(robot.reference)
+    dof = robot.dof
+    n = int(rng.integers(6, 40))
+    pressed = rng.random(dof) < 0.5
+    side = np.where(rng.random(dof) < 0.5, lower, upper)
+    x = np.where(pressed, side + (robot.reference - side) * rng.uniform(0.0, 0.1, dof),
+                 robot.reference)
+    towards = np.sign(side - x)
+    nodes = [x.copy()]
+    for i in range(n - 1):
+        push = pressed & (i < 0.7 * n)
+        move = np.where(push, towards * step, rng.uniform(-step, step, dof))
+        x = np.clip(x + move * (rng.random(dof) < 0.8), lower, upper)
+        nodes.append(x.copy())
+    return np.array(nodes)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_random_paths_along_the_limits_are_smoothed_and_timed_within_them(
+        name: str, seed: int) -> None:
+    """Every row of the timed table inside the limits (and so the straight motion between
+    rows), the ends exact, the deviation within its bound; where the smoother could not hold a
+    curve inside (then the motion keeps to the straight lines between nodes), it says so
+    truthfully."""
+    robot = robot_named(name)
+    rng = np.random.default_rng(seed)
+    step = 0.1 if name != "slider" else 0.05
+    nodes = _path_into_limits(robot, rng, step)
+    path = smooth(nodes, step, lower=robot.lower, upper=robot.upper)
+    np.testing.assert_allclose(path.evaluate(np.array([0.0, path.length_u])), nodes[[0, -1]],
+                               rtol=0, atol=1e-9)
+    assert path.max_deviation <= path.bound
+    dense = _dense(path)
+    beyond = float(max(np.max(robot.lower - dense), np.max(dense - robot.upper)))
+    if path.limit_excess:
+        assert beyond >= path.limit_excess - 1e-6
+        return
+    assert beyond <= LIMIT_TOLERANCE
+    timed = time_path(path, velocity=robot.velocity_limit, acceleration=robot.acceleration_limit,
+                      sample_period_s=0.01)
+    assert np.all(timed.q >= robot.lower - LIMIT_TOLERANCE)
+    assert np.all(timed.q <= robot.upper + LIMIT_TOLERANCE)
+    np.testing.assert_array_equal(timed.q[[0, -1]], nodes[[0, -1]])
+
+
+def test_most_paths_along_the_limits_keep_a_smooth_curve(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Holding the fit within the limits, not the straight-line fall-back, does most of the
+    work: of random paths pressed into the Panda's limits (harder than planned ones: several
+    joints run along a limit at once), the paper's fit keeps one inside, raising the degree
+    and splitting keep a few, holding the fits keeps most."""
+    from core.motion import smoothing
+
+    robot = robot_named("panda")
+
+    def kept() -> int:
+        rng = np.random.default_rng(11)
+        paths = [_path_into_limits(robot, rng, 0.1) for _ in range(40)]
+        return sum(smooth(p, 0.1, lower=robot.lower, upper=robot.upper).limit_excess == 0.0
+                   for p in paths)
+
+    held = kept()
+    monkeypatch.setattr(smoothing, "hold_within", lambda *args, **kwargs: None)
+    raised = kept()
+    assert held >= 28 and raised <= 15
