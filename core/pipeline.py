@@ -9,6 +9,13 @@ cuts into an obstacle costs no timing); if it still fails, the discrete plan is 
 a few transitions, each smoothed and timed from rest to rest, and a chunk whose curve still
 collides is timed node to node (each straight transition was checked by the planner). A motion is
 never returned unverified.
+
+Position limits hold for the whole motion like velocity and acceleration limits: the smoother
+takes only curves that stay inside them (``position_margin_rad`` inside, where asked; the
+planner then keeps to the same narrowed limits), a curve it cannot keep inside is tightened
+and then falls back as a colliding one does (chunks, node to node: the straight lines between
+nodes stay inside, since the limits are a box), and the verification checks every row. A table
+that still breaks a limit is never a success: the answer is ``limits_unmet``.
 """
 
 from __future__ import annotations
@@ -47,8 +54,11 @@ class MotionOptions:
     sample_period_s: float = 0.01
     verify_resolution_m: float = 0.005
     tighten_steps: int = 3
+    position_margin_rad: float = 0.0  # rad (m for sliding joints) kept inside every limit
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.position_margin_rad) and 0.0 <= self.position_margin_rad <= 1.0):
+            raise InvalidInputError("must lie in [0, 1]", field="position_margin_rad")
         if not (math.isfinite(self.sample_period_s) and 1e-3 <= self.sample_period_s <= 1.0):
             raise InvalidInputError("must lie in [0.001, 1] s", field="sample_period_s")
         if not (math.isfinite(self.verify_resolution_m)
@@ -97,11 +107,19 @@ def _limits(given: tuple[float, ...] | None, robot_value: np.ndarray | None, dof
 
 @dataclass(frozen=True)
 class _Limits:
-    """The limits a motion is timed and verified against, per joint."""
+    """The limits a motion is timed and verified against, per joint: ``lower``/``upper`` the
+    robot's position limits, ``bounds`` what the motion keeps to (less the margin)."""
 
     velocity: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray | None
+    lower: np.ndarray
+    upper: np.ndarray
+    bounds: tuple[np.ndarray, np.ndarray]
+
+    def smooth(self, nodes: np.ndarray, step: float) -> SmoothPath:
+        """The paper's smoother, held inside the position bounds."""
+        return smooth(nodes, step, lower=self.bounds[0], upper=self.bounds[1])
 
     def time(self, path: SmoothPath, period: float,
              acceleration: np.ndarray | None = None) -> TimedPath:
@@ -110,7 +128,8 @@ class _Limits:
                          else acceleration, jerk=self.jerk, sample_period_s=period)
 
 
-def _robot_limits(robot: Robot, options: MotionOptions) -> _Limits:
+def _robot_limits(robot: Robot, options: MotionOptions,
+                  bounds: tuple[np.ndarray, np.ndarray]) -> _Limits:
     jerk = None
     if options.jerk_limit is not None or robot.jerk_limit is not None:
         jerk = _limits(options.jerk_limit, robot.jerk_limit, robot.dof, "jerk_limit")
@@ -119,7 +138,7 @@ def _robot_limits(robot: Robot, options: MotionOptions) -> _Limits:
                          "velocity_limit"),
         acceleration=_limits(options.acceleration_limit, robot.acceleration_limit, robot.dof,
                              "acceleration_limit"),
-        jerk=jerk)
+        jerk=jerk, lower=robot.lower, upper=robot.upper, bounds=bounds)
 
 
 def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: _Limits,
@@ -128,7 +147,8 @@ def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: _L
     measured once, on the table that is kept."""
     return verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=limits.velocity,
                   acceleration=limits.acceleration, effort=world.robot.effort_limit,
-                  jerk=limits.jerk, resolution_m=options.verify_resolution_m, clearance=False)
+                  jerk=limits.jerk, resolution_m=options.verify_resolution_m, clearance=False,
+                  limits=(limits.lower, limits.upper), bounds=limits.bounds)
 
 
 T = TypeVar("T")
@@ -187,14 +207,16 @@ def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: _Lim
     robot = world.robot
     for a in range(0, len(nodes) - 1, chunk):
         sub = nodes[a:min(a + chunk, len(nodes) - 1) + 1]
-        curve = smooth(sub, step)
-        # Screened first, as in plan_motion: a chunk whose curve collides is not timed.
+        curve = limits.smooth(sub, step)
+        # Screened first, as in plan_motion: a chunk whose curve collides or leaves the
+        # position limits is not timed.
         timed = (_time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
                                                    acceleration))
-                 if _curve_is_free(world, curve, options) else None)
+                 if not curve.limit_excess and _curve_is_free(world, curve, options) else None)
         if timed is not None:
             tau = torques(robot, timed.q, timed.qd, timed.qdd)
-            if _verify(world, timed, tau, limits, options).collision_free:
+            check = _verify(world, timed, tau, limits, options)
+            if check.collision_free and check.position_ok:
                 parts.append(timed)
                 continue
         stopped += 1
@@ -218,11 +240,35 @@ def _within_torque(robot: Robot, timer: Callable[[np.ndarray], TimedPath], accel
     return timed, tau
 
 
+def _margin_world(world: CollisionWorld, start: np.ndarray, margin: float) -> CollisionWorld:
+    """The world the motion is planned in: ``world`` itself, or with a margin a world whose
+    robot has its limits moved that far inwards (a joint that starts closer keeps to where it
+    starts, :meth:`Robot.within_margin`)."""
+    if margin <= 0.0:
+        return world
+    robot = world.robot
+    finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
+    if np.any(finite):
+        k = int(np.argmin(np.where(finite, robot.upper - robot.lower, np.inf)))
+        if 2.0 * margin >= robot.upper[k] - robot.lower[k]:
+            raise InvalidInputError(
+                f"must be less than half of every joint's range; joint {robot.joint_names[k]} "
+                f"spans {robot.upper[k] - robot.lower[k]:.4f}", field="position_margin_rad")
+    start = np.asarray(start, dtype=float)
+    if start.shape != (robot.dof,) or not np.all(np.isfinite(start)):
+        return world  # the search refuses it, naming the field
+    return world.with_robot(robot.within_margin(margin, start))
+
+
 def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 options: MotionOptions = MotionOptions()) -> MotionPlan:
     """Search, smooth, time, compute torques and verify; see the module docstring."""
     robot = world.robot
-    limits = _robot_limits(robot, options)
+    planning = _margin_world(world, start, options.position_margin_rad)
+    limits = _robot_limits(robot, options, (planning.robot.lower, planning.robot.upper))
+    if planning is not world and not np.all(robot.within_limits(np.asarray(start, float))):
+        planning = world  # the search names the joint outside its limits
+    world = planning
     plan = plan_path(world, goal, start, options.planner)
     if not plan.solved:
         return MotionPlan(status=plan.status, message=plan.message, plan=plan)
@@ -233,7 +279,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     timed: TimedPath | None = None
     ok = False
     while True:
-        path = smooth(nodes, step * 0.5**tightened)
+        path = limits.smooth(nodes, step * 0.5**tightened)
 
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
             return limits.time(path, options.sample_period_s, acc)
@@ -241,7 +287,8 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         # The curve's geometry first: timing it under the torque limits costs far more than
         # checking it, and a curve that cuts into an obstacle is tightened whatever its timing.
         timed_tau = (_time_or_none(lambda: _within_torque(robot, timer, limits.acceleration))
-                     if _curve_is_free(world, path, options) else None)
+                     if not path.limit_excess and _curve_is_free(world, path, options)
+                     else None)
         timed = None
         if timed_tau is not None:
             timed, tau = timed_tau
@@ -264,6 +311,10 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         if not check.collision_free:  # cannot happen for a plan the search verified
             return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
                               message="no timed motion passed the dense collision check")
+        if not check.limits_ok:  # torques that the slower timing could not bring down
+            return MotionPlan(status=PlanStatus.LIMITS_UNMET, plan=plan, verification=check,
+                              message="no timed motion held every limit: "
+                              + check.worst_limit(robot.joint_names))
     check = dataclasses.replace(check, min_clearance_m=table_clearance(world, timed.q))
     energy = mechanical_energy(timed.t, timed.qd, tau)
     message = plan.message + ("; no smoothed path passed the collision check: the plan is "

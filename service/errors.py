@@ -29,6 +29,8 @@ CODES: dict[str, ErrorCode] = {
     "goal_unreachable": ErrorCode(422, "the goal point lies outside the arm's reach"),
     "no_path": ErrorCode(422, "the search exhausted the lattice at every step tried"),
     "budget_exhausted": ErrorCode(422, "the search ran out of expansions or time (timeout_s)"),
+    "limits_unmet": ErrorCode(422, "a path was found, but no timed table of it held every "
+                                   "limit; the message names the joint and the amount"),
     "unknown_robot": ErrorCode(404, "no robot is registered under that name or id"),
     "not_found": ErrorCode(404, "no such route"),
     "method_not_allowed": ErrorCode(405, "the route does not take that method"),

@@ -156,6 +156,9 @@ def _motion_answer(robot: Robot, motion: MotionPlan, elapsed_s: float) -> dict[s
             "worst_torque_ratio": check.worst_torque.tolist(),
             "worst_jerk_ratio": (None if check.worst_jerk is None
                                  else check.worst_jerk.tolist()),
+            "worst_position_ratio": ([] if check.worst_position is None
+                                     else check.worst_position.tolist()),
+            "min_position_margin_rad": _finite(check.min_position_margin_rad),
             "limits_ok": check.limits_ok,
         },
     }

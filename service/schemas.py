@@ -209,6 +209,10 @@ class PlanRequest(_Request):
         f"budget_exhausted. Default half of timeout_s, at most {DEFAULT_SEARCH_S:g} s")
     max_expansions: int = Field(20_000, ge=1, le=2_000_000,
                                 description="search budget in expanded vertices")
+    position_margin_rad: Finite = Field(
+        0.0, ge=0.0, le=1.0, description="keep the whole table this far (rad; m for sliding "
+        "joints) inside every joint position limit; a joint that starts closer goes no "
+        "farther out than it starts. Must be less than half of every joint's range")
 
     def to_job(self, *, job_timeout_s: float) -> PlanJob:
         timeout_s = min(DEFAULT_TIMEOUT_S, job_timeout_s) if self.timeout_s is None \
@@ -231,7 +235,8 @@ class PlanRequest(_Request):
                 velocity_limit=tuple(self.velocity_limit) if self.velocity_limit else None,
                 acceleration_limit=(tuple(self.acceleration_limit)
                                     if self.acceleration_limit else None),
-                jerk_limit=tuple(self.jerk_limit) if self.jerk_limit else None)
+                jerk_limit=tuple(self.jerk_limit) if self.jerk_limit else None,
+                position_margin_rad=self.position_margin_rad)
         except ReachplanError as exc:
             raise _renamed(exc, {"tolerance_m": "goal.tolerance_m"}) from None
         return PlanJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
@@ -399,7 +404,15 @@ class PlanVerification(BaseModel):
     worst_acceleration_ratio: list[float]
     worst_torque_ratio: list[float]
     worst_jerk_ratio: list[float] | None = Field(description="null: no jerk limit applied")
-    limits_ok: bool
+    worst_position_ratio: list[float] = Field(
+        description="per joint, how far the table went from the middle of the joint's range "
+        "towards a position limit, as a fraction of the way (<= 1 when held; 0 for a joint "
+        "without limits)")
+    min_position_margin_rad: float | None = Field(
+        description="smallest distance of any row to a joint position limit (rad; m for "
+        "sliding joints); null: no joint has limits")
+    limits_ok: bool = Field(description="every limit held: velocity, acceleration, torque, "
+                            "jerk where given, and position (with the requested margin)")
 
 
 class PlanResponse(BaseModel):

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 import pinocchio as pin
@@ -70,6 +70,7 @@ class StateQueries:
         self.obstacles = tuple(obstacles)
         self.margin_m = float(margin_m)
         self.n_threads = int(n_threads)
+        self.sphere_bounds = bool(sphere_bounds)
         self.model = robot.model
         geom = robot.collision_model.copy()
         n_robot = geom.ngeoms
@@ -133,6 +134,12 @@ class StateQueries:
         self._radii_arrays = layout.radii_arrays
         self._bound_arrays = layout.bound_arrays
         self.exact = layout.exact
+
+    def with_robot(self, robot: Robot) -> Self:
+        """A world of the same kind, obstacles and settings for ``robot`` (the same robot with
+        other limits, say): its own data and counters."""
+        return type(self)(robot, self.obstacles, margin_m=self.margin_m,
+                          n_threads=self.n_threads, sphere_bounds=self.sphere_bounds)
 
     def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
                          floor: float = -math.inf) -> np.ndarray:

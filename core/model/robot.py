@@ -10,6 +10,7 @@ one place that converts.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from collections.abc import Mapping
@@ -167,6 +168,16 @@ class Robot:
         x = np.asarray(x, dtype=float)
         return (np.where(np.isfinite(self.lower), self.lower, x - math.pi),
                 np.where(np.isfinite(self.upper), self.upper, x + math.pi))
+
+    def within_margin(self, margin: float, around: np.ndarray) -> Robot:
+        """This robot with its finite position limits moved ``margin`` inwards, but never
+        past ``around`` (a start closer to a limit than the margin may stay where it is, and
+        go no farther out). Continuous joints keep having none."""
+        x = np.clip(np.asarray(around, dtype=float), self.lower, self.upper)
+        finite = np.isfinite(self.lower) & np.isfinite(self.upper)
+        lower = np.where(finite, np.minimum(self.lower + margin, x), self.lower)
+        upper = np.where(finite, np.maximum(self.upper - margin, x), self.upper)
+        return dataclasses.replace(self, lower=lower, upper=upper)
 
     def within_limits(self, x: np.ndarray, *, tol: float = 1e-9) -> np.ndarray:
         """Per-joint flags: is each coordinate inside its position limits (``tol`` in rad/m)?"""

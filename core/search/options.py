@@ -25,6 +25,7 @@ class PlanStatus(enum.Enum):
     GOAL_UNREACHABLE = "goal_unreachable"  # the goal point lies outside the arm's reach
     NO_PATH = "no_path"  # the search exhausted the lattice at every step tried
     BUDGET_EXHAUSTED = "budget_exhausted"  # max expansions or timeout
+    LIMITS_UNMET = "limits_unmet"  # no timed table held every limit (a motion's status)
 
 
 class Heuristic(enum.Enum):

@@ -257,6 +257,13 @@ function limitsFor(key, robot, request) {
   return sym(robot.effort_limit || new Array(n).fill(null));
 }
 
+// Is the value past its limit (lower or upper; null or infinite: no limit)?
+function beyond(v, lower, upper) {
+  const tol = 1e-9;
+  return (lower !== null && isFinite(lower) && v < lower - tol)
+    || (upper !== null && isFinite(upper) && v > upper + tol);
+}
+
 function drawPlots(tNow) {
   const titles = { q: "q, rad", qd: "qd, rad/s", qdd: "qdd, rad/s^2", tau: "tau, N m" };
   for (const key of Object.keys(titles)) {
@@ -297,6 +304,12 @@ function drawPlots(tNow) {
             polyline(ctx, [[X(0), Y(v), 1], [X(t[t.length - 1]), Y(v), 1]], color, [3, 3]);
           }
         }
+        // Rows beyond a limit, in red.
+        ctx.fillStyle = "#d00";
+        rows.forEach((r, i) => {
+          if (beyond(r[j], lim.lo[j], lim.hi[j])) ctx.fillRect(X(t[i]) - 2, Y(r[j]) - 2, 4, 4);
+        });
+        ctx.fillStyle = "#333";
       }
     }
     polyline(ctx, [[X(tNow), 22, 1], [X(tNow), canvas.height - 18, 1]], "#000", [2, 2]);

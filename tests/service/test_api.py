@@ -227,6 +227,29 @@ class TestPlans:
         assert plan.metrics.cost_unit == "s"
         assert plan.verification.min_clearance_m is None  # no obstacles
 
+    def test_the_answer_proves_the_position_limits_and_keeps_a_margin(
+            self, server: Server, answer: dict, panda: Robot,
+            mbm: dict[str, list[MbmProblem]]) -> None:
+        check = answer["json"]["verification"]
+        q = np.array(answer["json"]["table"]["q"])
+        assert len(check["worst_position_ratio"]) == 7
+        assert max(check["worst_position_ratio"]) <= 1.0 and check["limits_ok"]
+        assert check["min_position_margin_rad"] == pytest.approx(
+            float(np.min(np.minimum(q - panda.lower, panda.upper - q))))
+        # table_pick #9 runs into a limit; asked for 0.05 rad, the table keeps them.
+        problem = next(p for p in mbm["table_pick"] if p.index == 9)
+        plain = server.client.post("/v1/plans", json=plan_body(problem)).json()
+        assert plain["verification"]["min_position_margin_rad"] < 0.01
+        kept = server.client.post("/v1/plans", json=plan_body(problem,
+                                                             position_margin_rad=0.05))
+        assert kept.status_code == 200, kept.text
+        q = np.array(kept.json()["table"]["q"])
+        assert np.all(q >= panda.lower + 0.05 - 1e-9) and np.all(q <= panda.upper - 0.05 + 1e-9)
+        assert kept.json()["verification"]["min_position_margin_rad"] >= 0.05 - 1e-9
+        for bad in (-0.01, 1.5):
+            error_of(server.client.post("/v1/plans", json=plan_body(
+                problem, position_margin_rad=bad)), 422, "invalid_input", "position_margin_rad")
+
     def test_failed_plans_are_clear_outcomes(self, server: Server,
                                               mbm: dict[str, list[MbmProblem]]) -> None:
         problem = mbm["bookshelf_small"][3]

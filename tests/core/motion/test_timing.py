@@ -249,7 +249,8 @@ def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
     world = CollisionWorld(arm, [post])
     velocity, acceleration = arm.velocity_limit, np.array([4.0, 4.0])
     # A bound so loose that the chunk's curve is the straight line, which hits the post.
-    limits = _Limits(velocity=velocity, acceleration=acceleration, jerk=None)
+    limits = _Limits(velocity=velocity, acceleration=acceleration, jerk=None, lower=arm.lower,
+                     upper=arm.upper, bounds=(arm.lower, arm.upper))
     parts, stopped = _chunked(world, nodes, 2.0, limits, acceleration, MotionOptions())
     assert stopped == 1 and len(parts) == len(nodes) - 1
     timed = _concatenate(parts, nodes[0])

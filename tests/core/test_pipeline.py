@@ -1,0 +1,131 @@
+"""The whole pipeline keeps every limit: the MotionBenchMaker problems whose tables used to
+leave the position limits, a margin kept inside them, and a motion no timing can hold."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from core.benchmarks import MbmProblem
+from core.collision import CollisionWorld
+from core.errors import InvalidInputError
+from core.model.robot import Robot
+from core.motion.smoothing import LIMIT_TOLERANCE
+from core.pipeline import MotionOptions, plan_motion
+from core.search import PlannerOptions, PlanStatus
+from robots.build import build_robot
+from tests.robots_planar import pendulum_urdf, slider_urdf
+
+#: Problems (the scene file's ``index``) whose tables left the Panda's position limits by up
+#: to 0.05 rad before the smoother held its curves inside them.
+LEFT_LIMITS = {"bookshelf_small": [5, 9, 18, 20], "table_pick": [9, 11, 20],
+               "table_under_pick": [5, 7, 11, 14, 17, 20]}
+QUICK = {("bookshelf_small", 9), ("table_pick", 20), ("table_under_pick", 7)}
+CASES = [pytest.param(scene, index, marks=() if (scene, index) in QUICK else pytest.mark.slow,
+                      id=f"{scene}-{index}")
+         for scene, indices in LEFT_LIMITS.items() for index in indices]
+
+
+def _problem(mbm: dict[str, list[MbmProblem]], scene: str, index: int) -> MbmProblem:
+    return next(p for p in mbm[scene] if p.index == index)
+
+
+def _inside(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    return bool(np.all(q >= lower - LIMIT_TOLERANCE) and np.all(q <= upper + LIMIT_TOLERANCE))
+
+
+@pytest.mark.parametrize(("scene", "index"), CASES)
+def test_tables_that_left_the_limits_now_keep_them(
+        panda: Robot, mbm: dict[str, list[MbmProblem]], scene: str, index: int) -> None:
+    problem = _problem(mbm, scene, index)
+    motion = plan_motion(CollisionWorld(panda, problem.obstacles), problem.goal_point,
+                         problem.start)
+    assert motion.solved and motion.timed is not None and motion.verification is not None
+    check = motion.verification
+    assert check.collision_free and check.limits_ok and check.position_ok
+    assert check.worst_position is not None and float(np.max(check.worst_position)) <= 1.0
+    assert _inside(motion.timed.q, panda.lower, panda.upper)
+    # Rows inside a box keep the straight motion between them inside: checked anyway.
+    mid = 0.5 * (motion.timed.q[1:] + motion.timed.q[:-1])
+    assert _inside(mid, panda.lower, panda.upper)
+    np.testing.assert_array_equal(motion.timed.q[0], problem.start)
+    if motion.smoothed is not None:
+        assert motion.smoothed.max_deviation <= motion.smoothed.bound
+
+
+def test_the_verification_reports_the_positions(panda: Robot,
+                                                mbm: dict[str, list[MbmProblem]]) -> None:
+    problem = mbm["box"][0]
+    motion = plan_motion(CollisionWorld(panda, problem.obstacles), problem.goal_point,
+                         problem.start)
+    check = motion.verification
+    assert motion.timed is not None and check is not None and check.worst_position is not None
+    q = motion.timed.q
+    mid, half = 0.5 * (panda.lower + panda.upper), 0.5 * (panda.upper - panda.lower)
+    np.testing.assert_allclose(check.worst_position, np.max(np.abs(q - mid), axis=0) / half)
+    assert check.min_position_margin_rad == pytest.approx(
+        float(np.min(np.minimum(q - panda.lower, panda.upper - q))))
+
+
+def test_a_margin_is_kept_inside_the_limits(panda: Robot,
+                                            mbm: dict[str, list[MbmProblem]]) -> None:
+    """table_pick #9 runs into a limit of the Panda; with a margin of 0.05 rad the whole
+    table (and the plan) keeps that far from every limit."""
+    problem = _problem(mbm, "table_pick", 9)
+    world = CollisionWorld(panda, problem.obstacles)
+    plain = plan_motion(world, problem.goal_point, problem.start)
+    assert plain.verification is not None and plain.verification.min_position_margin_rad < 0.01
+    margin = 0.05
+    gap = np.minimum(problem.start - panda.lower, panda.upper - problem.start)
+    assert np.all(gap > margin)  # the start is inside the band
+    motion = plan_motion(world, problem.goal_point, problem.start,
+                         MotionOptions(position_margin_rad=margin))
+    assert motion.solved and motion.timed is not None and motion.verification is not None
+    assert motion.verification.min_position_margin_rad >= margin - 1e-9
+    assert _inside(motion.timed.q, panda.lower + margin, panda.upper - margin)
+    assert _inside(motion.plan.waypoints, panda.lower + margin, panda.upper - margin)
+    assert motion.verification.limits_ok
+
+
+def test_a_joint_that_starts_inside_the_margin_goes_no_farther_out() -> None:
+    slider = build_robot(slider_urdf(), name="slider", ee_frame="tip",
+                         acceleration_limit=[1.0, 4.0, 4.0])
+    start = np.array([0.01, 0.0, 1.0])  # the lift 1 cm above its lower limit
+    goal = slider.ee_position(np.array([0.3, 0.8, -0.6]))
+    options = MotionOptions(planner=PlannerOptions(step_rad=0.05), position_margin_rad=0.05)
+    motion = plan_motion(CollisionWorld(slider), goal, start, options)
+    assert motion.solved and motion.timed is not None
+    q = motion.timed.q
+    assert np.all(q[:, 0] >= 0.01 - LIMIT_TOLERANCE)  # never lower than it started
+    assert np.all(q[:, 0] <= 0.4 - 0.05 + LIMIT_TOLERANCE)
+    assert np.all(np.abs(q[:, 1:]) <= 2.0 - 0.05 + LIMIT_TOLERANCE)
+    assert motion.verification is not None and motion.verification.limits_ok
+
+
+def test_a_margin_wider_than_half_a_range_is_refused() -> None:
+    slider = build_robot(slider_urdf(), name="slider", ee_frame="tip",
+                         acceleration_limit=[1.0, 4.0, 4.0])
+    with pytest.raises(InvalidInputError) as err:
+        plan_motion(CollisionWorld(slider), np.array([0.5, 0.2, 0.2]), np.array([0.2, 0, 0]),
+                    MotionOptions(position_margin_rad=0.2))
+    assert err.value.field == "position_margin_rad" and "lift" in str(err.value)
+    for bad in (-0.1, math.nan, 2.0):
+        with pytest.raises(InvalidInputError) as err:
+            MotionOptions(position_margin_rad=bad)
+        assert err.value.field == "position_margin_rad"
+
+
+def test_a_motion_no_timing_can_hold_is_limits_unmet() -> None:
+    """A pendulum whose weight alone needs more torque than its drive has: no slower table
+    helps, and the answer says so instead of returning the table as a success."""
+    pendulum = build_robot(pendulum_urdf(mass=10.0), name="pendulum", ee_frame="tip",
+                           acceleration_limit=[2.0])
+    start = np.array([0.3])
+    goal = pendulum.ee_position(np.array([0.9]))
+    motion = plan_motion(CollisionWorld(pendulum), goal, start,
+                         MotionOptions(planner=PlannerOptions(step_rad=0.05)))
+    assert motion.status is PlanStatus.LIMITS_UNMET and not motion.solved
+    assert "j1" in motion.message and "torque" in motion.message
+    assert motion.verification is not None and not motion.verification.limits_ok
