@@ -63,6 +63,8 @@ def serve(tree: Path) -> None:
     """Plan the problems named on standard input (``scene index`` a line), one JSON line
     each on standard output, with the code of ``tree``."""
     sys.path.insert(0, str(tree))
+    import numpy as np
+
     import core
     from core.benchmarks import load_mbm_scene
     from core.collision import CollisionWorld
@@ -87,6 +89,8 @@ def serve(tree: Path) -> None:
         motion = plan_motion(world, problem.goal_point, problem.start)
         total = time.perf_counter() - t0
         answer = {"status": motion.status.value, "checks": world.checks,
+                  "duration_s": None, "energy_j": None, "position": None,
+                  "fallback": bool(getattr(motion, "fallback", False)),
                   "bounds": world.bounds, "distances": world.distances,
                   "plan": _digest(motion.plan.waypoints),
                   "expanded": motion.plan.expanded,
@@ -95,6 +99,11 @@ def serve(tree: Path) -> None:
         if motion.solved:
             timed = motion.timed
             answer["table"] = _digest(timed.t, timed.q, timed.qd, timed.qdd, motion.tau)
+            answer["duration_s"] = timed.duration_s
+            answer["energy_j"] = motion.energy_j
+            # How far the table went beyond the position limits (rad; <= 0: inside).
+            answer["position"] = float(max(np.max(panda.lower - timed.q),
+                                           np.max(timed.q - panda.upper)))
         out.write(json.dumps(answer) + "\n")
         out.flush()
 
@@ -175,6 +184,12 @@ def main() -> None:
         args.out.write_text(report + "\n", encoding="utf-8")
 
 
+def _median_ratio(pairs: list[tuple[float, float]]) -> str:
+    """The median of ``here / base`` over ``(base, here)`` pairs, with their count."""
+    ratios = [here / base for base, here in pairs if base > 0]
+    return f"{statistics.median(ratios):.3f} ({len(ratios)})" if ratios else "-"
+
+
 def _report(rows: list[tuple[str, int, dict[str, Any], dict[str, Any]]], rev: str,
             scenes: list[str], problems: int) -> str:
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
@@ -187,10 +202,16 @@ def _report(rows: list[tuple[str, int, dict[str, Any], dict[str, Any]]], rev: st
              "`plan_motion` with default options, both versions started together on each "
              "problem. *same plan*: waypoints equal to the bit; *same table*: t, q, qd, qdd, "
              "tau equal to the bit (or both unsolved); *ratio*: this version's time over the "
-             "base's, per problem, median.", "",
+             "base's, per problem, median. *in limits*: solved tables whose every row is "
+             "inside the joint position limits (1e-9 rad); *worst beyond*: the farthest a "
+             "table went past a limit; *duration*, *energy*: this "
+             "version's over the base's, median over the problems whose tables differ (both "
+             "solved); *fallback*: tables timed in chunks.", "",
              "| scene | problems | solved (base / here) | same plan | same table "
-             "| Coal checks (base / here) | same counts | search ratio | total ratio |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| Coal checks (base / here) | same counts | search ratio | total ratio "
+             "| in limits (base / here) | worst beyond, rad (base / here) | duration | energy "
+             "| fallback (base / here) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     differing: list[str] = []
     for scene in scenes:
         sub = [(i, a, b) for s, i, a, b in rows if s == scene]
@@ -205,13 +226,26 @@ def _report(rows: list[tuple[str, int, dict[str, Any], dict[str, Any]]], rev: st
         checks = (sum(a["checks"] for _, a, _ in sub), sum(b["checks"] for _, _, b in sub))
         search = statistics.median(b["search_s"] / max(a["search_s"], 1e-9) for _, a, b in sub)
         total = statistics.median(b["total_s"] / max(a["total_s"], 1e-9) for _, a, b in sub)
+        inside = (sum(a["position"] is not None and a["position"] <= 1e-9 for _, a, _ in sub),
+                  sum(b["position"] is not None and b["position"] <= 1e-9 for _, _, b in sub))
+        beyond = tuple(max([r["position"] for r in side if r["position"] is not None],
+                               default=0.0) for side in ([a for _, a, _ in sub],
+                                                         [b for _, _, b in sub]))
+        changed = [(a, b) for _, a, b in sub if a["table"] != b["table"]
+                   and a["duration_s"] is not None and b["duration_s"] is not None]
+        duration = _median_ratio([(a["duration_s"], b["duration_s"]) for a, b in changed])
+        energy = _median_ratio([(a["energy_j"], b["energy_j"]) for a, b in changed])
+        fallback = (sum(a["fallback"] for _, a, _ in sub), sum(b["fallback"] for _, _, b in sub))
         lines.append(f"| {scene} | {len(sub)} | {solved[0]} / {solved[1]} | {same_plan} "
                      f"| {same_table} | {checks[0]} / {checks[1]} | {same_counts} "
-                     f"| {search:.3f} | {total:.3f} |")
-        differing += [f"{scene} #{i}" for i, a, b in sub
+                     f"| {search:.3f} | {total:.3f} | {inside[0]} / {inside[1]} "
+                     f"| {max(beyond[0], 0.0):.4f} / {max(beyond[1], 0.0):.4f} | {duration} "
+                     f"| {energy} | {fallback[0]} / {fallback[1]} |")
+        differing += [f"{scene} #{i + 1}" for i, a, b in sub
                       if (a["plan"], a["table"], a["checks"]) != (b["plan"], b["table"],
                                                                     b["checks"])]
-    lines += ["", "Problems that differ: " + (", ".join(differing) if differing else "none.")]
+    lines += ["", "Problems that differ (their `index` in the scene file): "
+              + (", ".join(differing) if differing else "none.")]
     return "\n".join(lines)
 
 

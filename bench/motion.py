@@ -5,8 +5,10 @@
 Each problem goes through ``plan_motion`` with its defaults (Panda limits: URDF velocity,
 Franka's published accelerations, URDF effort). Per scene: plans timed, the smoothing degree
 (largest piece), the node deviation over its bound, the motion's duration and mechanical
-energy, the worst |qd|, |qdd|, |tau| to limit ratios, how often the smoothing bound had to be
-tightened, and how often the node-to-node fallback was used. Prints Markdown.
+energy, the worst |qd|, |qdd|, |tau| to limit ratios, the tables inside the position limits
+(must be all) and the worst position ratio, how often the smoothing bound had to be tightened,
+and how often the node-to-node fallback was used. Prints Markdown. What a change costs in
+duration and energy, problem by problem against an earlier version: ``bench/lockstep.py``.
 """
 
 from __future__ import annotations
@@ -49,16 +51,20 @@ def main() -> None:
              "*TOPP-RA, same path*: the smoothed path (sampled 10 times a node, cubic spline) "
              "timed by TOPP-RA under the same velocity and acceleration limits (no jerk "
              "limit), with its own worst qdd ratio on the 10 ms table; *ours / TOPP-RA*: "
-             "duration ratio per problem. Needs the benchmark extra.", "",
+             "duration ratio per problem; *in position limits*: tables whose every row is "
+             "inside the joint position limits (1e-9 rad); *position ratio*: the worst "
+             "joint's used fraction of the way from the middle of its range to a limit "
+             "(<= 1: held). Needs the benchmark extra.", "",
              "| scene | timed | degree | deviation / bound | duration s | energy J "
-             "| qd ratio | qdd ratio | tau ratio | jerk ratio | tightened | fallback | total s "
+             "| qd ratio | qdd ratio | tau ratio | jerk ratio | in position limits "
+             "| position ratio | tightened | fallback | total s "
              "| TOPP-RA duration s | TOPP-RA qdd ratio | ours / TOPP-RA |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scene in MBM_SCENES:
         rows: dict[str, list[float]] = {k: [] for k in (
             "degree", "dev", "dur", "energy", "v", "a", "tau", "jerk", "total", "topp",
-            "topp_a", "ratio")}
-        timed = tightened = fallback = 0
+            "topp_a", "ratio", "pos")}
+        timed = tightened = fallback = inside = 0
         for problem in load_mbm_scene(ROOT / "bench" / "mbm", scene)[: args.problems]:
             world = CollisionWorld(panda, problem.obstacles)
             t0 = time.perf_counter()
@@ -78,6 +84,10 @@ def main() -> None:
             rows["v"].append(float(np.max(check.worst_velocity)))
             rows["a"].append(float(np.max(check.worst_acceleration)))
             rows["tau"].append(float(np.max(check.worst_torque)))
+            assert check.worst_position is not None
+            rows["pos"].append(float(np.max(check.worst_position)))
+            q = motion.timed.q
+            inside += bool(np.all(q >= panda.lower - 1e-9) and np.all(q <= panda.upper + 1e-9))
             if check.worst_jerk is not None:
                 rows["jerk"].append(float(np.max(check.worst_jerk)))
             rows["total"].append(total)
@@ -96,6 +106,7 @@ def main() -> None:
             f"{med_max(rows['dev'])} | {med_max(rows['dur'])} | {med_max(rows['energy'], '.0f')}"
             f" | {med_max(rows['v'], '.3f')} | {med_max(rows['a'], '.3f')} | "
             f"{med_max(rows['tau'], '.3f')} | {med_max(rows['jerk'], '.3f')} | "
+            f"{inside}/{timed} | {med_max(rows['pos'], '.4f')} | "
             f"{tightened} | {fallback} | {med_max(rows['total'])} | "
             f"{med_max(rows['topp'])} | {med_max(rows['topp_a'], '.3f')} | "
             f"{med_max(rows['ratio'])} |")
