@@ -38,7 +38,8 @@ from core.motion.timing import TimedPath, time_path
 from core.motion.verification import Verification, table_clearance, verify
 from core.search.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
 
-__all__ = ["MotionOptions", "MotionPlan", "plan_motion"]
+__all__ = ["MotionLimits", "MotionOptions", "MotionPlan", "Timing", "motion_limits", "plan_motion",
+           "time_nodes"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,7 +107,7 @@ def _limits(given: tuple[float, ...] | None, robot_value: np.ndarray | None, dof
 
 
 @dataclass(frozen=True)
-class _Limits:
+class MotionLimits:
     """The limits a motion is timed and verified against, per joint: ``lower``/``upper`` the
     robot's position limits, ``bounds`` what the motion keeps to (less the margin)."""
 
@@ -128,12 +129,15 @@ class _Limits:
                          else acceleration, jerk=self.jerk, sample_period_s=period)
 
 
-def _robot_limits(robot: Robot, options: MotionOptions,
-                  bounds: tuple[np.ndarray, np.ndarray]) -> _Limits:
+def motion_limits(robot: Robot, options: MotionOptions,
+                  bounds: tuple[np.ndarray, np.ndarray] | None = None) -> MotionLimits:
+    """The limits of ``options`` (or the robot's own) for timing and verifying a motion;
+    ``bounds``: the positions it keeps to (default the robot's limits)."""
+    bounds = (robot.lower, robot.upper) if bounds is None else bounds
     jerk = None
     if options.jerk_limit is not None or robot.jerk_limit is not None:
         jerk = _limits(options.jerk_limit, robot.jerk_limit, robot.dof, "jerk_limit")
-    return _Limits(
+    return MotionLimits(
         velocity=_limits(options.velocity_limit, robot.velocity_limit, robot.dof,
                          "velocity_limit"),
         acceleration=_limits(options.acceleration_limit, robot.acceleration_limit, robot.dof,
@@ -141,7 +145,7 @@ def _robot_limits(robot: Robot, options: MotionOptions,
         jerk=jerk, lower=robot.lower, upper=robot.upper, bounds=bounds)
 
 
-def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: _Limits,
+def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: MotionLimits,
             options: MotionOptions) -> Verification:
     """The dense check and the limits; the clearance (distance queries, the slow part) is
     measured once, on the table that is kept."""
@@ -189,14 +193,14 @@ def _concatenate(parts: list[TimedPath], first: np.ndarray) -> TimedPath:
                      qdd=np.vstack(qdd), duration_s=offset)
 
 
-def _stop_at_nodes(nodes: np.ndarray, limits: _Limits, acceleration: np.ndarray,
+def _stop_at_nodes(nodes: np.ndarray, limits: MotionLimits, acceleration: np.ndarray,
                    period: float) -> list[TimedPath]:
     """Each straight transition timed rest to rest."""
     return [limits.time(smooth(np.array([a, b]), 1.0), period, acceleration)
             for a, b in itertools.pairwise(nodes) if not np.allclose(a, b)]
 
 
-def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: _Limits,
+def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: MotionLimits,
              acceleration: np.ndarray, options: MotionOptions, chunk: int = 8
              ) -> tuple[list[TimedPath], int]:
     """The fallback: the plan cut into chunks of ``chunk`` transitions, each smoothed and
@@ -260,20 +264,26 @@ def _margin_world(world: CollisionWorld, start: np.ndarray, margin: float) -> Co
     return world.with_robot(robot.within_margin(margin, start))
 
 
-def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
-                options: MotionOptions = MotionOptions()) -> MotionPlan:
-    """Search, smooth, time, compute torques and verify; see the module docstring."""
+@dataclass(frozen=True)
+class Timing:
+    """A discrete plan timed: the table, its torques and check, the curve it follows (None
+    where it was timed in chunks), how often the bound was halved, and whether it fell back."""
+
+    timed: TimedPath
+    tau: np.ndarray
+    check: Verification
+    smoothed: SmoothPath | None
+    tightened: int
+    fallback: bool
+
+
+def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: MotionLimits,
+               options: MotionOptions) -> Timing:
+    """The discrete plan ``nodes`` (lattice step ``step``) smoothed, timed, given torques and
+    checked; tightened and then timed in chunks where the curve collides, leaves the position
+    bounds or breaks a limit (see the module docstring). The answer's check says whether the
+    table holds; the caller decides what a failed one means."""
     robot = world.robot
-    planning = _margin_world(world, start, options.position_margin_rad)
-    limits = _robot_limits(robot, options, (planning.robot.lower, planning.robot.upper))
-    if planning is not world and not np.all(robot.within_limits(np.asarray(start, float))):
-        planning = world  # the search names the joint outside its limits
-    world = planning
-    plan = plan_path(world, goal, start, options.planner)
-    if not plan.solved:
-        return MotionPlan(status=plan.status, message=plan.message, plan=plan)
-    nodes = plan.waypoints
-    step = plan.step_rad
     tightened = 0
     path: SmoothPath | None = None
     timed: TimedPath | None = None
@@ -297,31 +307,48 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         if ok or tightened >= options.tighten_steps:
             break
         tightened += 1
-    fallback = not ok
-    smoothed: SmoothPath | None = path
-    if fallback or timed is None:
-        smoothed = None
+    if ok and timed is not None:
+        return Timing(timed=timed, tau=tau, check=check, smoothed=path, tightened=tightened,
+                      fallback=False)
 
-        def chunked(acc: np.ndarray) -> TimedPath:
-            parts, _ = _chunked(world, nodes, step, limits, acc, options)
-            return _concatenate(parts, nodes[0])
+    def chunked(acc: np.ndarray) -> TimedPath:
+        parts, _ = _chunked(world, nodes, step, limits, acc, options)
+        return _concatenate(parts, nodes[0])
 
-        timed, tau = _within_torque(robot, chunked, limits.acceleration)
-        check = _verify(world, timed, tau, limits, options)
-        if not check.collision_free:  # cannot happen for a plan the search verified
-            return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
-                              message="no timed motion passed the dense collision check")
-        if not check.limits_ok:  # torques that the slower timing could not bring down
-            return MotionPlan(status=PlanStatus.LIMITS_UNMET, plan=plan, verification=check,
-                              message="no timed motion held every limit: "
-                              + check.worst_limit(robot.joint_names))
+    timed, tau = _within_torque(robot, chunked, limits.acceleration)
+    return Timing(timed=timed, tau=tau, check=_verify(world, timed, tau, limits, options),
+                  smoothed=None, tightened=tightened, fallback=True)
+
+
+def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
+                options: MotionOptions = MotionOptions()) -> MotionPlan:
+    """Search, smooth, time, compute torques and verify; see the module docstring."""
+    robot = world.robot
+    planning = _margin_world(world, start, options.position_margin_rad)
+    limits = motion_limits(robot, options, (planning.robot.lower, planning.robot.upper))
+    if planning is not world and not np.all(robot.within_limits(np.asarray(start, float))):
+        planning = world  # the search names the joint outside its limits
+    world = planning
+    plan = plan_path(world, goal, start, options.planner)
+    if not plan.solved:
+        return MotionPlan(status=plan.status, message=plan.message, plan=plan)
+    timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
+    timed, tau, check = timing.timed, timing.tau, timing.check
+    tightened, fallback = timing.tightened, timing.fallback
+    if not check.collision_free:  # cannot happen for a plan the search verified
+        return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
+                          message="no timed motion passed the dense collision check")
+    if not check.limits_ok:  # torques that the slower timing could not bring down
+        return MotionPlan(status=PlanStatus.LIMITS_UNMET, plan=plan, verification=check,
+                          message="no timed motion held every limit: "
+                          + check.worst_limit(robot.joint_names))
     check = dataclasses.replace(check, min_clearance_m=table_clearance(world, timed.q))
     energy = mechanical_energy(timed.t, timed.qd, tau)
     message = plan.message + ("; no smoothed path passed the collision check: the plan is "
                               "timed in chunks that stop between them, node to node where "
                               "a chunk's curve collides" if fallback else "")
     return MotionPlan(status=PlanStatus.SOLVED, message=message, plan=plan, timed=timed,
-                      tau=tau, smoothed=smoothed,
-                      smoothing_bound=0.5 * math.sqrt(robot.dof) * step * 0.5**tightened,
+                      tau=tau, smoothed=timing.smoothed,
+                      smoothing_bound=0.5 * math.sqrt(robot.dof) * plan.step_rad * 0.5**tightened,
                       tightened=tightened, fallback=fallback, energy_j=energy,
                       verification=check)

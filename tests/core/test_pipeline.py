@@ -7,15 +7,18 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
 from core.errors import InvalidInputError
 from core.model.robot import Robot
 from core.motion.smoothing import LIMIT_TOLERANCE
-from core.pipeline import MotionOptions, plan_motion
+from core.pipeline import MotionOptions, motion_limits, plan_motion, time_nodes
 from core.search import PlannerOptions, PlanStatus
 from robots.build import build_robot
+from tests.core.motion.paths import ROBOTS, path_into_limits, robot_named
 from tests.robots_planar import pendulum_urdf, slider_urdf
 
 #: Problems (the scene file's ``index``) whose tables left the Panda's position limits by up
@@ -129,3 +132,26 @@ def test_a_motion_no_timing_can_hold_is_limits_unmet() -> None:
     assert motion.status is PlanStatus.LIMITS_UNMET and not motion.solved
     assert "j1" in motion.message and "torque" in motion.message
     assert motion.verification is not None and not motion.verification.limits_ok
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@settings(max_examples=5, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_random_paths_along_the_limits_give_tables_inside_them(name: str, seed: int) -> None:
+    """The whole way from discrete plan to table (smoothing held within the limits, the
+    tightening, the chunks and the node-to-node fall-back) on random paths pressed into the
+    limits: every row inside (so the straight motion between rows too), the ends exact, the
+    deviation within its bound."""
+    robot = robot_named(name)
+    step = 0.1 if name != "slider" else 0.05
+    nodes = path_into_limits(robot, np.random.default_rng(seed), step)
+    world = CollisionWorld(robot)
+    timing = time_nodes(world, nodes, step, motion_limits(robot, MotionOptions()),
+                        MotionOptions())
+    q = timing.timed.q
+    assert _inside(q, robot.lower, robot.upper)
+    assert timing.check.position_ok and timing.check.worst_position is not None
+    assert float(np.max(timing.check.worst_position)) <= 1.0 + 1e-9
+    np.testing.assert_array_equal(q[[0, -1]], nodes[[0, -1]])
+    if timing.smoothed is not None:
+        assert timing.smoothed.max_deviation <= timing.smoothed.bound

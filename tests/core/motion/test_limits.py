@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.model.robot import Robot
 from core.motion.smoothing import (
     LIMIT_TOLERANCE,
     Piece,
@@ -23,26 +22,8 @@ from core.motion.smoothing import (
 )
 from core.motion.timing import time_path
 from robots.build import build_robot
-from robots.builtin import load_builtin
-from tests.robots_planar import planar_urdf, slider_urdf
-
-ROBOTS = ["panda", "ur5", "ur10", "xarm7", "slider"]
-
-
-def _robot(name: str) -> Robot:
-    if name == "slider":
-        return build_robot(slider_urdf(), name="slider", ee_frame="tip",
-                           acceleration_limit=[1.0, 4.0, 4.0])
-    return load_builtin(name)
-
-
-_CACHE: dict[str, Robot] = {}
-
-
-def robot_named(name: str) -> Robot:
-    if name not in _CACHE:
-        _CACHE[name] = _robot(name)
-    return _CACHE[name]
+from tests.core.motion.paths import ROBOTS, path_into_limits, robot_named
+from tests.robots_planar import planar_urdf
 
 
 def _dense(path, per_node: int = 200) -> np.ndarray:
@@ -106,26 +87,6 @@ def test_infinite_limits_change_nothing() -> None:
     assert math.isinf(tight.lower[2]) and tight.lower[0] == pytest.approx(-3.0)
 
 
-def _path_into_limits(robot: Robot, rng: np.random.Generator, step: float) -> np.ndarray:
-    """A lattice-like walk (each joint at most ``step`` a node) that starts near a limit of
-    some joints, runs into them and along them for a while, then leaves."""
-    lower, upper = robot.limits_around(robot.reference)
-    dof = robot.dof
-    n = int(rng.integers(6, 40))
-    pressed = rng.random(dof) < 0.5
-    side = np.where(rng.random(dof) < 0.5, lower, upper)
-    x = np.where(pressed, side + (robot.reference - side) * rng.uniform(0.0, 0.1, dof),
-                 robot.reference)
-    towards = np.sign(side - x)
-    nodes = [x.copy()]
-    for i in range(n - 1):
-        push = pressed & (i < 0.7 * n)
-        move = np.where(push, towards * step, rng.uniform(-step, step, dof))
-        x = np.clip(x + move * (rng.random(dof) < 0.8), lower, upper)
-        nodes.append(x.copy())
-    return np.array(nodes)
-
-
 @pytest.mark.parametrize("name", ROBOTS)
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
@@ -138,7 +99,7 @@ def test_random_paths_along_the_limits_are_smoothed_and_timed_within_them(
     robot = robot_named(name)
     rng = np.random.default_rng(seed)
     step = 0.1 if name != "slider" else 0.05
-    nodes = _path_into_limits(robot, rng, step)
+    nodes = path_into_limits(robot, rng, step)
     path = smooth(nodes, step, lower=robot.lower, upper=robot.upper)
     np.testing.assert_allclose(path.evaluate(np.array([0.0, path.length_u])), nodes[[0, -1]],
                                rtol=0, atol=1e-9)
@@ -168,7 +129,7 @@ def test_most_paths_along_the_limits_keep_a_smooth_curve(
 
     def kept() -> int:
         rng = np.random.default_rng(11)
-        paths = [_path_into_limits(robot, rng, 0.1) for _ in range(40)]
+        paths = [path_into_limits(robot, rng, 0.1) for _ in range(40)]
         return sum(smooth(p, 0.1, lower=robot.lower, upper=robot.upper).limit_excess == 0.0
                    for p in paths)
 

@@ -240,7 +240,7 @@ def test_a_robot_without_acceleration_limits_needs_them_in_the_request() -> None
 
 
 def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
-    from core.pipeline import _chunked, _concatenate, _Limits
+    from core.pipeline import MotionLimits, _chunked, _concatenate
 
     arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
     nodes = np.array([[0.0, 0.0], [0.0, 0.6], [0.0, 1.2], [0.6, 1.2], [1.2, 1.2]])
@@ -249,7 +249,7 @@ def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
     world = CollisionWorld(arm, [post])
     velocity, acceleration = arm.velocity_limit, np.array([4.0, 4.0])
     # A bound so loose that the chunk's curve is the straight line, which hits the post.
-    limits = _Limits(velocity=velocity, acceleration=acceleration, jerk=None, lower=arm.lower,
+    limits = MotionLimits(velocity=velocity, acceleration=acceleration, jerk=None, lower=arm.lower,
                      upper=arm.upper, bounds=(arm.lower, arm.upper))
     parts, stopped = _chunked(world, nodes, 2.0, limits, acceleration, MotionOptions())
     assert stopped == 1 and len(parts) == len(nodes) - 1
