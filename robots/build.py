@@ -264,7 +264,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                   locked_joints=used, geometry_links=tuple(links), description=description,
                   acceleration_limit=(None if acceleration_limit is None
                                       else np.asarray(acceleration_limit, dtype=float)),
-                  jerk_limit=None if jerk_limit is None else np.asarray(jerk_limit, dtype=float))
+                  jerk_limit=None if jerk_limit is None else np.asarray(jerk_limit, dtype=float),
+                  warnings=() if srdf_info is None else srdf_info.warnings)
     _check_reference_free(robot)
     return robot
 

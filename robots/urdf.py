@@ -349,35 +349,59 @@ def parse_urdf(text: str, *, limits: UrdfLimits = DEFAULT_URDF_LIMITS,
 
 @dataclass(frozen=True, kw_only=True)
 class SrdfInfo:
-    """Disabled collision pairs (link names) and named joint states from an SRDF."""
+    """Disabled collision pairs (link names) and named joint states from an SRDF, and what was
+    skipped: ``warnings`` as ``(field, message)``."""
 
     disabled_pairs: frozenset[frozenset[str]]
     group_states: Mapping[str, Mapping[str, float]]
+    warnings: tuple[tuple[str, str], ...] = ()
+
+
+#: Skipped SRDF entries reported one by one; past this many, one line counts the rest.
+MAX_SRDF_WARNINGS = 200
 
 
 def parse_srdf(text: str, *, links: set[str] | frozenset[str] | tuple[str, ...],
                joints: Mapping[str, JointInfo], limits: UrdfLimits = DEFAULT_URDF_LIMITS,
                field_name: str = "srdf") -> SrdfInfo:
-    """Validate an SRDF against the URDF it belongs to (unknown names are errors, not ignored)."""
+    """Read an SRDF against the URDF it belongs to, as MoveIt does: an entry that names a link
+    or joint the URDF does not have (an SRDF written for a fuller robot) is skipped with a
+    warning, not refused. What cannot be meant is still refused: text that is not XML, another
+    root element, a value that is not a number."""
     root = _parse_xml(text, field_name, limits.max_urdf_bytes)
     if root.tag != "robot":
         raise InvalidRobotError("the root element must be <robot>", field=field_name)
     link_set = set(links)
+    warnings: list[tuple[str, str]] = []
     pairs: set[frozenset[str]] = set()
     for i, el in enumerate(root.findall("disable_collisions")):
         a, b = el.get("link1"), el.get("link2")
         where = f"{field_name}.disable_collisions[{i}]"
-        if a is None or b is None or a not in link_set or b not in link_set:
-            raise InvalidRobotError(f"unknown link {b if a in link_set else a!r}", field=where)
+        if a is None or b is None:
+            warnings.append((where, "needs link1 and link2; skipped"))
+            continue
+        unknown = [n for n in (a, b) if n not in link_set]
+        if unknown:
+            warnings.append((where, f"unknown link {unknown[0]!r}; skipped"))
+            continue
         pairs.add(frozenset((a, b)))
     states: dict[str, dict[str, float]] = {}
-    for el in root.findall("group_state"):
+    for i, el in enumerate(root.findall("group_state")):
+        name = el.get("name", "")
+        where = f"{field_name}.group_state[{i}]"
         values: dict[str, float] = {}
-        for j in el.findall("joint"):
-            name = j.get("name", "")
-            if name not in joints:
-                raise InvalidRobotError(f"unknown joint {name!r}",
-                                        field=f"{field_name}.group_state[{el.get('name')}]")
-            (values[name],) = _floats(j.get("value"), 1, f"{field_name}.group_state", bound=1e4)
-        states[el.get("name", "")] = values
-    return SrdfInfo(disabled_pairs=frozenset(pairs), group_states=states)
+        for k, j in enumerate(el.findall("joint")):
+            joint = j.get("name", "")
+            if joint not in joints:
+                warnings.append((f"{where}.joint[{k}]", f"unknown joint {joint!r} in group "
+                                 f"state {name!r}; skipped"))
+                continue
+            (values[joint],) = _floats(j.get("value"), 1, f"{where}.joint[{k}].value",
+                                       bound=1e4)
+        states[name] = values
+    if len(warnings) > MAX_SRDF_WARNINGS:
+        rest = len(warnings) - MAX_SRDF_WARNINGS
+        warnings = [*warnings[:MAX_SRDF_WARNINGS],
+                    (field_name, f"{rest} more entries skipped for the same reasons")]
+    return SrdfInfo(disabled_pairs=frozenset(pairs), group_states=states,
+                    warnings=tuple(warnings))

@@ -91,6 +91,7 @@ def robot_info(robot: Robot, *, builtin: bool) -> dict[str, Any]:
         "ee_frame": robot.ee_frame,
         "reference": robot.reference.tolist(),
         "locked_joints": dict(robot.locked_joints),
+        "warnings": [{"field": f, "message": m} for f, m in robot.warnings],
     }
 
 
@@ -306,7 +307,8 @@ class RegisterJob:
 
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
         robot_id = registry.register(self.spec)
-        return {"id": robot_id, "robot": robot_info(registry.get(robot_id), builtin=False)}
+        info = robot_info(registry.get(robot_id), builtin=False)
+        return {"id": robot_id, "robot": info, "warnings": info["warnings"]}
 
 
 @dataclass(frozen=True, kw_only=True)

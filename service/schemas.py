@@ -293,14 +293,27 @@ class SmoothRequest(_Request):
 
 
 class RobotUpload(_Request):
-    urdf: str = Field(min_length=1, max_length=8_000_000)
-    srdf: str | None = Field(None, max_length=8_000_000)
-    ee_frame: str = Field(min_length=1, max_length=200)
+    urdf: str = Field(min_length=1, max_length=8_000_000,
+                      description="the robot's URDF text; mesh file names in it are looked up "
+                      "among `meshes` (package://pkg/a.stl as pkg/a.stl)")
+    srdf: str | None = Field(None, max_length=8_000_000, description="optional SRDF text (as "
+                             "the MoveIt Setup Assistant writes it): its disable_collisions "
+                             "filter the self-collision pairs, its group_states can name the "
+                             "reference. Entries naming links or joints the URDF lacks are "
+                             "skipped and listed in the answer's warnings")
+    ee_frame: str = Field(min_length=1, max_length=200, description="the link whose origin is "
+                          "the end-effector point that plans aim at the goal")
     meshes: dict[str, str] = Field(default_factory=dict, description="file name -> base64 "
                                    "content; the URDF's package:// names resolve among them")
-    planning_joints: list[str] | None = Field(None, max_length=64)
-    locked_joints: dict[str, Finite] = Field(default_factory=dict)
-    reference: Joints | None = None
+    planning_joints: list[str] | None = Field(None, max_length=64, description="joints to "
+                                              "plan, in tree order; default the movable joints "
+                                              "from the root to ee_frame")
+    locked_joints: dict[str, Finite] = Field(default_factory=dict, description="values (rad, "
+                                             "or m for sliding joints) of joints that are not "
+                                             "planned; the others not planned sit at 0")
+    reference: Joints | None = Field(None, description="a collision-free posture of the "
+                                     "planning joints, the default start of plans; default "
+                                     "all zeros clipped to the limits")
 
     def to_job(self) -> RegisterJob:
         meshes: dict[str, bytes] = {}
@@ -329,6 +342,11 @@ class ErrorResponse(BaseModel):
     error: ErrorDetail
 
 
+class RobotWarning(BaseModel):
+    field: str = Field(description="where in the upload, e.g. srdf.disable_collisions[3]")
+    message: str
+
+
 class RobotInfo(BaseModel):
     name: str
     builtin: bool
@@ -346,6 +364,9 @@ class RobotInfo(BaseModel):
     ee_frame: str
     reference: list[float]
     locked_joints: dict[str, float]
+    warnings: list[RobotWarning] = Field(
+        default_factory=list, description="what reading the description skipped (SRDF entries "
+        "that name links or joints the URDF does not have), as MoveIt skips them")
 
 
 class RobotList(BaseModel):
@@ -356,6 +377,8 @@ class RobotList(BaseModel):
 class RobotUploaded(BaseModel):
     id: str
     robot: RobotInfo
+    warnings: list[RobotWarning] = Field(default_factory=list,
+                                         description="the same as robot.warnings")
 
 
 class Table(BaseModel):

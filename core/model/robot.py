@@ -80,6 +80,9 @@ class Robot:
     acceleration_limit: np.ndarray | None = None
     # Likewise for jerk; None: the timing keeps no jerk limit unless a request gives one.
     jerk_limit: np.ndarray | None = None
+    # What the description's reader skipped, as (field, message): SRDF entries naming links
+    # or joints this URDF lacks, say.
+    warnings: tuple[tuple[str, str], ...] = ()
     ee_frame_id: int = field(init=False)
     _q_index: np.ndarray = field(init=False, repr=False)
     _continuous: np.ndarray = field(init=False, repr=False)

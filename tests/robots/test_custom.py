@@ -115,10 +115,12 @@ class TestRefusedBeforeNativeCode:
         assert refused("<sdf/>").field == "urdf"
         assert refused("").field == "urdf"
 
-    def test_srdf_unknown_link(self, no_native: None) -> None:
-        srdf = ('<robot name="planar"><disable_collisions link1="link1" link2="nope" '
-                'reason="Never"/></robot>')
-        assert refused(planar_urdf(), srdf=srdf).field == "srdf.disable_collisions[0]"
+    def test_srdf_that_cannot_be_meant(self, no_native: None) -> None:
+        assert refused(planar_urdf(), srdf="<robot><disable_collisions").field == "srdf"
+        assert refused(planar_urdf(), srdf="<sdf/>").field == "srdf"
+        bad_value = ('<robot name="planar"><group_state name="home" group="arm">'
+                     '<joint name="j1" value="fast"/></group_state></robot>')
+        assert refused(planar_urdf(), srdf=bad_value).field == "srdf.group_state[0].joint[0].value"
 
     def test_unknown_ee_frame_and_joint(self, no_native: None) -> None:
         assert refused(planar_urdf(), ee_frame="hand").field == "ee_frame"
@@ -188,6 +190,28 @@ class TestBuilt:
     def test_reference_in_self_collision_is_refused(self) -> None:
         err = refused(planar_urdf(), reference=[0.0, 2.0, 2.0])
         assert err.field == "reference" and "link1" in err.message
+
+    def test_srdf_entries_for_a_fuller_robot_are_skipped_with_warnings(self) -> None:
+        """As MoveIt reads an SRDF: entries naming links or joints this URDF lacks are
+        skipped, each with a warning that names it; the rest still apply."""
+        srdf = ('<robot name="planar">'
+                '<disable_collisions link1="link1" link2="nope" reason="Never"/>'
+                '<disable_collisions link1="link1" link2="link3" reason="Never"/>'
+                '<disable_collisions link1="link2" reason="Never"/>'
+                '<group_state name="home" group="arm"><joint name="j1" value="0.3"/>'
+                '<joint name="gripper" value="0.04"/></group_state></robot>')
+        robot = build_robot(planar_urdf(), name="p", ee_frame="tip", srdf=srdf,
+                            reference="home")
+        assert robot.warnings == (
+            ("srdf.disable_collisions[0]", "unknown link 'nope'; skipped"),
+            ("srdf.disable_collisions[2]", "needs link1 and link2; skipped"),
+            ("srdf.group_state[0].joint[1]",
+             "unknown joint 'gripper' in group state 'home'; skipped"))
+        links = {frozenset((robot.geometry_links[a], robot.geometry_links[b]))
+                 for a, b in robot.self_pairs}
+        assert frozenset(("link1", "link3")) not in links
+        assert robot.reference.tolist() == [0.3, 0.0, 0.0]
+        assert build_robot(planar_urdf(), name="p", ee_frame="tip").warnings == ()
 
     def test_srdf_disables_a_pair(self) -> None:
         srdf = ('<robot name="planar"><disable_collisions link1="link1" link2="link3" '

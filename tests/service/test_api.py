@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.benchmarks import MbmProblem
+from core.benchmarks import MbmProblem, obstacle_from_dict
 from core.collision import CollisionWorld
 from core.model.robot import Robot
 from core.model.scene import Pose, Sphere, obstacle_to_dict
@@ -31,7 +31,7 @@ from service.schemas import (
 )
 from tests.robots.test_custom import panda_mesh_bytes
 from tests.robots_planar import planar_urdf, two_link_urdf
-from tests.service.server import Server
+from tests.service.server import REPO, Server
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -124,6 +124,34 @@ class TestRobots:
         check = server.client.post("/v1/collisions", json={
             "robot": uploaded.id, "configurations": [[0.0, 0.0, 0.0], [0.0, 3.0, 3.0]]})
         assert [r["free"] for r in check.json()["results"]] == [True, False]
+
+    def test_the_fetch_as_its_authors_wrote_it_uploads_with_warnings_and_plans(
+            self, server: Server) -> None:
+        """The Fetch's URDF, meshes and SRDF untouched: its SRDF names 87 links this URDF
+        lacks, which are skipped (as MoveIt skips them) and listed; the robot then plans."""
+        root = REPO / "bench" / "fetch" / "robot"
+        meshes = {f"meshes/{p.name}": base64.b64encode(p.read_bytes()).decode()
+                  for p in sorted((root / "meshes").iterdir())}
+        response = server.client.post("/v1/robots", json={
+            "urdf": (root / "fetch.urdf").read_text(), "srdf": (root / "fetch.srdf").read_text(),
+            "ee_frame": "gripper_link", "meshes": meshes})
+        assert response.status_code == 201, response.text
+        uploaded = RobotUploaded.model_validate(response.json())
+        assert len(uploaded.warnings) == 87 == len(uploaded.robot.warnings)
+        first = uploaded.warnings[0]
+        assert first.field == "srdf.disable_collisions[1]" and "bellows_link2" in first.message
+        described = server.client.get(f"/v1/robots/{uploaded.id}").json()
+        assert described["warnings"] == [w.model_dump() for w in uploaded.warnings]
+        assert described["dof"] == 8 and described["joint_kinds"][0] == "prismatic"
+        problem = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())[
+            "problems"][0]
+        plan = server.client.post("/v1/plans", json={
+            "robot": uploaded.id, "start": problem["start"],
+            "goal": {"position": problem["goal_points"][0]},
+            "obstacles": [obstacle_to_dict(obstacle_from_dict(o)) for o in problem["obstacles"]],
+            "acceleration_limit": [0.5] + [2.0] * 7})
+        assert plan.status_code == 200, plan.text
+        assert plan.json()["verification"]["limits_ok"]
 
     def test_an_uploaded_robot_needs_acceleration_limits_to_plan(self, server: Server) -> None:
         robot_id = server.client.post("/v1/robots", json={

@@ -79,10 +79,8 @@ class TestRobotUploads:
         refused(server, "/v1/robots", {"urdf": urdf, "ee_frame": "tip"}, 422, "invalid_robot",
                 field)
 
-    def test_srdf_naming_an_unknown_link(self, server: Server) -> None:
-        srdf = ('<robot name="planar"><disable_collisions link1="link1" link2="nowhere" '
-                'reason="x"/></robot>')
-        error = refused(server, "/v1/robots", {"urdf": planar_urdf(), "srdf": srdf,
+    def test_srdf_that_is_not_xml(self, server: Server) -> None:
+        error = refused(server, "/v1/robots", {"urdf": planar_urdf(), "srdf": "<robot><x",
                                                "ee_frame": "tip"}, 422, "invalid_robot")
         assert error["field"].startswith("srdf")
 
