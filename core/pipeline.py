@@ -92,12 +92,16 @@ class MotionPlan:
 
 
 def _limits(given: tuple[float, ...] | None, robot_value: np.ndarray | None, dof: int,
-            field_name: str) -> np.ndarray:
+            field_name: str, scaling: float = 1.0) -> np.ndarray:
+    """A request's limits, checked against the robot's; without them, the robot's own times
+    its default scaling factor."""
     if given is None:
         if robot_value is None:
-            raise InvalidInputError("this robot has no default; give one value per joint",
-                                    field=field_name)
-        return np.asarray(robot_value, dtype=float)
+            raise InvalidInputError(
+                "this robot has no default; give one value per joint here, or register the "
+                "robot with its limits (joint_limits, as in MoveIt's joint_limits.yaml)",
+                field=field_name)
+        return np.asarray(robot_value, dtype=float) * scaling
     value = np.asarray(given, dtype=float)
     if value.shape != (dof,) or not np.all(np.isfinite(value)) or not np.all(value > 0):
         raise InvalidInputError(f"expected {dof} positive values", field=field_name)
@@ -139,9 +143,9 @@ def motion_limits(robot: Robot, options: MotionOptions,
         jerk = _limits(options.jerk_limit, robot.jerk_limit, robot.dof, "jerk_limit")
     return MotionLimits(
         velocity=_limits(options.velocity_limit, robot.velocity_limit, robot.dof,
-                         "velocity_limit"),
+                         "velocity_limit", robot.velocity_scaling),
         acceleration=_limits(options.acceleration_limit, robot.acceleration_limit, robot.dof,
-                             "acceleration_limit"),
+                             "acceleration_limit", robot.acceleration_scaling),
         jerk=jerk, lower=robot.lower, upper=robot.upper, bounds=bounds)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import coal
 import numpy as np
@@ -19,6 +20,7 @@ from scipy.spatial import ConvexHull, QhullError
 from core.collision.pointsweep import mesh_triangles
 from core.errors import InvalidRobotError
 from core.model.robot import JointKind, Robot
+from robots.limits import parse_joint_limits
 from robots.urdf import (
     DEFAULT_URDF_LIMITS,
     PLANNABLE_TYPES,
@@ -199,7 +201,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                 reference: Sequence[float] | Mapping[str, float] | str | None = None,
                 limits: UrdfLimits = DEFAULT_URDF_LIMITS, description: str = "",
                 acceleration_limit: Sequence[float] | None = None,
-                jerk_limit: Sequence[float] | None = None) -> Robot:
+                jerk_limit: Sequence[float] | None = None,
+                joint_limits: str | Mapping[str, Any] | None = None) -> Robot:
     """Validate and build a robot reduced to its planning joints.
 
     Args:
@@ -215,6 +218,10 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
             or the name of an SRDF ``group_state``; default all zeros clipped to the limits.
         limits: bounds on the description's size.
         acceleration_limit, jerk_limit: per planning joint (the URDF has neither), or None.
+        joint_limits: MoveIt's ``joint_limits.yaml`` (text, or its parsed structure): velocity
+            (at most the URDF's), acceleration and jerk limits and the default scaling
+            factors (:mod:`robots.limits`); not together with ``acceleration_limit`` or
+            ``jerk_limit``.
     """
     info = parse_urdf(urdf, limits=limits, mesh_resolver=mesh_resolver)
     srdf_info = (parse_srdf(srdf, links=info.links, joints=info.joints, limits=limits)
@@ -256,6 +263,16 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
         model.joints[i + 1].idx_q] for i, k in enumerate(kinds)])
     velocity = np.array([info.joints[j].velocity for j in planning], dtype=float)
     effort = np.array([info.joints[j].effort for j in planning], dtype=float)
+    scaling = (1.0, 1.0)
+    if joint_limits is not None:
+        if acceleration_limit is not None or jerk_limit is not None:
+            raise InvalidRobotError("give the limits once: joint_limits or acceleration_limit "
+                                    "and jerk_limit", field="joint_limits")
+        table = parse_joint_limits(joint_limits, joints=info.joints, planning=planning)
+        if table.velocity is not None:
+            velocity = np.array(table.velocity, dtype=float)
+        acceleration_limit, jerk_limit = table.acceleration, table.jerk
+        scaling = (table.velocity_scaling, table.acceleration_scaling)
 
     ref = _reference(reference, planning, lower, upper, srdf_info)
     robot = Robot(name=name, model=model, collision_model=geom, ee_frame=ee_frame,
@@ -265,7 +282,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                   acceleration_limit=(None if acceleration_limit is None
                                       else np.asarray(acceleration_limit, dtype=float)),
                   jerk_limit=None if jerk_limit is None else np.asarray(jerk_limit, dtype=float),
-                  warnings=() if srdf_info is None else srdf_info.warnings)
+                  warnings=() if srdf_info is None else srdf_info.warnings,
+                  velocity_scaling=scaling[0], acceleration_scaling=scaling[1])
     _check_reference_free(robot)
     return robot
 

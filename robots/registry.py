@@ -22,6 +22,7 @@ import tempfile
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from core.errors import InvalidRobotError, ResourceLimitError, UnknownRobotError
 from core.model.robot import Robot
@@ -48,9 +49,12 @@ class CustomRobotSpec:
     planning_joints: Sequence[str] | None = None
     locked_joints: Mapping[str, float] = field(default_factory=dict)
     reference: Sequence[float] | None = None
+    # MoveIt's joint_limits.yaml as parsed (plain JSON values), or None.
+    joint_limits: Mapping[str, Any] | None = None
 
     def _canonical(self) -> dict:
-        return {
+        extra = {} if self.joint_limits is None else {"joint_limits": self.joint_limits}
+        return extra | {
             "urdf": self.urdf,
             "srdf": self.srdf,
             "meshes": {name: hashlib.sha256(data).hexdigest()
@@ -197,7 +201,8 @@ class RobotRegistry:
                                    ee_frame=record["ee_frame"], meshes=meshes,
                                    planning_joints=record["planning_joints"],
                                    locked_joints=record["locked_joints"],
-                                   reference=record["reference"])
+                                   reference=record["reference"],
+                                   joint_limits=record.get("joint_limits"))
         except (OSError, ValueError, KeyError, TypeError, InvalidRobotError):
             logger.warning("stored robot %s is unreadable; ignored", robot_id)
             return None
@@ -224,7 +229,8 @@ class RobotRegistry:
         return build_robot(spec.urdf, name=robot_id, ee_frame=spec.ee_frame, srdf=spec.srdf,
                            mesh_resolver=resolve, planning_joints=spec.planning_joints,
                            locked_joints=spec.locked_joints, reference=spec.reference,
-                           limits=self._limits, description="uploaded robot")
+                           limits=self._limits, description="uploaded robot",
+                           joint_limits=spec.joint_limits)
 
     def _write_meshes(self, robot_id: str, table: Mapping[str, bytes]) -> str:
         meshes_root = os.path.join(self._data_dir, "meshes")

@@ -32,6 +32,7 @@ from core.model.scene import (
 from core.pipeline import MotionOptions
 from core.search.costs import Criterion
 from core.search.planner import PlannerOptions
+from robots.limits import load_document
 from robots.registry import CustomRobotSpec
 from service.jobs import CollisionJob, KinematicsJob, PlanJob, RegisterJob, SmoothJob
 
@@ -314,6 +315,13 @@ class RobotUpload(_Request):
     reference: Joints | None = Field(None, description="a collision-free posture of the "
                                      "planning joints, the default start of plans; default "
                                      "all zeros clipped to the limits")
+    joint_limits: str | dict[str, Any] | None = Field(
+        None, description="MoveIt's joint_limits.yaml, as its YAML text or the same structure "
+        "as JSON: {joint_limits: {<joint>: {has_velocity_limits, max_velocity, "
+        "has_acceleration_limits, max_acceleration, has_jerk_limits, max_jerk}}, "
+        "default_velocity_scaling_factor, default_acceleration_scaling_factor}. Velocities at "
+        "most the URDF's; these become the robot's defaults (times the scaling factors), which "
+        "a plan request may lower")
 
     def to_job(self) -> RegisterJob:
         meshes: dict[str, bytes] = {}
@@ -323,10 +331,12 @@ class RobotUpload(_Request):
             except (binascii.Error, ValueError):
                 raise InvalidInputError("not valid base64",
                                         field=f"meshes[{name[:64]!r}]") from None
+        joint_limits = (None if self.joint_limits is None
+                        else load_document(self.joint_limits))
         return RegisterJob(spec=CustomRobotSpec(
             urdf=self.urdf, ee_frame=self.ee_frame, srdf=self.srdf, meshes=meshes,
             planning_joints=self.planning_joints, locked_joints=self.locked_joints,
-            reference=self.reference))
+            reference=self.reference, joint_limits=joint_limits))
 
 
 # ---- responses ----------------------------------------------------------------------------
@@ -364,6 +374,11 @@ class RobotInfo(BaseModel):
     ee_frame: str
     reference: list[float]
     locked_joints: dict[str, float]
+    default_velocity_scaling_factor: float = Field(
+        1.0, description="the share of velocity_limit a plan uses when its request gives none")
+    default_acceleration_scaling_factor: float = Field(
+        1.0, description="the share of acceleration_limit a plan uses when its request gives "
+        "none")
     warnings: list[RobotWarning] = Field(
         default_factory=list, description="what reading the description skipped (SRDF entries "
         "that name links or joints the URDF does not have), as MoveIt skips them")

@@ -83,6 +83,10 @@ class Robot:
     # What the description's reader skipped, as (field, message): SRDF entries naming links
     # or joints this URDF lacks, say.
     warnings: tuple[tuple[str, str], ...] = ()
+    # The share of the velocity and acceleration limits a plan uses when its request gives
+    # none (MoveIt's default scaling factors); a request may ask for up to the full limits.
+    velocity_scaling: float = 1.0
+    acceleration_scaling: float = 1.0
     ee_frame_id: int = field(init=False)
     _q_index: np.ndarray = field(init=False, repr=False)
     _continuous: np.ndarray = field(init=False, repr=False)
@@ -105,6 +109,10 @@ class Robot:
             if limit.shape != (dof,) or not np.all(np.isfinite(limit)) or not np.all(limit > 0):
                 raise InvalidInputError(f"expected {dof} positive values", field=name)
             object.__setattr__(self, name, limit)
+        for name in ("velocity_scaling", "acceleration_scaling"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 < value <= 1.0):
+                raise InvalidInputError("must lie in (0, 1]", field=name)
         if not self.model.existFrame(self.ee_frame):
             raise InvalidInputError(f"no frame named {self.ee_frame!r}", field="ee_frame")
         object.__setattr__(self, "ee_frame_id", self.model.getFrameId(self.ee_frame))

@@ -128,13 +128,18 @@ class TestRobots:
     def test_the_fetch_as_its_authors_wrote_it_uploads_with_warnings_and_plans(
             self, server: Server) -> None:
         """The Fetch's URDF, meshes and SRDF untouched: its SRDF names 87 links this URDF
-        lacks, which are skipped (as MoveIt skips them) and listed; the robot then plans."""
+        lacks, which are skipped (as MoveIt skips them) and listed; with its acceleration
+        limits given once, in a joint_limits.yaml, the robot then plans without them."""
         root = REPO / "bench" / "fetch" / "robot"
         meshes = {f"meshes/{p.name}": base64.b64encode(p.read_bytes()).decode()
                   for p in sorted((root / "meshes").iterdir())}
+        joints = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())["joints"]
+        limits = "joint_limits:\n" + "".join(
+            f"  {j}:\n    has_acceleration_limits: true\n"
+            f"    max_acceleration: {0.5 if j.startswith('torso') else 2.0}\n" for j in joints)
         response = server.client.post("/v1/robots", json={
             "urdf": (root / "fetch.urdf").read_text(), "srdf": (root / "fetch.srdf").read_text(),
-            "ee_frame": "gripper_link", "meshes": meshes})
+            "ee_frame": "gripper_link", "meshes": meshes, "joint_limits": limits})
         assert response.status_code == 201, response.text
         uploaded = RobotUploaded.model_validate(response.json())
         assert len(uploaded.warnings) == 87 == len(uploaded.robot.warnings)
@@ -143,15 +148,27 @@ class TestRobots:
         described = server.client.get(f"/v1/robots/{uploaded.id}").json()
         assert described["warnings"] == [w.model_dump() for w in uploaded.warnings]
         assert described["dof"] == 8 and described["joint_kinds"][0] == "prismatic"
+        assert described["acceleration_limit"] == [0.5] + [2.0] * 7
         problem = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())[
             "problems"][0]
         plan = server.client.post("/v1/plans", json={
             "robot": uploaded.id, "start": problem["start"],
             "goal": {"position": problem["goal_points"][0]},
-            "obstacles": [obstacle_to_dict(obstacle_from_dict(o)) for o in problem["obstacles"]],
-            "acceleration_limit": [0.5] + [2.0] * 7})
+            "obstacles": [obstacle_to_dict(obstacle_from_dict(o)) for o in problem["obstacles"]]})
         assert plan.status_code == 200, plan.text
         assert plan.json()["verification"]["limits_ok"]
+
+    def test_a_bad_joint_limits_document_names_the_field(self, server: Server) -> None:
+        for limits, field in (
+                ("joint_limits: {j1: {has_velocity_limits: true, max_velocity: 3.0}}",
+                 "joint_limits.joint_limits.j1.max_velocity"),
+                ({"joint_limits": {"jx": {"has_acceleration_limits": True,
+                                          "max_acceleration": 1.0}}},
+                 "joint_limits.joint_limits.jx"),
+                ("joint_limits: {j1: [", "joint_limits")):
+            error_of(server.client.post("/v1/robots", json={
+                "urdf": planar_urdf(), "ee_frame": "tip", "joint_limits": limits}),
+                422, "invalid_robot", field)
 
     def test_an_uploaded_robot_needs_acceleration_limits_to_plan(self, server: Server) -> None:
         robot_id = server.client.post("/v1/robots", json={
