@@ -16,9 +16,9 @@ import re
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from importlib import resources
-from typing import Any
+from typing import Any, Literal
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
@@ -36,6 +36,7 @@ from service.schemas import (
     CollisionRequest,
     CollisionResponse,
     ErrorResponse,
+    JointTrajectory,
     KinematicsRequest,
     KinematicsResponse,
     PlanRequest,
@@ -157,11 +158,23 @@ def _validation_error(exc: RequestValidationError) -> ApiError:
     return ApiError("invalid_input", message, field=field)
 
 
-def _accepts_csv(request: Request) -> bool:
-    """Content negotiation for a plan: CSV when the client prefers ``text/csv``."""
+#: The media type of a plan answered as a ROS ``trajectory_msgs/JointTrajectory``.
+ROS_TRAJECTORY = "application/vnd.ros.joint-trajectory+json"
+_FORMATS = {"json": "json", "csv": "csv", "joint_trajectory": "ros"}
+
+
+def _answer_format(request: Request) -> str:
+    """Content negotiation for a plan: ``json``, ``csv`` (``text/csv``) or ``ros``
+    (:data:`ROS_TRAJECTORY`); the ``format`` query parameter (``json``, ``csv``,
+    ``joint_trajectory``), for clients that cannot set headers, comes first."""
+    asked = request.query_params.get("format")
+    if asked is not None:
+        if asked not in _FORMATS:
+            raise ApiError("invalid_input", f"must be one of {sorted(_FORMATS)}", field="format")
+        return _FORMATS[asked]
     accept = request.headers.get("accept", "")
     if not accept.strip():
-        return False
+        return "json"
     best: tuple[float, str] | None = None
     for item in accept.split(","):
         media, *params = (p.strip() for p in item.split(";"))
@@ -173,13 +186,31 @@ def _accepts_csv(request: Request) -> bool:
                 except ValueError:
                     q = 0.0
         kind = {"text/csv": "csv", "application/json": "json", "application/*": "json",
-                "*/*": "json", "text/*": "csv"}.get(media.lower())
+                "*/*": "json", "text/*": "csv", ROS_TRAJECTORY: "ros"}.get(media.lower())
         if kind and q > 0 and (best is None or q > best[0]):
             best = (q, kind)
     if best is None:
-        raise ApiError("not_acceptable", "this route answers application/json or text/csv",
-                       field="Accept")
-    return best[1] == "csv"
+        raise ApiError("not_acceptable", "this route answers application/json, text/csv or "
+                       f"{ROS_TRAJECTORY}", field="Accept")
+    return best[1]
+
+
+def _duration(t: float) -> dict[str, int]:
+    """Seconds as builtin_interfaces/Duration: whole seconds and nanoseconds in [0, 1e9)."""
+    total = round(t * 1e9)
+    return {"sec": total // 1_000_000_000, "nanosec": total % 1_000_000_000}
+
+
+def joint_trajectory(answer: dict[str, Any]) -> dict[str, Any]:
+    """The plan's table as a ``trajectory_msgs/JointTrajectory`` (ROS 2 JSON)."""
+    table = answer["table"]
+    return {
+        "header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": answer["base_frame"]},
+        "joint_names": answer["joint_names"],
+        "points": [{"positions": table["q"][i], "velocities": table["qd"][i],
+                    "accelerations": table["qdd"][i], "effort": table["tau"][i],
+                    "time_from_start": _duration(t)} for i, t in enumerate(table["t"])],
+    }
 
 
 def table_csv(answer: dict[str, Any]) -> str:
@@ -316,19 +347,29 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return answer
 
     plan_responses = _errors(404, 406, 422, 504)
-    plan_responses[200] = {"model": PlanResponse, "description": "the plan (JSON), or its "
-                           "joint table as CSV with Accept: text/csv",
-                           "content": {"text/csv": {"schema": {"type": "string"}}}}
+    plan_responses[200] = {
+        "model": PlanResponse,
+        "description": "the plan (JSON); its joint table as CSV with Accept: text/csv; or as a "
+        f"ROS trajectory_msgs/JointTrajectory with Accept: {ROS_TRAJECTORY}",
+        "content": {"text/csv": {"schema": {"type": "string"}},
+                    ROS_TRAJECTORY: {"schema": {
+                        "$ref": "#/components/schemas/JointTrajectory"}}}}
 
     @app.post("/v1/plans", tags=["planning"], responses=plan_responses,
               summary="plan to a goal point: smoothed, timed, verified joint table")
-    async def plan(body: PlanRequest, request: Request) -> Response:
-        csv_wanted = _accepts_csv(request)
+    async def plan(body: PlanRequest, request: Request,
+                   answer_format: Literal["json", "csv", "joint_trajectory"] | None = Query(
+                       None, alias="format", description="the answer's form, for clients "
+                       "that cannot set Accept: json, csv or joint_trajectory (ROS "
+                       "trajectory_msgs/JointTrajectory)")) -> Response:
+        wanted = _answer_format(request)
         job = body.to_job(job_timeout_s=settings.job_timeout_s)
         known(job.robot)
         answer = await pool.run(job, timeout_s=job.deadline_s)
-        if csv_wanted:
+        if wanted == "csv":
             return Response(table_csv(answer), media_type="text/csv")
+        if wanted == "ros":
+            return JSONResponse(joint_trajectory(answer), media_type=ROS_TRAJECTORY)
         return JSONResponse(answer)
 
     @app.post("/v1/collisions", tags=["planning"], response_model=CollisionResponse,
@@ -363,6 +404,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                            if isinstance(r, APIRoute) and "POST" in (r.methods or ()))
     app.add_middleware(RequestGate, max_body_bytes=settings.max_body_bytes,
                        json_paths=post_paths)
+    # The ROS answer's schema, which no route returns as its model, joins the components.
+    plain_openapi = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema:
+            return app.openapi_schema
+        schema = plain_openapi()
+        model = JointTrajectory.model_json_schema(ref_template="#/components/schemas/{model}")
+        components = schema.setdefault("components", {}).setdefault("schemas", {})
+        for name, sub in model.pop("$defs", {}).items():
+            components.setdefault(name, sub)
+        components["JointTrajectory"] = model
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
     return app
 
 

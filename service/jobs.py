@@ -137,6 +137,7 @@ def _motion_answer(robot: Robot, motion: MotionPlan, elapsed_s: float) -> dict[s
         "robot": robot.name,
         "status": motion.status.value,
         "message": motion.message,
+        "base_frame": robot.base_frame,
         "joint_names": list(robot.joint_names),
         "table": {"t": timed.t.tolist(), "q": _rows(timed.q), "qd": _rows(timed.qd),
                   "qdd": _rows(timed.qdd), "tau": _rows(tau)},

@@ -457,12 +457,47 @@ class PlanResponse(BaseModel):
     robot: str
     status: Literal["solved"]
     message: str
+    base_frame: str = Field(description="the robot's root link: the frame of the goal, the "
+                            "obstacles and the end-effector figures")
     joint_names: list[str]
     table: Table
     waypoints: list[list[float]] = Field(description="the discrete plan, start first")
     metrics: PlanMetrics
     smoothing: Smoothing
     verification: PlanVerification
+
+
+class RosTime(BaseModel):
+    """builtin_interfaces/Time and Duration (ROS 2)."""
+
+    sec: int
+    nanosec: int = Field(ge=0, lt=1_000_000_000)
+
+
+class RosHeader(BaseModel):
+    """std_msgs/Header."""
+
+    stamp: RosTime
+    frame_id: str
+
+
+class JointTrajectoryPoint(BaseModel):
+    """trajectory_msgs/JointTrajectoryPoint."""
+
+    positions: list[float]
+    velocities: list[float]
+    accelerations: list[float]
+    effort: list[float]
+    time_from_start: RosTime
+
+
+class JointTrajectory(BaseModel):
+    """trajectory_msgs/JointTrajectory as ROS 2 tools and rosbridge write it in JSON: the plan's
+    table, a point per row (stamp zero: start the motion when it arrives)."""
+
+    header: RosHeader
+    joint_names: list[str]
+    points: list[JointTrajectoryPoint]
 
 
 class Contact(BaseModel):

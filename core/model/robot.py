@@ -180,6 +180,12 @@ class Robot:
         return (np.where(np.isfinite(self.lower), self.lower, x - math.pi),
                 np.where(np.isfinite(self.upper), self.upper, x + math.pi))
 
+    @property
+    def base_frame(self) -> str:
+        """The description's root link: the frame obstacles, goals and tables refer to."""
+        return next(f.name for f in self.model.frames
+                    if f.type == pin.FrameType.BODY and f.parentJoint == 0)
+
     def within_margin(self, margin: float, around: np.ndarray) -> Robot:
         """This robot with its finite position limits moved ``margin`` inwards, but never
         past ``around`` (a start closer to a limit than the margin may stay where it is, and

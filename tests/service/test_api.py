@@ -20,6 +20,7 @@ from core.benchmarks import MbmProblem, obstacle_from_dict
 from core.collision import CollisionWorld
 from core.model.robot import Robot
 from core.model.scene import Pose, Sphere, obstacle_to_dict
+from service.app import ROS_TRAJECTORY
 from service.schemas import (
     CollisionResponse,
     ErrorResponse,
@@ -44,6 +45,52 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
 
 def obstacle_json(problem: MbmProblem) -> list[dict]:
     return [obstacle_to_dict(ob) for ob in problem.obstacles]
+
+
+# The message definitions (ROS 2), field by field: type and name.
+ROS_MESSAGES = {
+    "trajectory_msgs/JointTrajectory": """
+        std_msgs/Header header
+        string[] joint_names
+        trajectory_msgs/JointTrajectoryPoint[] points""",
+    "trajectory_msgs/JointTrajectoryPoint": """
+        float64[] positions
+        float64[] velocities
+        float64[] accelerations
+        float64[] effort
+        builtin_interfaces/Duration time_from_start""",
+    "std_msgs/Header": """
+        builtin_interfaces/Time stamp
+        string frame_id""",
+    "builtin_interfaces/Time": """
+        int32 sec
+        uint32 nanosec""",
+    "builtin_interfaces/Duration": """
+        int32 sec
+        uint32 nanosec""",
+}
+
+
+def check_message(value: object, kind: str) -> None:
+    """``value`` is the JSON of a message of type ``kind``: exactly its fields, each of its
+    type (arrays element by element, nested messages recursively)."""
+    if kind.endswith("[]"):
+        assert isinstance(value, list), (kind, value)
+        for item in value:
+            check_message(item, kind[:-2])
+        return
+    scalar = {"float64": (float, int), "string": (str,), "int32": (int,), "uint32": (int,)}
+    if kind in scalar:
+        assert isinstance(value, scalar[kind]) and not isinstance(value, bool), (kind, value)
+        if kind == "int32":
+            assert -2**31 <= value < 2**31  # type: ignore[operator]
+        if kind == "uint32":
+            assert 0 <= value < 2**32  # type: ignore[operator]
+        return
+    fields = [line.split() for line in ROS_MESSAGES[kind].strip().splitlines()]
+    assert isinstance(value, dict) and set(value) == {name for _, name in fields}, (kind, value)
+    for field_type, name in fields:
+        check_message(value[name], field_type)
 
 
 def plan_body(problem: MbmProblem, **extra) -> dict:
@@ -263,6 +310,33 @@ class TestPlans:
         assert np.array_equal(data[:, 0], table["t"])  # deterministic and lossless
         assert np.array_equal(data[:, 1:8], table["q"])
         assert np.array_equal(data[:, 22:29], table["tau"])
+
+    def test_the_table_as_a_ros_joint_trajectory(self, server: Server, answer: dict) -> None:
+        """Field by field against the message definitions (ROS 2: trajectory_msgs,
+        std_msgs/Header, builtin_interfaces/Time and Duration), by Accept and by ?format."""
+        problem = answer["problem"]
+        by_header = server.client.post("/v1/plans", json=plan_body(problem),
+                                       headers={"Accept": ROS_TRAJECTORY})
+        assert by_header.status_code == 200, by_header.text
+        assert by_header.headers["content-type"].startswith(ROS_TRAJECTORY)
+        by_query = server.client.post("/v1/plans?format=joint_trajectory", json=plan_body(problem))
+        assert by_query.json() == by_header.json()
+        message = by_header.json()
+        table, names = answer["json"]["table"], answer["json"]["joint_names"]
+        check_message(message, "trajectory_msgs/JointTrajectory")
+        assert message["header"]["frame_id"] == "panda_link0"
+        assert message["joint_names"] == names and len(message["points"]) == len(table["t"])
+        for i, point in enumerate(message["points"]):
+            for field, key in (("positions", "q"), ("velocities", "qd"),
+                               ("accelerations", "qdd"), ("effort", "tau")):
+                assert point[field] == table[key][i]
+            stamp = point["time_from_start"]
+            assert stamp["sec"] + stamp["nanosec"] * 1e-9 == pytest.approx(table["t"][i],
+                                                                         abs=1e-9)
+        error_of(server.client.post("/v1/plans?format=yaml", json=plan_body(problem)),
+                 422, "invalid_input", "query.format")
+        csv_text = server.client.post("/v1/plans?format=csv", json=plan_body(problem)).text
+        assert csv_text.startswith("t,q.panda_joint1")
 
     def test_time_criterion_and_defaults(self, server: Server) -> None:
         """No start (the reference posture), no obstacles, the time criterion."""
