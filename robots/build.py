@@ -194,7 +194,36 @@ def _convex_shapes(geom: pin.GeometryModel) -> None:
         obj.geometry = convex
 
 
-def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
+def _group(srdf: SrdfInfo | None, group: str, info: UrdfInfo, ee_frame: str | None
+           ) -> tuple[list[str], str]:
+    """The planning joints of SRDF group ``group`` (its movable joints, in tree order) and
+    the end-effector link: ``ee_frame`` if given, else the parent link of the SRDF end
+    effector attached to the group (by ``parent_group``, else by a link of the group), else
+    the tip of the group's joints."""
+    if srdf is None or group not in srdf.groups:
+        known = sorted(srdf.groups) if srdf is not None else []
+        raise InvalidRobotError(f"no SRDF group named {group!r}; the SRDF defines {known}",
+                                field="group")
+    members = set(srdf.groups[group])
+    order = [j for j in info.joints if j in members]  # put in tree order once built
+    planning = [j for j in order if info.joints[j].type in PLANNABLE_TYPES
+                and info.joints[j].mimic is None]
+    if not planning:
+        raise InvalidRobotError(f"group {group!r} holds no movable joint of this URDF",
+                                field="group")
+    if ee_frame is not None:
+        return planning, ee_frame
+    links = {info.joints[j].child for j in order}
+    for parent, parent_group in srdf.end_effectors.values():
+        if parent_group == group:
+            return planning, parent
+    for parent, parent_group in srdf.end_effectors.values():
+        if not parent_group and parent in links:
+            return planning, parent
+    return planning, info.joints[planning[-1]].child
+
+
+def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None = None,
                 mesh_resolver: Callable[[str], str] | None = None,
                 planning_joints: Sequence[str] | None = None,
                 locked_joints: Mapping[str, float] | None = None,
@@ -202,7 +231,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                 limits: UrdfLimits = DEFAULT_URDF_LIMITS, description: str = "",
                 acceleration_limit: Sequence[float] | None = None,
                 jerk_limit: Sequence[float] | None = None,
-                joint_limits: str | Mapping[str, Any] | None = None) -> Robot:
+                joint_limits: str | Mapping[str, Any] | None = None,
+                group: str | None = None) -> Robot:
     """Validate and build a robot reduced to its planning joints.
 
     Args:
@@ -222,10 +252,26 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
             (at most the URDF's), acceleration and jerk limits and the default scaling
             factors (:mod:`robots.limits`); not together with ``acceleration_limit`` or
             ``jerk_limit``.
+        group: an SRDF planning group: its movable joints are the planning joints and its end
+            effector the default ``ee_frame``; the other joints are locked at the group state
+            ``reference`` names (or 0), unless ``locked_joints`` says otherwise.
     """
     info = parse_urdf(urdf, limits=limits, mesh_resolver=mesh_resolver)
     srdf_info = (parse_srdf(srdf, links=info.links, joints=info.joints, limits=limits)
                  if srdf is not None else None)
+    locked = dict(locked_joints or {})
+    if group is not None:
+        if planning_joints is not None:
+            raise InvalidRobotError("give a group or planning_joints, not both", field="group")
+        planning_joints, ee_frame = _group(srdf_info, group, info, ee_frame)
+        if isinstance(reference, str) and srdf_info is not None:
+            state = srdf_info.group_states.get(reference, {})
+            locked = {j: v for j, v in state.items()
+                      if j not in planning_joints and info.joints[j].type in PLANNABLE_TYPES
+                      and info.joints[j].mimic is None} | locked
+    if ee_frame is None:
+        raise InvalidRobotError("give the end-effector link, or a group whose SRDF end "
+                                "effector names it", field="ee_frame")
     if not isinstance(ee_frame, str) or ee_frame not in info.links:
         raise InvalidRobotError(f"no link named {ee_frame!r}", field="ee_frame")
     planning = _planning_joints(info, ee_frame, planning_joints)
@@ -241,12 +287,12 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
         raise InvalidRobotError(f"{info.n_collisions} <collision> elements gave "
                                 f"{full_geom.ngeoms} geometries", field="urdf")
 
-    q_full, lock_ids, used = _full_configuration(full_model, info, locked_joints or {}, planning)
+    q_full, lock_ids, used = _full_configuration(full_model, info, locked, planning)
     model, geom = pin.buildReducedModel(full_model, full_geom, lock_ids, q_full)
     # buildReducedModel keeps joints in tree order; the robot's order must be the caller's.
     order = [model.names[j] for j in range(1, model.njoints)]
     if order != planning:
-        if planning_joints is not None:
+        if planning_joints is not None and group is None:  # a group's order is the tree's
             raise InvalidRobotError(f"planning joints must be listed in tree order: {order}",
                                     field="planning_joints")
         planning = order
@@ -283,6 +329,9 @@ def build_robot(urdf: str, *, name: str, ee_frame: str, srdf: str | None = None,
                                       else np.asarray(acceleration_limit, dtype=float)),
                   jerk_limit=None if jerk_limit is None else np.asarray(jerk_limit, dtype=float),
                   warnings=() if srdf_info is None else srdf_info.warnings,
+                  groups=() if srdf_info is None else tuple(
+                      (g, tuple(j for j in joints if info.joints[j].type in PLANNABLE_TYPES))
+                      for g, joints in srdf_info.groups.items()),
                   velocity_scaling=scaling[0], acceleration_scaling=scaling[1])
     _check_reference_free(robot)
     return robot

@@ -43,17 +43,22 @@ class CustomRobotSpec:
     """An uploaded robot. ``meshes`` maps relative file names to their bytes."""
 
     urdf: str
-    ee_frame: str
+    ee_frame: str | None
     srdf: str | None = None
     meshes: Mapping[str, bytes] = field(default_factory=dict)
     planning_joints: Sequence[str] | None = None
     locked_joints: Mapping[str, float] = field(default_factory=dict)
-    reference: Sequence[float] | None = None
+    reference: Sequence[float] | str | None = None
     # MoveIt's joint_limits.yaml as parsed (plain JSON values), or None.
     joint_limits: Mapping[str, Any] | None = None
+    group: str | None = None  # an SRDF planning group
 
     def _canonical(self) -> dict:
-        extra = {} if self.joint_limits is None else {"joint_limits": self.joint_limits}
+        # Entries added later appear only when set, so earlier uploads keep their ids.
+        extra: dict[str, Any] = {} if self.joint_limits is None else {
+            "joint_limits": self.joint_limits}
+        if self.group is not None:
+            extra["group"] = self.group
         return extra | {
             "urdf": self.urdf,
             "srdf": self.srdf,
@@ -62,7 +67,8 @@ class CustomRobotSpec:
             "ee_frame": self.ee_frame,
             "planning_joints": list(self.planning_joints) if self.planning_joints else None,
             "locked_joints": {k: float(v) for k, v in sorted(self.locked_joints.items())},
-            "reference": [float(v) for v in self.reference] if self.reference else None,
+            "reference": (self.reference if isinstance(self.reference, str)
+                          else [float(v) for v in self.reference] if self.reference else None),
         }
 
     def content_id(self) -> str:
@@ -202,7 +208,8 @@ class RobotRegistry:
                                    planning_joints=record["planning_joints"],
                                    locked_joints=record["locked_joints"],
                                    reference=record["reference"],
-                                   joint_limits=record.get("joint_limits"))
+                                   joint_limits=record.get("joint_limits"),
+                                   group=record.get("group"))
         except (OSError, ValueError, KeyError, TypeError, InvalidRobotError):
             logger.warning("stored robot %s is unreadable; ignored", robot_id)
             return None
@@ -230,7 +237,7 @@ class RobotRegistry:
                            mesh_resolver=resolve, planning_joints=spec.planning_joints,
                            locked_joints=spec.locked_joints, reference=spec.reference,
                            limits=self._limits, description="uploaded robot",
-                           joint_limits=spec.joint_limits)
+                           joint_limits=spec.joint_limits, group=spec.group)
 
     def _write_meshes(self, robot_id: str, table: Mapping[str, bytes]) -> str:
         meshes_root = os.path.join(self._data_dir, "meshes")

@@ -355,6 +355,11 @@ class SrdfInfo:
     disabled_pairs: frozenset[frozenset[str]]
     group_states: Mapping[str, Mapping[str, float]]
     warnings: tuple[tuple[str, str], ...] = ()
+    # Planning groups: name -> the URDF joints they hold (chains, joints, links' parent joints
+    # and subgroups resolved, in the order the SRDF names them); end effectors: name ->
+    # (parent_link, parent_group or "").
+    groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    end_effectors: Mapping[str, tuple[str, str]] = field(default_factory=dict)
 
 
 #: Skipped SRDF entries reported one by one; past this many, one line counts the rest.
@@ -399,9 +404,85 @@ def parse_srdf(text: str, *, links: set[str] | frozenset[str] | tuple[str, ...],
             (values[joint],) = _floats(j.get("value"), 1, f"{where}.joint[{k}].value",
                                        bound=1e4)
         states[name] = values
+    groups = _groups(root, link_set, joints, field_name, warnings)
+    effectors: dict[str, tuple[str, str]] = {}
+    for i, el in enumerate(root.findall("end_effector")):
+        where = f"{field_name}.end_effector[{i}]"
+        name, parent = el.get("name", ""), el.get("parent_link", "")
+        if parent not in link_set:
+            warnings.append((where, f"unknown parent link {parent!r}; skipped"))
+            continue
+        effectors[name] = (parent, el.get("parent_group", ""))
     if len(warnings) > MAX_SRDF_WARNINGS:
         rest = len(warnings) - MAX_SRDF_WARNINGS
         warnings = [*warnings[:MAX_SRDF_WARNINGS],
                     (field_name, f"{rest} more entries skipped for the same reasons")]
     return SrdfInfo(disabled_pairs=frozenset(pairs), group_states=states,
-                    warnings=tuple(warnings))
+                    warnings=tuple(warnings), groups=groups, end_effectors=effectors)
+
+
+def _chain(joints: Mapping[str, JointInfo], base: str, tip: str) -> list[str] | None:
+    """The joints from link ``base`` down to link ``tip`` in tree order, or None when ``tip``
+    does not lie below ``base``."""
+    parent_joint = {j.child: j for j in joints.values()}
+    path: list[str] = []
+    link = tip
+    while link != base:
+        joint = parent_joint.get(link)
+        if joint is None:
+            return None
+        path.append(joint.name)
+        link = joint.parent
+    return path[::-1]
+
+
+def _groups(root: ET.Element, links: set[str], joints: Mapping[str, JointInfo],
+            field_name: str, warnings: list[tuple[str, str]]) -> dict[str, tuple[str, ...]]:
+    """The SRDF's groups as joint lists; names this URDF lacks are skipped with warnings."""
+    parent_joint = {j.child: j.name for j in joints.values()}
+    raw: dict[str, list[tuple[str, str, str]]] = {}
+    for i, el in enumerate(root.findall("group")):
+        where = f"{field_name}.group[{i}]"
+        items: list[tuple[str, str, str]] = []
+        for k, item in enumerate(el):
+            at = f"{where}.{item.tag}[{k}]"
+            if item.tag == "chain":
+                base, tip = item.get("base_link", ""), item.get("tip_link", "")
+                chain = _chain(joints, base, tip) if base in links and tip in links else None
+                if chain is None:
+                    warnings.append((at, f"no chain from {base!r} to {tip!r} in this URDF; "
+                                     "skipped"))
+                    continue
+                items.extend(("joint", j, at) for j in chain)
+            elif item.tag in ("joint", "link", "group"):
+                items.append((item.tag, item.get("name", ""), at))
+        raw[el.get("name", "")] = items
+    resolved: dict[str, tuple[str, ...]] = {}
+
+    def resolve(name: str, seen: tuple[str, ...]) -> tuple[str, ...]:
+        if name in resolved:
+            return resolved[name]
+        out: list[str] = []
+        for kind, value, at in raw.get(name, []):
+            if kind == "joint":
+                if value not in joints:
+                    warnings.append((at, f"unknown joint {value!r}; skipped"))
+                    continue
+                found = [value]
+            elif kind == "link":
+                if value not in links:
+                    warnings.append((at, f"unknown link {value!r}; skipped"))
+                    continue
+                found = [parent_joint[value]] if value in parent_joint else []
+            else:
+                if value not in raw or value in seen:
+                    warnings.append((at, f"unknown or circular group {value!r}; skipped"))
+                    continue
+                found = list(resolve(value, (*seen, value)))
+            out.extend(j for j in found if j not in out)
+        resolved[name] = tuple(out)
+        return resolved[name]
+
+    for name in raw:
+        resolve(name, (name,))
+    return resolved

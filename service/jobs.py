@@ -91,6 +91,7 @@ def robot_info(robot: Robot, *, builtin: bool) -> dict[str, Any]:
         "ee_frame": robot.ee_frame,
         "reference": robot.reference.tolist(),
         "locked_joints": dict(robot.locked_joints),
+        "groups": {g: list(joints) for g, joints in robot.groups},
         "default_velocity_scaling_factor": robot.velocity_scaling,
         "default_acceleration_scaling_factor": robot.acceleration_scaling,
         "warnings": [{"field": f, "message": m} for f, m in robot.warnings],

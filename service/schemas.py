@@ -302,8 +302,15 @@ class RobotUpload(_Request):
                              "filter the self-collision pairs, its group_states can name the "
                              "reference. Entries naming links or joints the URDF lacks are "
                              "skipped and listed in the answer's warnings")
-    ee_frame: str = Field(min_length=1, max_length=200, description="the link whose origin is "
-                          "the end-effector point that plans aim at the goal")
+    ee_frame: str | None = Field(None, min_length=1, max_length=200, description="the link "
+                                 "whose origin is the end-effector point that plans aim at the "
+                                 "goal; default, with a group, the parent link of the group's "
+                                 "SRDF end effector")
+    group: str | None = Field(None, min_length=1, max_length=200, description="an SRDF "
+                              "planning group (a chain, joints, links or subgroups): its "
+                              "movable joints are the planning joints; the others are locked "
+                              "at the group state named by reference, or 0. Not with "
+                              "planning_joints")
     meshes: dict[str, str] = Field(default_factory=dict, description="file name -> base64 "
                                    "content; the URDF's package:// names resolve among them")
     planning_joints: list[str] | None = Field(None, max_length=64, description="joints to "
@@ -312,9 +319,10 @@ class RobotUpload(_Request):
     locked_joints: dict[str, Finite] = Field(default_factory=dict, description="values (rad, "
                                              "or m for sliding joints) of joints that are not "
                                              "planned; the others not planned sit at 0")
-    reference: Joints | None = Field(None, description="a collision-free posture of the "
-                                     "planning joints, the default start of plans; default "
-                                     "all zeros clipped to the limits")
+    reference: Joints | Annotated[str, Field(min_length=1, max_length=200)] | None = Field(
+        None, description="a collision-free posture of the planning joints, the default start "
+        "of plans, as values or as the name of an SRDF group_state; default all zeros clipped "
+        "to the limits")
     joint_limits: str | dict[str, Any] | None = Field(
         None, description="MoveIt's joint_limits.yaml, as its YAML text or the same structure "
         "as JSON: {joint_limits: {<joint>: {has_velocity_limits, max_velocity, "
@@ -333,10 +341,13 @@ class RobotUpload(_Request):
                                         field=f"meshes[{name[:64]!r}]") from None
         joint_limits = (None if self.joint_limits is None
                         else load_document(self.joint_limits))
+        if self.ee_frame is None and self.group is None:
+            raise InvalidInputError("give the end-effector link (or a group whose SRDF end "
+                                    "effector names it)", field="ee_frame")
         return RegisterJob(spec=CustomRobotSpec(
             urdf=self.urdf, ee_frame=self.ee_frame, srdf=self.srdf, meshes=meshes,
             planning_joints=self.planning_joints, locked_joints=self.locked_joints,
-            reference=self.reference, joint_limits=joint_limits))
+            reference=self.reference, joint_limits=joint_limits, group=self.group))
 
 
 # ---- responses ----------------------------------------------------------------------------
@@ -374,6 +385,9 @@ class RobotInfo(BaseModel):
     ee_frame: str
     reference: list[float]
     locked_joints: dict[str, float]
+    groups: dict[str, list[str]] = Field(
+        default_factory=dict, description="the SRDF's planning groups and their movable "
+        "joints (upload with group to plan one)")
     default_velocity_scaling_factor: float = Field(
         1.0, description="the share of velocity_limit a plan uses when its request gives none")
     default_acceleration_scaling_factor: float = Field(

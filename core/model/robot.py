@@ -87,6 +87,8 @@ class Robot:
     # none (MoveIt's default scaling factors); a request may ask for up to the full limits.
     velocity_scaling: float = 1.0
     acceleration_scaling: float = 1.0
+    # The SRDF's planning groups with their movable joints, for a client to choose from.
+    groups: tuple[tuple[str, tuple[str, ...]], ...] = ()
     ee_frame_id: int = field(init=False)
     _q_index: np.ndarray = field(init=False, repr=False)
     _continuous: np.ndarray = field(init=False, repr=False)

@@ -213,6 +213,29 @@ class TestBuilt:
         assert robot.reference.tolist() == [0.3, 0.0, 0.0]
         assert build_robot(planar_urdf(), name="p", ee_frame="tip").warnings == ()
 
+    def test_srdf_groups_give_the_planning_joints_and_the_end_effector(self) -> None:
+        srdf = ('<robot name="planar">'
+                '<group name="first_two"><chain base_link="base" tip_link="link2"/></group>'
+                '<group name="all"><group name="first_two"/><link name="link3"/></group>'
+                '<group name="ghost"><joint name="nope"/><chain base_link="tip" '
+                'tip_link="base"/></group>'
+                '<group_state name="bent" group="all"><joint name="j1" value="0.2"/>'
+                '<joint name="j2" value="0.3"/><joint name="j3" value="0.4"/></group_state>'
+                '<end_effector name="hand" parent_link="tip" parent_group="all" group="x"/>'
+                '</robot>')
+        every = build_robot(planar_urdf(), name="p", ee_frame=None, srdf=srdf, group="all")
+        assert every.joint_names == ("j1", "j2", "j3") and every.ee_frame == "tip"
+        assert dict(every.groups) == {"first_two": ("j1", "j2"), "all": ("j1", "j2", "j3"),
+                                      "ghost": ()}
+        assert sorted(w[0] for w in every.warnings) == ["srdf.group[2].chain[1]",
+                                                        "srdf.group[2].joint[0]"]
+        two = build_robot(planar_urdf(), name="p", ee_frame=None, srdf=srdf, group="first_two",
+                          reference="bent")
+        assert two.joint_names == ("j1", "j2") and two.ee_frame == "link2"  # the group's tip
+        assert two.locked_joints == {"j3": 0.4} and two.reference.tolist() == [0.2, 0.3]
+        assert refused(planar_urdf(), srdf=srdf, group="ghost").field == "group"
+        assert refused(planar_urdf(), srdf=srdf, group="none").field == "group"
+
     def test_srdf_disables_a_pair(self) -> None:
         srdf = ('<robot name="planar"><disable_collisions link1="link1" link2="link3" '
                 'reason="Never"/></robot>')

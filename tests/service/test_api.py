@@ -205,6 +205,32 @@ class TestRobots:
         assert plan.status_code == 200, plan.text
         assert plan.json()["verification"]["limits_ok"]
 
+    def test_an_srdf_group_picks_the_planning_joints_and_the_end_effector(
+            self, server: Server) -> None:
+        root = REPO / "bench" / "fetch" / "robot"
+        body = {"urdf": (root / "fetch.urdf").read_text(),
+                "srdf": (root / "fetch.srdf").read_text(),
+                "meshes": {f"meshes/{p.name}": base64.b64encode(p.read_bytes()).decode()
+                           for p in sorted((root / "meshes").iterdir())}}
+        response = server.client.post("/v1/robots", json=body | {"group": "arm_with_torso"})
+        assert response.status_code == 201, response.text
+        robot = response.json()["robot"]
+        assert robot["joint_names"][0] == "torso_lift_joint" and robot["dof"] == 8
+        assert robot["ee_frame"] == "wrist_roll_link"  # the SRDF end effector's parent link
+        assert robot["groups"]["arm"] == robot["joint_names"][1:]
+        arm = server.client.post("/v1/robots", json=body | {"group": "arm",
+                                                            "ee_frame": "gripper_link"})
+        assert arm.json()["robot"]["dof"] == 7 and arm.json()["robot"]["ee_frame"] == (
+            "gripper_link")
+        for group in ("nope", "gripper"):  # unknown; no movable joint in this URDF
+            error = error_of(server.client.post("/v1/robots", json=body | {"group": group}),
+                             422, "invalid_robot", "group")
+            assert group in error["message"]
+        error_of(server.client.post("/v1/robots", json=body | {
+            "group": "arm", "planning_joints": ["shoulder_pan_joint"], "ee_frame": "gripper_link"}),
+            422, "invalid_robot", "group")
+        error_of(server.client.post("/v1/robots", json=body), 422, "invalid_input", "ee_frame")
+
     def test_a_bad_joint_limits_document_names_the_field(self, server: Server) -> None:
         for limits, field in (
                 ("joint_limits: {j1: {has_velocity_limits: true, max_velocity: 3.0}}",
