@@ -548,3 +548,51 @@ def test_the_example_client_writes_the_table_as_csv(server: Server, tmp_path: Pa
                            "--url", server.url, "--out", str(tmp_path / "x.csv")],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 1 and "invalid_input (field weight)" in done.stderr
+
+
+def test_the_upload_client_sends_a_robot_folder(server: Server, tmp_path: Path) -> None:
+    """examples/upload_robot.py with the Fetch's files as they are: it finds the meshes its
+    URDF names (package://meshes/... beside the URDF), uploads them with the SRDF and a
+    joint_limits.yaml, prints the id and the warnings; the id plans."""
+    root = REPO / "bench" / "fetch" / "robot"
+    limits = tmp_path / "joint_limits.yaml"
+    joints = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())["joints"]
+    limits.write_text("joint_limits:\n" + "".join(
+        f"  {j}: {{has_acceleration_limits: true, max_acceleration: 1.0}}\n" for j in joints))
+    done = subprocess.run([sys.executable, str(EXAMPLES / "upload_robot.py"),
+                           str(root / "fetch.urdf"), "--srdf", str(root / "fetch.srdf"),
+                           "--joint-limits", str(limits), "--group", "arm_with_torso",
+                           "--ee-frame", "gripper_link", "--url", server.url],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    robot_id = done.stdout.strip()
+    assert robot_id.startswith("sha256:") and done.stderr.count("warning: srdf.") == 87
+    info = server.client.get(f"/v1/robots/{robot_id}").json()
+    assert info["dof"] == 8 and info["acceleration_limit"] == [1.0] * 8
+    problem = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())[
+        "problems"][0]
+    plan = server.client.post("/v1/plans", json={
+        "robot": robot_id, "start": problem["start"],
+        "goal": {"position": problem["goal_points"][0]},
+        "obstacles": [obstacle_to_dict(obstacle_from_dict(o)) for o in problem["obstacles"]]})
+    assert plan.status_code == 200, plan.text
+    # A package root is tried first, then the URDF's folder; a mesh found nowhere is status 2.
+    moved = tmp_path / "pkg"
+    moved.mkdir()
+    done = subprocess.run([sys.executable, str(EXAMPLES / "upload_robot.py"),
+                           str(root / "fetch.urdf"), "--srdf", str(root / "fetch.srdf"),
+                           "--ee-frame", "gripper_link", "--package-root", f"meshes={moved}",
+                           "--url", server.url],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0  # not there: the URDF's folder still has them
+    lone = tmp_path / "lone.urdf"
+    lone.write_text((root / "fetch.urdf").read_text())
+    done = subprocess.run([sys.executable, str(EXAMPLES / "upload_robot.py"), str(lone),
+                           "--ee-frame", "gripper_link", "--url", server.url],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "not found" in done.stderr
+    # The service's refusal: code and field printed, status 1.
+    done = subprocess.run([sys.executable, str(EXAMPLES / "upload_robot.py"),
+                           str(root / "fetch.urdf"), "--ee-frame", "nowhere", "--url", server.url],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "invalid_robot (ee_frame)" in done.stderr
