@@ -76,7 +76,8 @@ class _Request(BaseModel):
 
 
 class _Shape(_Request):
-    name: str = Field("", max_length=128)
+    name: str = Field("", max_length=128, description="the obstacle's name in contact reports "
+                      "(default obstacle_<index>); unique within the scene")
     position: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0],
                            description="m, in the robot's base frame")
     orientation: Quaternion = Field(default_factory=lambda: [0.0, 0.0, 0.0, 1.0])
@@ -86,7 +87,7 @@ class _Shape(_Request):
 
 
 class BoxIn(_Shape):
-    type: Literal["box"]
+    type: Literal["box"] = Field(description="the shape")
     size: Annotated[list[Size], Field(min_length=3, max_length=3)] = Field(
         description="full edge lengths [x, y, z], m")
 
@@ -95,7 +96,7 @@ class BoxIn(_Shape):
 
 
 class SphereIn(_Shape):
-    type: Literal["sphere"]
+    type: Literal["sphere"] = Field(description="the shape")
     radius: Size = Field(description="m")
 
     def to_core(self) -> Obstacle:
@@ -109,7 +110,7 @@ class _RoundIn(_Shape):
 
 
 class CylinderIn(_RoundIn):
-    type: Literal["cylinder"]
+    type: Literal["cylinder"] = Field(description="the shape")
 
     def to_core(self) -> Obstacle:
         return Cylinder(name=self.name, pose=self._pose(), radius=self.radius,
@@ -117,7 +118,7 @@ class CylinderIn(_RoundIn):
 
 
 class CapsuleIn(_RoundIn):
-    type: Literal["capsule"]
+    type: Literal["capsule"] = Field(description="the shape")
 
     def to_core(self) -> Obstacle:
         return Capsule(name=self.name, pose=self._pose(), radius=self.radius,
@@ -125,7 +126,7 @@ class CapsuleIn(_RoundIn):
 
 
 class MeshIn(_Shape):
-    type: Literal["mesh"]
+    type: Literal["mesh"] = Field(description="the shape")
     vertices: list[Vec3] = Field(max_length=SCENE_LIMITS.max_mesh_vertices,
                                  description="m, in the obstacle's frame")
     triangles: list[Annotated[list[int], Field(min_length=3, max_length=3)]] = Field(
@@ -137,7 +138,7 @@ class MeshIn(_Shape):
 
 
 class PointsIn(_Shape):
-    type: Literal["points"]
+    type: Literal["points"] = Field(description="the shape")
     points: list[Vec3] = Field(max_length=SCENE_LIMITS.max_points,
                                description="occupied points, m, in the obstacle's frame")
     resolution: Finite = Field(ge=SCENE_LIMITS.min_resolution_m, le=SCENE_LIMITS.max_size_m,
@@ -187,8 +188,9 @@ class PlanRequest(_Request):
     robot: RobotRef = "panda"
     start: Joints | None = Field(None, description="joint angles (rad) or positions (m); "
                                                    "default: the robot's reference posture")
-    goal: Goal
-    obstacles: Obstacles = Field(default_factory=list)
+    goal: Goal = Field(description="where the end effector must arrive")
+    obstacles: Obstacles = Field(default_factory=list, description="the scene, in the robot's "
+                                 "base frame")
     criterion: Literal["energy", "time"] = Field(
         "energy", description="the paper's energy-optimal (1) or time-optimal (2) evaluation")
     weight: Finite = Field(0.1, gt=0.0, lt=1.0,
@@ -248,8 +250,11 @@ class PlanRequest(_Request):
 
 class CollisionRequest(_Request):
     robot: RobotRef = "panda"
-    obstacles: Obstacles = Field(default_factory=list)
-    configurations: list[Joints] = Field(min_length=1, max_length=MAX_CONFIGURATIONS)
+    obstacles: Obstacles = Field(default_factory=list, description="the scene, in the robot's "
+                                 "base frame")
+    configurations: list[Joints] = Field(min_length=1, max_length=MAX_CONFIGURATIONS,
+                                         description="joint values (rad, m for sliding "
+                                         "joints), one list per configuration")
     method: Literal["coal", "point_sweep"] = Field(
         "coal", description="Coal's narrow phase, or the paper's point sweep")
     spacing_m: Finite = Field(0.01, ge=1e-3, le=0.1,
@@ -264,8 +269,11 @@ class CollisionRequest(_Request):
 
 class KinematicsRequest(_Request):
     robot: RobotRef = "panda"
-    obstacles: Obstacles = Field(default_factory=list)
-    configurations: list[Joints] = Field(min_length=1, max_length=MAX_CONFIGURATIONS)
+    obstacles: Obstacles = Field(default_factory=list, description="the scene, in the robot's "
+                                 "base frame")
+    configurations: list[Joints] = Field(min_length=1, max_length=MAX_CONFIGURATIONS,
+                                         description="joint values (rad, m for sliding "
+                                         "joints), one list per configuration")
     geometry: bool = Field(False, description="also the triangle meshes of the robot's "
                                               "geometries and of the obstacles, to draw them")
 

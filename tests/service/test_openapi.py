@@ -37,3 +37,34 @@ def test_every_error_answer_is_declared_with_the_error_body() -> None:
     assert all(code in declared for code in set(CODES) - routed), "a code no route declares"
     assert all(f"`{code}`" in spec["info"]["description"] for code in CODES)
     assert "HTTPValidationError" not in json.dumps(spec)
+
+
+def _refs(node: object) -> list[str]:
+    if isinstance(node, dict):
+        return [ref for k, v in node.items()
+                for ref in ([v.rsplit("/", 1)[-1]] if k == "$ref" else _refs(v))]
+    if isinstance(node, list):
+        return [ref for item in node for ref in _refs(item)]
+    return []
+
+
+def test_every_field_of_every_request_body_is_described() -> None:
+    """A client reading /docs learns what each field means: every property of every schema a
+    request body reaches has a description."""
+    spec = json.loads(SPEC.read_text())
+    schemas = spec["components"]["schemas"]
+    todo = [ref for path in spec["paths"].values() for op in path.values()
+            for ref in _refs(op.get("requestBody", {}))]
+    seen: set[str] = set()
+    missing: list[str] = []
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        for prop, schema in schemas[name].get("properties", {}).items():
+            if not schema.get("description"):
+                missing.append(f"{name}.{prop}")
+            todo.extend(_refs(schema))
+    assert len(seen) >= 10  # the plan, robot, collision, kinematics, smoothing bodies and parts
+    assert missing == []
