@@ -404,6 +404,13 @@ def parse_srdf(text: str, *, links: set[str] | frozenset[str] | tuple[str, ...],
             (values[joint],) = _floats(j.get("value"), 1, f"{where}.joint[{k}].value",
                                        bound=1e4)
         states[name] = values
+    named = {el.get(k) for el in root.findall("disable_collisions") for k in ("link1", "link2")}
+    named |= {el.get("parent_link") for el in root.findall("end_effector")}
+    named.discard(None)
+    if named and not named & link_set:
+        raise InvalidRobotError(f"the SRDF names none of this URDF's links (it names "
+                                f"{sorted(n for n in named if n)[:3]}...): is it another "
+                                "robot's?", field=field_name)
     groups = _groups(root, link_set, joints, field_name, warnings)
     effectors: dict[str, tuple[str, str]] = {}
     for i, el in enumerate(root.findall("end_effector")):

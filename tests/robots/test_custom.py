@@ -121,6 +121,10 @@ class TestRefusedBeforeNativeCode:
         bad_value = ('<robot name="planar"><group_state name="home" group="arm">'
                      '<joint name="j1" value="fast"/></group_state></robot>')
         assert refused(planar_urdf(), srdf=bad_value).field == "srdf.group_state[0].joint[0].value"
+        other = ('<robot name="other"><disable_collisions link1="a" link2="b" reason="x"/>'
+                 '<disable_collisions link1="b" link2="c" reason="x"/></robot>')
+        err = refused(planar_urdf(), srdf=other)
+        assert err.field == "srdf" and "another robot" in err.message
 
     def test_unknown_ee_frame_and_joint(self, no_native: None) -> None:
         assert refused(planar_urdf(), ee_frame="hand").field == "ee_frame"

@@ -198,12 +198,20 @@ class TestRobots:
         assert described["acceleration_limit"] == [0.5] + [2.0] * 7
         problem = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())[
             "problems"][0]
-        plan = server.client.post("/v1/plans", json={
-            "robot": uploaded.id, "start": problem["start"],
-            "goal": {"position": problem["goal_points"][0]},
-            "obstacles": [obstacle_to_dict(obstacle_from_dict(o)) for o in problem["obstacles"]]})
+        body = {"robot": uploaded.id, "start": problem["start"],
+                "goal": {"position": problem["goal_points"][0]},
+                "obstacles": [obstacle_to_dict(obstacle_from_dict(o))
+                              for o in problem["obstacles"]]}
+        plan = server.client.post("/v1/plans", json=body)
         assert plan.status_code == 200, plan.text
         assert plan.json()["verification"]["limits_ok"]
+        ros = server.client.post("/v1/plans", json=body, headers={"Accept": ROS_TRAJECTORY})
+        assert ros.status_code == 200, ros.text
+        message = ros.json()
+        check_message(message, "trajectory_msgs/JointTrajectory")
+        assert message["header"]["frame_id"] == "base_link"
+        assert message["joint_names"] == described["joint_names"]
+        assert message["points"][-1]["positions"] == plan.json()["table"]["q"][-1]
 
     def test_an_srdf_group_picks_the_planning_joints_and_the_end_effector(
             self, server: Server) -> None:
