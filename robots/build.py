@@ -331,7 +331,7 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
                   warnings=() if srdf_info is None else srdf_info.warnings,
                   groups=() if srdf_info is None else tuple(
                       (g, tuple(j for j in joints if info.joints[j].type in PLANNABLE_TYPES))
-                      for g, joints in srdf_info.groups.items()),
+                      for g, joints in srdf_info.groups.items() if joints),
                   velocity_scaling=scaling[0], acceleration_scaling=scaling[1])
     _check_reference_free(robot)
     return robot

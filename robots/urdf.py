@@ -490,6 +490,8 @@ def _groups(root: ET.Element, links: set[str], joints: Mapping[str, JointInfo],
         resolved[name] = tuple(out)
         return resolved[name]
 
-    for name in raw:
-        resolve(name, (name,))
+    for i, name in enumerate(raw):
+        if not resolve(name, (name,)):
+            warnings.append((f"{field_name}.group[{i}]", f"group {name!r} holds nothing of "
+                             "this URDF; it cannot be planned"))
     return resolved

@@ -229,10 +229,10 @@ class TestBuilt:
                 '</robot>')
         every = build_robot(planar_urdf(), name="p", ee_frame=None, srdf=srdf, group="all")
         assert every.joint_names == ("j1", "j2", "j3") and every.ee_frame == "tip"
-        assert dict(every.groups) == {"first_two": ("j1", "j2"), "all": ("j1", "j2", "j3"),
-                                      "ghost": ()}
-        assert sorted(w[0] for w in every.warnings) == ["srdf.group[2].chain[1]",
-                                                        "srdf.group[2].joint[0]"]
+        assert dict(every.groups) == {"first_two": ("j1", "j2"), "all": ("j1", "j2", "j3")}
+        assert sorted(w[0] for w in every.warnings) == [
+            "srdf.group[2]", "srdf.group[2].chain[1]", "srdf.group[2].joint[0]"]
+        assert "holds nothing" in dict(every.warnings)["srdf.group[2]"]
         two = build_robot(planar_urdf(), name="p", ee_frame=None, srdf=srdf, group="first_two",
                           reference="bent")
         assert two.joint_names == ("j1", "j2") and two.ee_frame == "link2"  # the group's tip
