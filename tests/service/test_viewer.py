@@ -100,6 +100,25 @@ def test_the_page_plans_and_animates_in_a_browser(server: Server, tmp_path: Path
             }
             return out;
         }""")
+        # A row past a position limit is marked in red (#d00) on the position plot.
+        red = page.evaluate("""() => {
+            const count = () => {
+                const c = document.getElementById('plot-q');
+                const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                let n = 0;
+                for (let i = 0; i < d.length; i += 4) {
+                    if (d[i] > 210 && d[i] < 230 && d[i + 1] < 10 && d[i + 2] < 10) n++;
+                }
+                return n;
+            };
+            drawPlots(0);
+            const before = count();
+            const robot = state.robots[state.plan.robot];
+            state.plan.table.q = state.plan.table.q.map((row, i) => i === 5
+                ? row.map((v, j) => j === 0 ? robot.upper[0] + 0.2 : v) : row);
+            drawPlots(0);
+            return [before, count()];
+        }""")
         browser.close()
     assert not errors, errors
     assert int(frame) > 0  # the animation advanced
@@ -108,3 +127,4 @@ def test_the_page_plans_and_animates_in_a_browser(server: Server, tmp_path: Path
     for plot in ("plot-q", "plot-qd", "plot-qdd", "plot-tau"):
         assert fractions[plot][0] > 0.02, (plot, fractions)
     assert shot.stat().st_size > 10_000
+    assert red[0] == 0 and red[1] >= 9, red  # no row beyond before; one marker after
