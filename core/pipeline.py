@@ -16,6 +16,10 @@ planner then keeps to the same narrowed limits), a curve it cannot keep inside i
 and then falls back as a colliding one does (chunks, node to node: the straight lines between
 nodes stay inside, since the limits are a box), and the verification checks every row. A table
 that still breaks a limit is never a success: the answer is ``limits_unmet``.
+
+The search certifies its transitions at ``motion_resolution_m`` (1 cm), the dense check at
+``verify_resolution_m`` (5 mm): where even the node-to-node table fails the finer check, the
+search runs again at the check's resolution before the answer is ``no_path``.
 """
 
 from __future__ import annotations
@@ -337,6 +341,17 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     if not plan.solved:
         return MotionPlan(status=plan.status, message=plan.message, plan=plan)
     timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
+    if (not timing.check.collision_free
+            and options.planner.motion_resolution_m > options.verify_resolution_m):
+        # The search certified its transitions at its own resolution; the dense check is
+        # finer and found a graze between nodes even the node-to-node table keeps. Search
+        # again at the check's resolution (only then: it costs a second search).
+        finer = dataclasses.replace(options.planner,
+                                    motion_resolution_m=options.verify_resolution_m)
+        again = plan_path(world, goal, start, finer)
+        if again.solved:
+            plan = again
+            timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
     timed, tau, check = timing.timed, timing.tau, timing.check
     tightened, fallback = timing.tightened, timing.fallback
     if not check.collision_free:  # cannot happen for a plan the search verified

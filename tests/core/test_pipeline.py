@@ -16,7 +16,7 @@ from core.errors import InvalidInputError
 from core.model.robot import Robot
 from core.motion.smoothing import LIMIT_TOLERANCE
 from core.pipeline import MotionOptions, motion_limits, plan_motion, time_nodes
-from core.search import PlannerOptions, PlanStatus
+from core.search import PlannerOptions, PlanStatus, plan_path
 from robots.build import build_robot
 from tests.core.motion.paths import ROBOTS, path_into_limits, robot_named
 from tests.robots_planar import pendulum_urdf, slider_urdf
@@ -155,3 +155,25 @@ def test_random_paths_along_the_limits_give_tables_inside_them(name: str, seed: 
     np.testing.assert_array_equal(q[[0, -1]], nodes[[0, -1]])
     if timing.smoothed is not None:
         assert timing.smoothed.max_deviation <= timing.smoothed.bound
+
+
+@pytest.mark.parametrize(("scene", "index", "margin"), [("bookshelf_small", 88, 0.0),
+                                                        ("table_pick", 9, 0.1)])
+def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
+        panda: Robot, mbm: dict[str, list[MbmProblem]], scene: str, index: int,
+        margin: float) -> None:
+    """The search certifies its transitions at 1 cm, the dense check at 5 mm, each covering
+    the motion its own way: on these two the dense check met a graze (shallower than the
+    search's resolution) even in the node-to-node table of the first plan, and the answer was
+    no_path. The search at the check's resolution finds a plan that holds."""
+    problem = _problem(mbm, scene, index)
+    world = CollisionWorld(panda, problem.obstacles)
+    motion = plan_motion(world, problem.goal_point, problem.start,
+                         MotionOptions(position_margin_rad=margin))
+    assert motion.solved and motion.verification is not None and motion.timed is not None
+    assert motion.verification.collision_free and motion.verification.limits_ok
+    # Searched at the check's resolution: the first plan (the default search) is not it.
+    first = plan_path(world, problem.goal_point, problem.start,
+                      PlannerOptions()) if margin == 0.0 else None
+    if first is not None:
+        assert not np.array_equal(first.waypoints, motion.plan.waypoints)
