@@ -93,6 +93,17 @@ def check_message(value: object, kind: str) -> None:
         check_message(value[name], field_type)
 
 
+FETCH = REPO / "bench" / "fetch"
+
+
+def fetch_upload() -> dict:
+    """The Fetch's URDF, SRDF and collision meshes as its authors wrote them, as an upload."""
+    root = FETCH / "robot"
+    return {"urdf": (root / "fetch.urdf").read_text(), "srdf": (root / "fetch.srdf").read_text(),
+            "meshes": {f"meshes/{p.name}": base64.b64encode(p.read_bytes()).decode()
+                       for p in sorted((root / "meshes").iterdir())}}
+
+
 def plan_body(problem: MbmProblem, **extra) -> dict:
     return {"robot": "panda", "start": problem.start.tolist(),
             "goal": {"position": problem.goal_point.tolist(), "tolerance_m": 0.01},
@@ -177,16 +188,12 @@ class TestRobots:
         """The Fetch's URDF, meshes and SRDF untouched: its SRDF names 87 links this URDF
         lacks, which are skipped (as MoveIt skips them) and listed; with its acceleration
         limits given once, in a joint_limits.yaml, the robot then plans without them."""
-        root = REPO / "bench" / "fetch" / "robot"
-        meshes = {f"meshes/{p.name}": base64.b64encode(p.read_bytes()).decode()
-                  for p in sorted((root / "meshes").iterdir())}
-        joints = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())["joints"]
+        joints = json.loads((FETCH / "table_pick.json").read_text())["joints"]
         limits = "joint_limits:\n" + "".join(
             f"  {j}:\n    has_acceleration_limits: true\n"
             f"    max_acceleration: {0.5 if j.startswith('torso') else 2.0}\n" for j in joints)
-        response = server.client.post("/v1/robots", json={
-            "urdf": (root / "fetch.urdf").read_text(), "srdf": (root / "fetch.srdf").read_text(),
-            "ee_frame": "gripper_link", "meshes": meshes, "joint_limits": limits})
+        response = server.client.post("/v1/robots", json=fetch_upload() | {
+            "ee_frame": "gripper_link", "joint_limits": limits})
         assert response.status_code == 201, response.text
         uploaded = RobotUploaded.model_validate(response.json())
         assert len(uploaded.warnings) == 87 == len(uploaded.robot.warnings)
@@ -196,8 +203,7 @@ class TestRobots:
         assert described["warnings"] == [w.model_dump() for w in uploaded.warnings]
         assert described["dof"] == 8 and described["joint_kinds"][0] == "prismatic"
         assert described["acceleration_limit"] == [0.5] + [2.0] * 7
-        problem = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())[
-            "problems"][0]
+        problem = json.loads((FETCH / "table_pick.json").read_text())["problems"][0]
         body = {"robot": uploaded.id, "start": problem["start"],
                 "goal": {"position": problem["goal_points"][0]},
                 "obstacles": [obstacle_to_dict(obstacle_from_dict(o))
@@ -215,11 +221,7 @@ class TestRobots:
 
     def test_an_srdf_group_picks_the_planning_joints_and_the_end_effector(
             self, server: Server) -> None:
-        root = REPO / "bench" / "fetch" / "robot"
-        body = {"urdf": (root / "fetch.urdf").read_text(),
-                "srdf": (root / "fetch.srdf").read_text(),
-                "meshes": {f"meshes/{p.name}": base64.b64encode(p.read_bytes()).decode()
-                           for p in sorted((root / "meshes").iterdir())}}
+        body = fetch_upload()
         response = server.client.post("/v1/robots", json=body | {"group": "arm_with_torso"})
         assert response.status_code == 201, response.text
         robot = response.json()["robot"]
@@ -562,9 +564,9 @@ def test_the_upload_client_sends_a_robot_folder(server: Server, tmp_path: Path) 
     """examples/upload_robot.py with the Fetch's files as they are: it finds the meshes its
     URDF names (package://meshes/... beside the URDF), uploads them with the SRDF and a
     joint_limits.yaml, prints the id and the warnings; the id plans."""
-    root = REPO / "bench" / "fetch" / "robot"
+    root = FETCH / "robot"
     limits = tmp_path / "joint_limits.yaml"
-    joints = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())["joints"]
+    joints = json.loads((FETCH / "table_pick.json").read_text())["joints"]
     limits.write_text("joint_limits:\n" + "".join(
         f"  {j}: {{has_acceleration_limits: true, max_acceleration: 1.0}}\n" for j in joints))
     done = subprocess.run([sys.executable, str(EXAMPLES / "upload_robot.py"),
@@ -577,8 +579,7 @@ def test_the_upload_client_sends_a_robot_folder(server: Server, tmp_path: Path) 
     assert robot_id.startswith("sha256:") and done.stderr.count("warning: srdf.") == 87
     info = server.client.get(f"/v1/robots/{robot_id}").json()
     assert info["dof"] == 8 and info["acceleration_limit"] == [1.0] * 8
-    problem = json.loads((REPO / "bench" / "fetch" / "table_pick.json").read_text())[
-        "problems"][0]
+    problem = json.loads((FETCH / "table_pick.json").read_text())["problems"][0]
     plan = server.client.post("/v1/plans", json={
         "robot": robot_id, "start": problem["start"],
         "goal": {"position": problem["goal_points"][0]},
