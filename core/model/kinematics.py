@@ -21,7 +21,7 @@ from core.model.robot import JointKind, Robot
 __all__ = ["Chain", "IkResult", "cross", "ee_levers", "reach_radius", "solve_position_ik"]
 
 
-_LEVERS: weakref.WeakKeyDictionary[Robot, np.ndarray] = weakref.WeakKeyDictionary()
+_LEVERS: weakref.WeakKeyDictionary[Robot, tuple[np.ndarray, float]] = weakref.WeakKeyDictionary()
 
 
 def ee_levers(robot: Robot) -> np.ndarray:
@@ -32,14 +32,21 @@ def ee_levers(robot: Robot) -> np.ndarray:
     (triangle inequality), plus the travel of prismatic joints on the way. Computed once per
     robot (every plan asks twice) and kept, read-only, while the robot lives.
     """
-    levers = _LEVERS.get(robot)
-    if levers is None:
-        levers = _LEVERS[robot] = _levers(robot)
+    return _levers_and_reach(robot)[0]
+
+
+def _levers_and_reach(robot: Robot) -> tuple[np.ndarray, float]:
+    kept = _LEVERS.get(robot)
+    if kept is None:
+        levers, reach = _levers(robot)
         levers.flags.writeable = False
-    return levers
+        kept = _LEVERS[robot] = (levers, reach)
+    return kept
 
 
-def _levers(robot: Robot) -> np.ndarray:
+def _levers(robot: Robot) -> tuple[np.ndarray, float]:
+    """The levers of :func:`ee_levers`, and the farthest the end-effector point can be from
+    the first planning joint's origin (its lever, plus its own travel if it slides)."""
     model = robot.model
     frame = model.frames[robot.ee_frame_id]
     # Distance from each joint's origin to the end-effector point, bounded down the chain.
@@ -47,29 +54,32 @@ def _levers(robot: Robot) -> np.ndarray:
     joint = frame.parentJoint
     lever = np.zeros(model.njoints)
     lever[joint] = tip
+    travel = np.zeros(model.njoints)
     while joint > 0:
         parent = model.parents[joint]
         extra = float(np.linalg.norm(model.jointPlacements[joint].translation))
         k = joint - 1
         if robot.joint_kinds[k] is JointKind.PRISMATIC:
-            extra += max(abs(robot.lower[k]), abs(robot.upper[k]))
+            travel[joint] = max(abs(robot.lower[k]), abs(robot.upper[k]))
+            extra += travel[joint]
         lever[parent] = lever[joint] + extra
         joint = parent
     out = np.array([1.0 if robot.joint_kinds[k] is JointKind.PRISMATIC else lever[k + 1]
                     for k in range(robot.dof)])
-    return out
+    return out, float(lever[1] + travel[1])
 
 
 def reach_radius(robot: Robot) -> tuple[np.ndarray, float]:
     """A sphere (centre in the base frame, radius in m) that holds every end-effector position.
 
-    The centre is the first planning joint's origin; the radius its lever (see
-    :func:`ee_levers`). A goal point outside it cannot be reached.
+    The centre is the first planning joint's origin; the radius bounds the chain from there to
+    the end-effector point, the travel of every sliding joint on the way included (the first
+    joint's own, when it slides: a torso lift). A goal point outside it cannot be reached.
     """
     model = robot.model
     centre = np.asarray(model.jointPlacements[1].translation, dtype=float).copy()
     # Joints fixed above the first planning joint are folded into its placement.
-    return centre, float(ee_levers(robot)[0])
+    return centre, _levers_and_reach(robot)[1]
 
 
 @dataclass(frozen=True)

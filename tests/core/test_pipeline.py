@@ -177,3 +177,25 @@ def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
                       PlannerOptions()) if margin == 0.0 else None
     if first is not None:
         assert not np.array_equal(first.waypoints, motion.plan.waypoints)
+
+
+def test_the_fetch_reaches_a_goal_its_torso_lift_brings_within_reach() -> None:
+    """Fetch table_pick #2 was answered goal_unreachable (1.07 m from the first joint, beyond
+    a reach of 1.0 m) though MotionBenchMaker's own goal configuration puts the gripper there:
+    the reach left out the travel of the first joint, a prismatic torso lift."""
+    import json
+    from pathlib import Path
+
+    from core.benchmarks import obstacle_from_dict
+
+    fetch = Path(__file__).resolve().parents[2] / "bench" / "fetch"
+    root = fetch / "robot"
+    robot = build_robot((root / "fetch.urdf").read_text(), name="fetch", ee_frame="gripper_link",
+                        srdf=(root / "fetch.srdf").read_text(),
+                        mesh_resolver=lambda n: str(root / n),
+                        acceleration_limit=[0.5] + [2.0] * 7)
+    problem = json.loads((fetch / "table_pick.json").read_text())["problems"][1]
+    world = CollisionWorld(robot, [obstacle_from_dict(o) for o in problem["obstacles"]])
+    motion = plan_motion(world, np.array(problem["goal_points"][0]), np.array(problem["start"]))
+    assert motion.status is PlanStatus.SOLVED, motion.message
+    assert motion.verification is not None and motion.verification.limits_ok

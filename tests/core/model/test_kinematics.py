@@ -66,3 +66,33 @@ def test_levers_are_computed_once_per_robot_and_read_only(panda: Robot) -> None:
             dx[k] = 1e-6
             moved = np.linalg.norm(panda.ee_position(x + dx) - panda.ee_position(x))
             assert moved <= levers[k] * 1e-6 * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7", "slider", "fetch"])
+def test_the_reach_sphere_holds_every_end_effector_position(name: str) -> None:
+    """Random configurations within the limits put the end-effector point inside the reach
+    sphere, sliding joints included; the lift's first joint slides, so its reach counts its own
+    travel (the Fetch's goal at 1.07 m from its first joint was refused as beyond 1.0 m)."""
+    from core.model.kinematics import reach_radius
+    from tests.core.motion.paths import robot_named
+
+    if name == "fetch":
+        from pathlib import Path
+
+        from robots.build import build_robot
+
+        root = Path(__file__).resolve().parents[3] / "bench" / "fetch" / "robot"
+        robot = build_robot((root / "fetch.urdf").read_text(), name="fetch",
+                            ee_frame="gripper_link", srdf=(root / "fetch.srdf").read_text(),
+                            mesh_resolver=lambda n: str(root / n))
+    else:
+        robot = robot_named(name)
+    centre, radius = reach_radius(robot)
+    rng = np.random.default_rng(3)
+    lower, upper = robot.limits_around(robot.reference)
+    far = max(float(np.linalg.norm(robot.ee_position(x) - centre))
+              for x in rng.uniform(lower, upper, size=(300, robot.dof)))
+    assert far <= radius
+    if robot.joint_kinds[0].value == "prismatic":
+        travel = max(abs(robot.lower[0]), abs(robot.upper[0]))
+        assert radius > float(ee_levers(robot)[1]) + 0.9 * travel  # its own travel counts
