@@ -354,7 +354,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
     timed, tau, check = timing.timed, timing.tau, timing.check
     tightened, fallback = timing.tightened, timing.fallback
-    if not check.collision_free:  # cannot happen for a plan the search verified
+    if not check.collision_free:  # not even the search at the check's resolution holds
         return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
                           message="no timed motion passed the dense collision check")
     if not check.limits_ok:  # torques that the slower timing could not bring down
