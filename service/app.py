@@ -163,14 +163,12 @@ ROS_TRAJECTORY = "application/vnd.ros.joint-trajectory+json"
 _FORMATS = {"json": "json", "csv": "csv", "joint_trajectory": "ros"}
 
 
-def _answer_format(request: Request) -> str:
+def _answer_format(request: Request, asked: str | None) -> str:
     """Content negotiation for a plan: ``json``, ``csv`` (``text/csv``) or ``ros``
-    (:data:`ROS_TRAJECTORY`); the ``format`` query parameter (``json``, ``csv``,
-    ``joint_trajectory``), for clients that cannot set headers, comes first."""
-    asked = request.query_params.get("format")
+    (:data:`ROS_TRAJECTORY`); ``asked``, the ``format`` query parameter (``json``, ``csv``,
+    ``joint_trajectory``, validated by the route) for clients that cannot set headers, comes
+    first."""
     if asked is not None:
-        if asked not in _FORMATS:
-            raise ApiError("invalid_input", f"must be one of {sorted(_FORMATS)}", field="format")
         return _FORMATS[asked]
     accept = request.headers.get("accept", "")
     if not accept.strip():
@@ -362,7 +360,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                        None, alias="format", description="the answer's form, for clients "
                        "that cannot set Accept: json, csv or joint_trajectory (ROS "
                        "trajectory_msgs/JointTrajectory)")) -> Response:
-        wanted = _answer_format(request)
+        wanted = _answer_format(request, answer_format)
         job = body.to_job(job_timeout_s=settings.job_timeout_s)
         known(job.robot)
         answer = await pool.run(job, timeout_s=job.deadline_s)
