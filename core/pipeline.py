@@ -267,8 +267,9 @@ def _margin_world(world: CollisionWorld, start: np.ndarray, margin: float) -> Co
                 f"must be less than half of every joint's range; joint {robot.joint_names[k]} "
                 f"spans {robot.upper[k] - robot.lower[k]:.4f}", field="position_margin_rad")
     start = np.asarray(start, dtype=float)
-    if start.shape != (robot.dof,) or not np.all(np.isfinite(start)):
-        return world  # the search refuses it, naming the field
+    if (start.shape != (robot.dof,) or not np.all(np.isfinite(start))
+            or not np.all(robot.within_limits(start))):
+        return world  # the search refuses the start, naming the field or the joint
     return world.with_robot(robot.within_margin(margin, start))
 
 
@@ -332,11 +333,8 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 options: MotionOptions = MotionOptions()) -> MotionPlan:
     """Search, smooth, time, compute torques and verify; see the module docstring."""
     robot = world.robot
-    planning = _margin_world(world, start, options.position_margin_rad)
-    limits = motion_limits(robot, options, (planning.robot.lower, planning.robot.upper))
-    if planning is not world and not np.all(robot.within_limits(np.asarray(start, float))):
-        planning = world  # the search names the joint outside its limits
-    world = planning
+    world = _margin_world(world, start, options.position_margin_rad)
+    limits = motion_limits(robot, options, (world.robot.lower, world.robot.upper))
     plan = plan_path(world, goal, start, options.planner)
     if not plan.solved:
         return MotionPlan(status=plan.status, message=plan.message, plan=plan)
