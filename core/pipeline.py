@@ -35,6 +35,7 @@ import numpy as np
 
 from core.collision import CollisionWorld
 from core.errors import InvalidInputError, ReachplanError
+from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.motion.dynamics import mechanical_energy, torques
 from core.motion.smoothing import SmoothPath, smooth
@@ -330,12 +331,15 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
 
 
 def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
-                options: MotionOptions = MotionOptions()) -> MotionPlan:
-    """Search, smooth, time, compute torques and verify; see the module docstring."""
+                options: MotionOptions = MotionOptions(), *,
+                orientation: Orientation | None = None) -> MotionPlan:
+    """Search, smooth, time, compute torques and verify; see the module docstring. With an
+    ``orientation`` the goal is the point turned as it asks (:func:`plan_path`); the table
+    ends at the plan's last node, which meets it."""
     robot = world.robot
     world = _margin_world(world, start, options.position_margin_rad)
     limits = motion_limits(robot, options, (world.robot.lower, world.robot.upper))
-    plan = plan_path(world, goal, start, options.planner)
+    plan = plan_path(world, goal, start, options.planner, orientation=orientation)
     if not plan.solved:
         return MotionPlan(status=plan.status, message=plan.message, plan=plan)
     timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
@@ -346,7 +350,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         # again at the check's resolution (only then: it costs a second search).
         finer = dataclasses.replace(options.planner,
                                     motion_resolution_m=options.verify_resolution_m)
-        again = plan_path(world, goal, start, finer)
+        again = plan_path(world, goal, start, finer, orientation=orientation)
         if again.solved:
             plan = again
             timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)

@@ -1,7 +1,8 @@
-"""Compiled kernels of the chain's kinematics (Numba): forward kinematics, position IK, the
-null-space projector and the orientation-holding Cartesian line, for robots that
-:class:`core.model.kinematics.Chain` describes. The ``fk_*`` helpers are what the other
-packages' kernels build on (the collision world's sphere bounds, the search's hands).
+"""Compiled kernels of the chain's kinematics (Numba): forward kinematics, position IK and IK
+to an oriented goal, their null-space projectors and the orientation-holding Cartesian line,
+for robots that :class:`core.model.kinematics.Chain` describes. The ``fk_*`` helpers are what
+the other packages' kernels build on (the collision world's sphere bounds, the search's
+hands).
 """
 
 from __future__ import annotations
@@ -13,10 +14,11 @@ import numpy as np
 
 from core._jit import compiled
 
-__all__ = ["chain_cartesian_line", "chain_hands", "chain_null_projector", "chain_placements",
-           "chain_position_ik", "chain_position_iks", "fk_axis", "fk_carries", "fk_placed",
-           "fk_placements", "fk_sphere_centres", "fk_workspace", "log3", "sample_chain",
-           "warm_up"]
+__all__ = ["chain_cartesian_line", "chain_hands", "chain_null_projector",
+           "chain_oriented_ik", "chain_oriented_iks", "chain_oriented_null_projector",
+           "chain_placements", "chain_position_ik", "chain_position_iks", "fk_axis",
+           "fk_carries", "fk_placed", "fk_placements", "fk_sphere_centres", "fk_workspace",
+           "log3", "sample_chain", "warm_up"]
 
 
 @compiled
@@ -309,6 +311,150 @@ def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
 
 
 @compiled
+def _oriented_task(x: np.ndarray, target: np.ndarray, goal_rotation: np.ndarray,
+                   tool_axis: np.ndarray, direction: np.ndarray, mode: int,
+                   frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                   translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                   frame_parent: int, frame_offset: np.ndarray, R: np.ndarray, o: np.ndarray,
+                   J: np.ndarray, J6: np.ndarray, err: np.ndarray) -> tuple[float, float]:
+    """The oriented goal's task at ``x``: its error ``err`` ``(6,)`` (the point's, then the
+    rotation vector that turns the tool onto the goal) and Jacobian ``J6`` ``(6, dof)``, both
+    in the world frame and filled in place; returns the position error (m) and the angle
+    error (rad). ``mode`` 0: the whole rotation ``goal_rotation``; 1: the tool frame's
+    ``tool_axis`` along ``direction``, the turn about that axis left out of the task (the
+    angular rows are projected off the axis, so the least squares leaves it free)."""
+    n = parents.shape[0]
+    f = frame_parent
+    hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column, f,
+                                    frame_offset, R, o, J)
+    err[0], err[1], err[2] = target[0] - hx, target[1] - hy, target[2] - hz
+    position_error = math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)
+    tool = R[f] @ frame_rotation
+    J6[:3] = J
+    for j in range(1, n):
+        k = column[j]
+        # Joints that do not carry the frame do not turn it.
+        z = fk_axis(R, axes, j) if fk_carries(parents, j, f) else (0.0, 0.0, 0.0)
+        J6[3, k], J6[4, k], J6[5, k] = z
+    if mode == 0:
+        turn = log3(goal_rotation @ tool.T)
+        err[3], err[4], err[5] = turn[0], turn[1], turn[2]
+        return position_error, math.sqrt(turn[0] ** 2 + turn[1] ** 2 + turn[2] ** 2)
+    a = tool @ tool_axis
+    c = a[0] * direction[0] + a[1] * direction[1] + a[2] * direction[2]
+    w0 = a[1] * direction[2] - a[2] * direction[1]
+    w1 = a[2] * direction[0] - a[0] * direction[2]
+    w2 = a[0] * direction[1] - a[1] * direction[0]
+    s = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    angle = math.atan2(s, c)
+    if s > 1e-12:
+        scale = angle / s
+        err[3], err[4], err[5] = w0 * scale, w1 * scale, w2 * scale
+    elif c < 0.0:
+        # Pointing the opposite way: turn about any axis square to the tool's.
+        px, py, pz = (0.0, -a[2], a[1]) if abs(a[0]) < 0.9 else (-a[2], 0.0, a[0])
+        p = math.sqrt(px * px + py * py + pz * pz)
+        err[3], err[4], err[5] = angle * px / p, angle * py / p, angle * pz / p
+    else:
+        err[3] = err[4] = err[5] = 0.0
+    # Angular rows (I - a a^T) z: what turns the axis, not what spins about it.
+    for k in range(J6.shape[1]):
+        along = a[0] * J6[3, k] + a[1] * J6[4, k] + a[2] * J6[5, k]
+        J6[3, k] -= along * a[0]
+        J6[4, k] -= along * a[1]
+        J6[5, k] -= along * a[2]
+    return position_error, angle
+
+
+@compiled
+def chain_oriented_ik(seed: np.ndarray, target: np.ndarray, goal_rotation: np.ndarray,
+                      tool_axis: np.ndarray, direction: np.ndarray, mode: int,
+                      lower: np.ndarray, upper: np.ndarray, tolerance: float,
+                      angle_tolerance: float, max_iterations: int, damping: float,
+                      frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                      translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                      frame_parent: int, frame_offset: np.ndarray
+                      ) -> tuple[np.ndarray, float, float, int]:
+    """:func:`core.model.kinematics.solve_oriented_ik`'s damped least squares for a chain,
+    step for step: ``(x, position error, angle error, iterations)``."""
+    n = parents.shape[0]
+    dof = seed.shape[0]
+    R, o, J = fk_workspace(n, dof)
+    J6 = np.zeros((6, dof))
+    err = np.zeros(6)
+    A = np.zeros((6, 6))
+    x = np.empty(dof)
+    for k in range(dof):
+        x[k] = min(max(seed[k], lower[k]), upper[k])
+    for it in range(1, max_iterations + 1):
+        error, angle = _oriented_task(x, target, goal_rotation, tool_axis, direction, mode,
+                                      frame_rotation, parents, rotation, translation, axes,
+                                      column, frame_parent, frame_offset, R, o, J, J6, err)
+        if error <= tolerance and angle <= angle_tolerance:
+            return x, error, angle, it
+        A[:, :] = J6 @ J6.T
+        for r in range(6):
+            A[r, r] += damping
+        dx = J6.T @ np.linalg.solve(A, err)
+        step = 0.0
+        for k in range(dof):
+            step = max(step, abs(dx[k]))
+        scale = 0.2 / step if step > 0.2 else 1.0  # the linearisation holds for 0.2 rad
+        for k in range(dof):
+            x[k] = min(max(x[k] + dx[k] * scale, lower[k]), upper[k])
+    error, angle = math.inf, math.inf
+    if max_iterations > 0:  # the errors of the last step's result, not of the one before
+        error, angle = _oriented_task(x, target, goal_rotation, tool_axis, direction, mode,
+                                      frame_rotation, parents, rotation, translation, axes,
+                                      column, frame_parent, frame_offset, R, o, J, J6, err)
+    return x, error, angle, max_iterations
+
+
+@compiled
+def chain_oriented_iks(seeds: np.ndarray, target: np.ndarray, goal_rotation: np.ndarray,
+                       tool_axis: np.ndarray, direction: np.ndarray, mode: int,
+                       lower: np.ndarray, upper: np.ndarray, tolerance: float,
+                       angle_tolerance: float, max_iterations: int, damping: float,
+                       frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+                       translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+                       frame_parent: int, frame_offset: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`chain_oriented_ik` from each row of ``seeds`` ``(m, dof)``, in one call: the
+    solutions ``(m, dof)``, their position errors and angle errors ``(m,)``."""
+    out = np.empty_like(seeds)
+    errors = np.empty(seeds.shape[0])
+    angles = np.empty(seeds.shape[0])
+    for i in range(seeds.shape[0]):
+        x, error, angle, _ = chain_oriented_ik(
+            seeds[i], target, goal_rotation, tool_axis, direction, mode, lower, upper,
+            tolerance, angle_tolerance, max_iterations, damping, frame_rotation, parents,
+            rotation, translation, axes, column, frame_parent, frame_offset)
+        out[i] = x
+        errors[i] = error
+        angles[i] = angle
+    return out, errors, angles
+
+
+@compiled
+def chain_oriented_null_projector(x: np.ndarray, goal_rotation: np.ndarray,
+                                  tool_axis: np.ndarray, direction: np.ndarray, mode: int,
+                                  frame_rotation: np.ndarray, parents: np.ndarray,
+                                  rotation: np.ndarray, translation: np.ndarray,
+                                  axes: np.ndarray, column: np.ndarray, frame_parent: int,
+                                  frame_offset: np.ndarray) -> np.ndarray:
+    """``I - J+ J`` ``(dof, dof)`` at ``x``, J the oriented goal's task Jacobian
+    (:func:`_oriented_task`): joint motions that, to first order, keep the tool's point and
+    what the goal asks of its orientation."""
+    dof = x.shape[0]
+    R, o, J = fk_workspace(parents.shape[0], dof)
+    J6 = np.zeros((6, dof))
+    _oriented_task(x, np.zeros(3), goal_rotation, tool_axis, direction, mode, frame_rotation,
+                   parents, rotation, translation, axes, column, frame_parent, frame_offset,
+                   R, o, J, J6, np.zeros(6))
+    return np.eye(dof) - np.linalg.pinv(J6) @ J6
+
+
+@compiled
 def chain_hands(X: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                 translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
                 frame_parent: int, frame_offset: np.ndarray) -> np.ndarray:
@@ -356,3 +502,12 @@ def warm_up() -> None:
     chain_placements(np.array([0.1]), *chain)
     chain_cartesian_line(np.array([0.1]), np.array([1.0, 0.1, 0.0]), np.array([-3.0]),
                          np.array([3.0]), 0.01, 2e-3, 8, np.eye(3), *chain)
+    for mode in (0, 1):
+        oriented = (np.eye(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), mode)
+        chain_oriented_ik(np.array([0.1]), np.array([0.0, 1.0, 0.0]), *oriented,
+                          np.array([-3.0]), np.array([3.0]), 1e-6, 1e-6, 60, 1e-3, np.eye(3),
+                          *chain)
+        chain_oriented_iks(np.array([[0.1]]), np.array([0.0, 1.0, 0.0]), *oriented,
+                           np.array([-3.0]), np.array([3.0]), 1e-6, 1e-6, 60, 1e-3, np.eye(3),
+                           *chain)
+        chain_oriented_null_projector(np.array([0.1]), *oriented, np.eye(3), *chain)

@@ -1,5 +1,6 @@
-"""Kinematic helpers beyond forward kinematics: reach bounds, position-only inverse kinematics,
-and chains of turning joints as the compiled kernels take them.
+"""Kinematic helpers beyond forward kinematics: reach bounds, inverse kinematics to a point
+(position only) or to a point with an orientation requirement, and chains of turning joints as
+the compiled kernels take them.
 
 All work in joint coordinates (see :mod:`core.model.robot`).
 """
@@ -15,10 +16,18 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from core.model._kernels import chain_cartesian_line, chain_placements, chain_position_ik
+from core.model._kernels import (
+    chain_cartesian_line,
+    chain_oriented_ik,
+    chain_oriented_null_projector,
+    chain_placements,
+    chain_position_ik,
+)
+from core.model.orientation import Orientation, OrientationKind
 from core.model.robot import JointKind, Robot
 
-__all__ = ["Chain", "IkResult", "cross", "ee_levers", "reach_radius", "solve_position_ik"]
+__all__ = ["Chain", "IkResult", "cross", "ee_levers", "oriented_null_projector", "reach_radius",
+           "solve_oriented_ik", "solve_position_ik", "tool_rotation"]
 
 
 _LEVERS: weakref.WeakKeyDictionary[Robot, tuple[np.ndarray, float]] = weakref.WeakKeyDictionary()
@@ -87,6 +96,7 @@ class IkResult:
     x: np.ndarray  # joint coordinates, (dof,)
     error_m: float  # distance from the end-effector point to the target
     iterations: int
+    angle_error_rad: float = 0.0  # how far the orientation requirement is missed, if any
 
 
 #: The damping of :func:`solve_position_ik`'s least squares, unless a caller gives another.
@@ -134,6 +144,99 @@ def solve_position_ik(robot: Robot, target: np.ndarray, seed: np.ndarray, *,
     if max_iterations > 0:  # the error of the last step's result, not of the one before
         error = float(np.linalg.norm(target - robot.ee_position(x, data)))
     return IkResult(x, error, max_iterations)
+
+
+def tool_rotation(robot: Robot, x: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
+    """The end-effector frame's rotation ``(3, 3)`` in the base frame at coordinates ``x``."""
+    data = data if data is not None else robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.to_q(x))
+    return data.oMf[robot.ee_frame_id].rotation.copy()
+
+
+def _oriented_task(robot: Robot, x: np.ndarray, target: np.ndarray, orientation: Orientation,
+                   data: pin.Data) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Through Pinocchio, what ``chain_oriented_task`` computes compiled: the task's error
+    ``(6,)`` and Jacobian ``(6, dof)`` in the world frame, the position and the angle error."""
+    # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+    J = np.array(pin.computeFrameJacobian(robot.model, data, robot.to_q(x), robot.ee_frame_id,
+                                          pin.LOCAL_WORLD_ALIGNED)).reshape(6, -1)
+    M = pin.updateFramePlacement(robot.model, data, robot.ee_frame_id)
+    err = np.empty(6)
+    err[:3] = target - M.translation
+    if orientation.kind is OrientationKind.POSE:
+        err[3:] = pin.log3(orientation.rotation @ M.rotation.T)
+        angle = float(np.linalg.norm(err[3:]))
+    else:
+        a = M.rotation @ orientation.tool
+        w = np.cross(a, orientation.direction)
+        s = float(np.linalg.norm(w))
+        angle = math.atan2(s, float(a @ orientation.direction))
+        if s > 1e-12:
+            err[3:] = w * (angle / s)
+        elif angle > 1.0:  # pointing the opposite way: turn about any axis square to it
+            p = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+            err[3:] = angle * p / np.linalg.norm(p)
+        else:
+            err[3:] = 0.0
+        J[3:] -= np.outer(a, a @ J[3:])  # what turns the axis, not what spins about it
+    return err, J, float(np.linalg.norm(err[:3])), angle
+
+
+def solve_oriented_ik(robot: Robot, target: np.ndarray, orientation: Orientation,
+                      seed: np.ndarray, *, tolerance_m: float = 1e-3,
+                      angle_tolerance_rad: float | None = None, max_iterations: int = 60,
+                      damping: float = IK_DAMPING, data: pin.Data | None = None,
+                      chain: Chain | None = None) -> IkResult:
+    """Move the end-effector point onto ``target`` and its orientation within
+    ``angle_tolerance_rad`` (default the requirement's own tolerance) of ``orientation``, from
+    ``seed``: damped least squares on the 6-D error (position, then the rotation vector in the
+    world frame), as :func:`solve_position_ik` does on the 3-D one. For an axis requirement the
+    angular rows leave out the turn about the axis, which stays free.
+
+    Joint limits are enforced by clipping, continuous joints kept within pi of the seed; with
+    the robot's ``chain`` the iterations run compiled.
+    """
+    angle_tol = orientation.tolerance_rad if angle_tolerance_rad is None else angle_tolerance_rad
+    lower, upper = robot.limits_around(seed)
+    if chain is not None:
+        x, error, angle, iterations = chain_oriented_ik(
+            np.array(seed, dtype=float), np.array(target, dtype=float), orientation.rotation,
+            orientation.tool, orientation.direction, orientation.mode, lower, upper,
+            float(tolerance_m), float(angle_tol), int(max_iterations), float(damping),
+            chain.frame_rotation, *chain.arrays)
+        return IkResult(x, float(error), int(iterations), float(angle))
+    data = data if data is not None else robot.model.createData()
+    target = np.asarray(target, dtype=float)
+    x = np.minimum(np.maximum(np.asarray(seed, dtype=float), lower), upper)
+    error = angle = math.inf
+    for it in range(1, max_iterations + 1):
+        err, J, error, angle = _oriented_task(robot, x, target, orientation, data)
+        if error <= tolerance_m and angle <= angle_tol:
+            return IkResult(x, error, it, angle)
+        dx = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), err)
+        step = float(np.abs(dx).max())
+        if step > 0.2:  # the linearisation holds for 0.2 rad
+            dx *= 0.2 / step
+        x = np.minimum(np.maximum(x + dx, lower), upper)
+    if max_iterations > 0:  # the errors of the last step's result, not of the one before
+        _, _, error, angle = _oriented_task(robot, x, target, orientation, data)
+    return IkResult(x, error, max_iterations, angle)
+
+
+def oriented_null_projector(robot: Robot, x: np.ndarray, orientation: Orientation, *,
+                            data: pin.Data | None = None,
+                            chain: Chain | None = None) -> np.ndarray:
+    """``I - J+ J`` ``(dof, dof)`` at ``x``, J the oriented task's Jacobian: the joint
+    motions that, to first order, keep the tool's point and its required orientation (a
+    7-joint arm keeps one for a pose, its elbow; two for an axis)."""
+    if chain is not None:
+        return chain_oriented_null_projector(
+            np.asarray(x, dtype=float), orientation.rotation, orientation.tool,
+            orientation.direction, orientation.mode, chain.frame_rotation, *chain.arrays)
+    data = data if data is not None else robot.model.createData()
+    _, J, _, _ = _oriented_task(robot, np.asarray(x, dtype=float), np.zeros(3), orientation,
+                                data)
+    return np.eye(robot.dof) - np.linalg.pinv(J) @ J
 
 
 def _solve_spd3(A: np.ndarray, damping: float, b: np.ndarray) -> np.ndarray:

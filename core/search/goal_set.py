@@ -1,5 +1,6 @@
 """Where the planner aims: the goal set of free configurations that put the end effector on
-the goal point, each with a straight retreat (its pre-goal posture), made on demand.
+the goal point (turned as the goal's orientation requirement asks, where it has one), each
+with a straight retreat (its pre-goal posture), made on demand.
 """
 
 from __future__ import annotations
@@ -10,8 +11,16 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld
-from core.model._kernels import chain_null_projector, chain_position_iks
-from core.model.kinematics import IK_DAMPING, cartesian_line, solve_position_ik
+from core.model._kernels import chain_null_projector, chain_oriented_iks, chain_position_iks
+from core.model.kinematics import (
+    IK_DAMPING,
+    IkResult,
+    cartesian_line,
+    oriented_null_projector,
+    solve_oriented_ik,
+    solve_position_ik,
+)
+from core.model.orientation import Orientation
 from core.search._kernels import nearest_row_distance
 from core.search.options import PlannerOptions
 
@@ -50,13 +59,27 @@ class GoalSet:
     straight approach (``approaches``). Targets are made on demand, so an easy problem pays for
     one or two; an approach's motion is checked only when a plan reaches its target
     (:meth:`approach_ok`), since most targets are never reached.
+
+    With an ``orientation`` the inverse kinematics solves for it too (the whole pose, or the
+    point and one tool axis) and the variations keep it (the null space of that task); the
+    retreats hold the hand's orientation, so every target's approach ends at a goal
+    configuration that meets it. ``solutions`` counts the goal configurations found, free or
+    not, and ``colliding`` keeps the first one in collision: where no target can be made,
+    they tell a goal no configuration reaches from one reached only in collision.
     """
 
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                  options: PlannerOptions, rng: np.random.Generator,
-                 data: pin.Data | None = None):
+                 data: pin.Data | None = None, orientation: Orientation | None = None):
         self.world, self.goal, self.start, self.options, self.rng = (world, goal, start,
                                                                      options, rng)
+        self.orientation = orientation
+        # The IK's own tolerances: a quarter of the goal's, so a solution keeps room for the
+        # retreat's rounding.
+        self._angle_tolerance = (0.25 * orientation.tolerance_rad if orientation is not None
+                                 else 0.0)
+        self.colliding: np.ndarray | None = None
+        self.closest = (np.inf, np.inf)  # the IK's smallest miss (m, rad) where none reached
         robot = world.robot
         # Pinocchio's workspace (a plan's searches share one: making one costs ~35 us).
         self._data = data if data is not None else robot.model.createData()
@@ -76,6 +99,15 @@ class GoalSet:
 
     def __len__(self) -> int:
         return len(self.targets)
+
+    @property
+    def solutions(self) -> int:
+        """How many distinct goal configurations were found, free or not."""
+        return self._n_solutions
+
+    @property
+    def seeds_used(self) -> int:
+        return self._seeds_used
 
     def target_array(self) -> np.ndarray:
         """The targets as one ``(n, dof)`` array (rebuilt only when the targets changed)."""
@@ -123,14 +155,64 @@ class GoalSet:
     #: Iterations of the goal set's inverse kinematics per seed.
     IK_ITERATIONS = 60
 
-    def _ik(self, seed: np.ndarray):
+    def _ik(self, seed: np.ndarray) -> IkResult:
+        if self.orientation is not None:
+            return solve_oriented_ik(self.world.robot, self.goal, self.orientation, seed,
+                                     tolerance_m=0.25 * self.options.tolerance_m,
+                                     angle_tolerance_rad=self._angle_tolerance,
+                                     max_iterations=self.IK_ITERATIONS, data=self._data,
+                                     chain=self.world.chain)
         return solve_position_ik(self.world.robot, self.goal, seed,
                                  tolerance_m=0.25 * self.options.tolerance_m,
                                  max_iterations=self.IK_ITERATIONS, data=self._data,
                                  chain=self.world.chain)
 
+    def _reached(self, error_m: float, angle_rad: float) -> bool:
+        """Does an IK result meet the goal's tolerances? Else the miss is kept if closest."""
+        if error_m <= self.options.tolerance_m and angle_rad <= (
+                self.orientation.tolerance_rad if self.orientation is not None else 0.0):
+            return True
+        if (error_m, angle_rad) < self.closest:
+            self.closest = (error_m, angle_rad)
+        return False
+
+    def _null_projector(self, x: np.ndarray) -> np.ndarray:
+        """Joint motions that keep what the goal asks of the hand, to first order."""
+        robot, chain = self.world.robot, self.world.chain
+        if self.orientation is not None:
+            return oriented_null_projector(robot, x, self.orientation, data=self._data,
+                                           chain=chain)
+        if chain is not None:
+            return chain_null_projector(x, *chain.arrays)
+        # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
+        J = np.asarray(pin.computeFrameJacobian(robot.model, self._data, robot.to_q(x),
+                                                robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+                       ).reshape(6, -1)[:3]
+        return np.eye(robot.dof) - np.linalg.pinv(J) @ J
+
+    def _varied(self, seeds: np.ndarray) -> list[tuple[np.ndarray, float, float]]:
+        """The IK from each of ``seeds``: (solution, position error, angle error) per row."""
+        chain, robot, tol = self.world.chain, self.world.robot, 0.25 * self.options.tolerance_m
+        lower, upper = self._lower, self._upper
+        if chain is None or not robot.bounded:
+            return [(r.x, r.error_m, r.angle_error_rad) for r in map(self._ik, seeds)]
+        # The variations' IK in one compiled call (the same limits around every seed, as the
+        # robot has no continuous joint).
+        o = self.orientation
+        if o is None:
+            solutions, errors = chain_position_iks(seeds, self._goal_array, lower, upper, tol,
+                                                   self.IK_ITERATIONS, IK_DAMPING,
+                                                   *chain.arrays)
+            angles = np.zeros(len(seeds))
+        else:
+            solutions, errors, angles = chain_oriented_iks(
+                seeds, self._goal_array, o.rotation, o.tool, o.direction, o.mode, lower, upper,
+                tol, self._angle_tolerance, self.IK_ITERATIONS, IK_DAMPING,
+                chain.frame_rotation, *chain.arrays)
+        return list(zip(solutions, errors.tolist(), angles.tolist(), strict=True))
+
     def _from_seed(self, i: int) -> None:
-        robot, rng, tol = self.world.robot, self.rng, self.options.tolerance_m
+        robot, rng = self.world.robot, self.rng
         # Seeds near the start first (the solutions in the start's own branch are the ones a
         # short path reaches), spreading out, then anywhere within the limits.
         # (The draws as rng.uniform(lower, upper) and rng.normal(scale=spread) make them,
@@ -142,32 +224,15 @@ class GoalSet:
                 else np.minimum(np.maximum(
                     self.start + spread * rng.standard_normal(robot.dof), lower), upper))
         ik = self._ik(seed)
-        if ik.error_m > tol:
+        if not self._reached(ik.error_m, ik.angle_error_rad):
             return
         self._keep(ik.x)
-        chain = self.world.chain
-        if chain is not None:
-            null = chain_null_projector(ik.x, *chain.arrays)
-        else:
-            # (6, nv) even for one joint: Pinocchio returns a vector when nv = 1.
-            J = np.asarray(pin.computeFrameJacobian(robot.model, self._data, robot.to_q(ik.x),
-                                                    robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-                           ).reshape(6, -1)[:3]
-            null = np.eye(robot.dof) - np.linalg.pinv(J) @ J
+        null = self._null_projector(ik.x)
         noise = rng.standard_normal((4, robot.dof))
         seeds = np.minimum(np.maximum(ik.x + np.array([null @ row for row in noise]), lower),
                            upper)
-        if chain is not None and robot.bounded:
-            # The four variations' IK in one compiled call (the same limits around every
-            # seed, as the robot has no continuous joint).
-            solutions, errors = chain_position_iks(
-                seeds, self._goal_array, lower, upper, 0.25 * self.options.tolerance_m,
-                self.IK_ITERATIONS, IK_DAMPING, *chain.arrays)
-            varied = list(zip(solutions, errors.tolist(), strict=True))
-        else:
-            varied = [(r.x, r.error_m) for r in map(self._ik, seeds)]
-        for x, error in varied:
-            if error <= tol:
+        for x, error, angle in self._varied(seeds):
+            if self._reached(error, angle):
                 self._keep(x)
 
     def _keep(self, x: np.ndarray) -> None:
@@ -181,6 +246,8 @@ class GoalSet:
         self._solutions[n] = x
         self._n_solutions = n + 1
         if not self.world.is_free(x, validate=False):
+            if self.colliding is None:
+                self.colliding = x
             return
         lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data)
                  if self.options.approach_m > 0 else iter(()))

@@ -22,7 +22,9 @@ __all__ = ["Heuristic", "PlanResult", "PlanStatus", "PlannerOptions"]
 class PlanStatus(enum.Enum):
     SOLVED = "solved"
     START_INVALID = "start_invalid"  # the start collides or is outside the limits
-    GOAL_UNREACHABLE = "goal_unreachable"  # the goal point lies outside the arm's reach
+    # The goal point lies outside the arm's reach, or no configuration within the limits
+    # meets the goal's orientation requirement.
+    GOAL_UNREACHABLE = "goal_unreachable"
     NO_PATH = "no_path"  # the search exhausted the lattice at every step tried
     BUDGET_EXHAUSTED = "budget_exhausted"  # max expansions or timeout
     LIMITS_UNMET = "limits_unmet"  # no timed table held every limit (a motion's status)
@@ -138,6 +140,9 @@ class PlanResult:
     moves and the final snap are split into lattice-sized transitions so the nodes stay evenly
     spaced.
     ``expanded`` is P, ``transitions`` is L, ``goal_directedness`` is L / P.
+    ``ee_angle_error_rad``: how far the last node misses the goal's orientation requirement
+    (None without one). ``at_fault``: the part of the goal a failure is due to, where it is
+    the orientation requirement (``"goal.orientation"`` or ``"goal.axis"``), else empty.
     """
 
     status: PlanStatus
@@ -155,6 +160,8 @@ class PlanResult:
     cost_unit: str = ""
     planning_time_s: float = 0.0
     ee_error_m: float = math.inf
+    ee_angle_error_rad: float | None = None
+    at_fault: str = ""
     step_rad: float = 0.0
     lattice_size: int = 0
     goal_set_size: int = 0

@@ -9,6 +9,14 @@ make it finish in clutter:
   before it, a position-only inverse kinematics solution is sought from that vertex and the
   straight joint-space motion to it is checked; if it is free the plan ends there. This is how
   the plan reaches a 1 cm tolerance that a 0.1 rad lattice cannot hit by itself.
+- Orientation (``orientation``, optional): the goal may also ask for the tool's whole rotation
+  or for one tool axis along a direction (:class:`core.model.orientation.Orientation`). The
+  paper's estimate stays the distance to the goal point: the orientation is met by the goal
+  configurations (the goal set's and the snap's inverse kinematics solve for it), and a vertex
+  ends the plan only when it meets both tolerances. Before searching, at least one free goal
+  configuration must be found: none at all within the limits is ``goal_unreachable``, only
+  colliding ones ``no_path`` with their contacts (both sampled answers: the goal set's seeds
+  spread over the whole joint range).
 - Restarts (``refinements``): when the search at one step exhausts its lattice, it starts again
   at half the step; when it runs out of its share of the budget instead, it starts again with
   single steps only (if it had long moves), then at 1.5 times the step with freshly drawn goal
@@ -38,8 +46,11 @@ from core.model._kernels import chain_hands
 from core.model.kinematics import (
     ee_levers,
     reach_radius,
+    solve_oriented_ik,
     solve_position_ik,
+    tool_rotation,
 )
+from core.model.orientation import Orientation, OrientationKind
 from core.search.best_first import Queue, SearchBudget, SearchOutcome, SearchStatus, best_first
 from core.search.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.search.goal_set import GoalSet
@@ -102,8 +113,10 @@ class _StepSearch:
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                  options: PlannerOptions, criterion: EnergyCriterion | TimeCriterion,
                  step: float, goal_set: GoalSet, field: Callable[[], Any],
-                 long_moves: tuple[int, ...], data: pin.Data | None = None):
+                 long_moves: tuple[int, ...], data: pin.Data | None = None,
+                 orientation: Orientation | None = None):
         self.world, self.goal, self.options = world, goal, options
+        self.orientation = orientation
         self.criterion = criterion
         self.robot = world.robot
         self.lattice = Lattice(origin=start, step_rad=step, lower=self.robot.lower,
@@ -301,14 +314,19 @@ class _StepSearch:
             x, k, self.step * (v[k] - u[k]), resolution_m=self.options.motion_resolution_m,
             radii=radii, clear_ends=(clear_u, clear_v))
 
+    def _oriented(self, v: Vertex) -> bool:
+        """Does vertex ``v`` meet the goal's orientation requirement (if it has one)?"""
+        return self.orientation is None or self.orientation.holds(
+            tool_rotation(self.robot, self.lattice.config(v), self.data))
+
     def is_goal(self, v: Vertex) -> bool:
-        return self.distance(v) <= self.options.tolerance_m
+        return self.distance(v) <= self.options.tolerance_m and self._oriented(v)
 
     def is_goal_at(self, v: Vertex, distance: float) -> bool:
         """:meth:`is_goal` where the compiled search measured the hand's distance (the same
         value :meth:`distance` computes, kept for the snap that follows)."""
         self._r1[v] = distance
-        return distance <= self.options.tolerance_m
+        return distance <= self.options.tolerance_m and self._oriented(v)
 
     # -- goal snapping
     def _connect(self, x: np.ndarray, target: np.ndarray, *, target_free: bool) -> bool:
@@ -340,21 +358,50 @@ class _StepSearch:
         d = self.distance(v)
         if d < self._best_r1_snap - 1e-6 and self.options.snap_ik_iterations > 0:
             self._best_r1_snap = d
-            ik = solve_position_ik(self.robot, self.goal, x,
-                                   tolerance_m=0.25 * self.options.tolerance_m,
-                                   max_iterations=self.options.snap_ik_iterations,
-                                   data=self.data, chain=self.world.chain)
-            if ik.error_m <= self.options.tolerance_m and self._connect(x, ik.x,
-                                                                        target_free=False):
+            o = self.orientation
+            ik = (solve_position_ik(self.robot, self.goal, x,
+                                    tolerance_m=0.25 * self.options.tolerance_m,
+                                    max_iterations=self.options.snap_ik_iterations,
+                                    data=self.data, chain=self.world.chain) if o is None
+                  else solve_oriented_ik(self.robot, self.goal, o, x,
+                                         tolerance_m=0.25 * self.options.tolerance_m,
+                                         angle_tolerance_rad=0.25 * o.tolerance_rad,
+                                         max_iterations=self.options.snap_ik_iterations,
+                                         data=self.data, chain=self.world.chain))
+            if (ik.error_m <= self.options.tolerance_m
+                    and (o is None or ik.angle_error_rad <= o.tolerance_rad)
+                    and self._connect(x, ik.x, target_free=False)):
                 return _split(x, ik.x, self.step)
         return None
 
 
+def _orientation_problem(world: CollisionWorld, goal_set: GoalSet,
+                         orientation: Orientation) -> tuple[PlanStatus, str,
+                                                            tuple[ContactPair, ...]]:
+    """Why the goal set found no free goal configuration for an oriented goal: none within
+    the limits at all (``goal_unreachable``), or only colliding ones (``no_path``, with the
+    contacts of the first)."""
+    asked = orientation.describe()
+    if goal_set.colliding is None:
+        error_m, angle = goal_set.closest
+        return (PlanStatus.GOAL_UNREACHABLE,
+                f"no configuration within the joint limits puts the tool on the goal point with "
+                f"{asked}: inverse kinematics from {goal_set.seeds_used} seeds came no closer "
+                f"than {1000 * error_m:.1f} mm and {angle:.4f} rad", ())
+    pairs = tuple(world.colliding_pairs(goal_set.colliding))
+    names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
+    return (PlanStatus.NO_PATH,
+            f"the goal pose is reached only in collision: {goal_set.solutions} goal "
+            f"configurations found, none free ({names})", pairs)
+
+
 def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
               options: PlannerOptions = PlannerOptions(),
-              clock: Callable[[], float] = time.perf_counter) -> PlanResult:
+              clock: Callable[[], float] = time.perf_counter, *,
+              orientation: Orientation | None = None) -> PlanResult:
     """Plan from joint coordinates ``start`` until the end effector is within
-    ``options.tolerance_m`` of the point ``goal`` (m, base frame)."""
+    ``options.tolerance_m`` of the point ``goal`` (m, base frame) and, with an
+    ``orientation``, turned as it asks within its tolerance."""
     t0 = clock()
     robot = world.robot
     goal = np.asarray(goal, dtype=float)
@@ -381,9 +428,15 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
 
     criterion = _criterion(world, options)
     data = robot.model.createData()  # for everything this plan computes through Pinocchio
-    goal_set = GoalSet(world, goal, start, options, np.random.default_rng(options.seed), data)
+    goal_set = GoalSet(world, goal, start, options, np.random.default_rng(options.seed), data,
+                       orientation)
     if options.heuristic is Heuristic.GOAL_SET:
         goal_set.ensure(options.goal_set_size)
+    if orientation is not None and not goal_set.ensure(1):
+        status, message, pairs = _orientation_problem(world, goal_set, orientation)
+        return result(status, message, collisions=pairs, goal_set_size=0,
+                      at_fault="goal.orientation" if orientation.kind is OrientationKind.POSE
+                      else "goal.axis")
     field_cache: list[tuple[ObstacleAwareDistance, float]] = []
 
     def field() -> tuple[ObstacleAwareDistance, float]:
@@ -428,7 +481,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     long_moves = options.long_moves
     for attempt in range(options.refinements + 1):
         search = _StepSearch(world, goal, start, options, criterion, step, goal_set, field,
-                             long_moves, data)
+                             long_moves, data, orientation)
         # Each step gets an equal share of what is left of the budget, and no more than its
         # share of expansions, unless it is the last.
         share = options.refinements + 1 - attempt
@@ -468,7 +521,9 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                                                                   axis=1))),
                 ee_path_length_m=float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))),
                 cost=cost, cost_unit=criterion.unit,
-                ee_error_m=float(np.linalg.norm(ee[-1] - goal)), step_rad=step,
+                ee_error_m=float(np.linalg.norm(ee[-1] - goal)),
+                ee_angle_error_rad=(None if orientation is None else orientation.error(
+                    tool_rotation(robot, nodes[-1], data))), step_rad=step,
                 lattice_size=lattice_size, goal_set_size=len(goal_set), **totals)
         if clock() >= deadline or expansions_left <= 0:
             break
@@ -484,7 +539,8 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             # and new goal targets give other ways in.
             step *= 1.5
             goal_set = GoalSet(world, goal, start, options,
-                               np.random.default_rng(options.seed + attempt + 1), data)
+                               np.random.default_rng(options.seed + attempt + 1), data,
+                               orientation)
     if last_status is SearchStatus.EXHAUSTED:
         return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
                       f"step {step:g} rad", step_rad=step, lattice_size=lattice_size,
