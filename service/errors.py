@@ -26,7 +26,8 @@ CODES: dict[str, ErrorCode] = {
     "invalid_robot": ErrorCode(422, "an uploaded robot (URDF, SRDF, meshes, joints) is unusable"),
     "too_large": ErrorCode(422, "a field is well-formed but beyond the service's stated bounds"),
     "start_invalid": ErrorCode(422, "the start configuration collides or is outside the limits"),
-    "goal_unreachable": ErrorCode(422, "the goal point lies outside the arm's reach"),
+    "goal_unreachable": ErrorCode(422, "the goal point lies outside the arm's reach, or no "
+                                       "configuration within the limits meets its orientation"),
     "no_path": ErrorCode(422, "the search exhausted the lattice at every step tried"),
     "budget_exhausted": ErrorCode(422, "the search ran out of expansions or time (timeout_s)"),
     "limits_unmet": ErrorCode(422, "a path was found, but no timed table of it held every "

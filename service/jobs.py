@@ -21,6 +21,7 @@ from core.collision import CollisionWorld, ContactPair
 from core.collision.pointsweep import PointSweepChecker
 from core.errors import InvalidInputError, ReachplanError, ResourceLimitError
 from core.model.kinematics import solve_position_ik
+from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.model.scene import Obstacle
 from core.motion.smoothing import smooth
@@ -120,6 +121,8 @@ def _search_metrics(plan: PlanResult) -> dict[str, Any]:
         "lattice_size": plan.lattice_size,
         "goal_set_size": plan.goal_set_size,
         "end_effector_error_m": _finite(plan.ee_error_m),
+        "end_effector_angle_error_rad": (None if plan.ee_angle_error_rad is None
+                                         else _finite(plan.ee_angle_error_rad)),
     }
 
 
@@ -179,18 +182,21 @@ class PlanJob:
     start: np.ndarray | None
     options: MotionOptions
     deadline_s: float  # the whole job's, s; the pool stops the worker past it
+    orientation: Orientation | None = None
 
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
         t0 = time.perf_counter()
         robot = registry.get(self.robot)
         start = robot.reference if self.start is None else self.start
         world = CollisionWorld(robot, self.obstacles)
-        motion = plan_motion(world, self.goal, start, self.options)
+        motion = plan_motion(world, self.goal, start, self.options,
+                             orientation=self.orientation)
         if not motion.solved:
             details = _search_metrics(motion.plan)
             details["colliding_pairs"] = [_pair(p) for p in motion.plan.collisions]
             raise PlanFailedError(motion.message, code=motion.status.value,
-                             field=_FAILED_FIELD.get(motion.status), details=details)
+                                  field=motion.plan.at_fault or _FAILED_FIELD.get(motion.status),
+                                  details=details)
         rows = 0 if motion.timed is None else len(motion.timed.t)
         if rows > MAX_TABLE_ROWS:
             raise ResourceLimitError(f"the table would have {rows} rows (at most "

@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from core.errors import InvalidInputError, ReachplanError
+from core.model.orientation import ANGLE_TOLERANCE_RANGE, Orientation
 from core.model.scene import (
     SCENE_LIMITS,
     Box,
@@ -178,10 +179,52 @@ def _renamed(exc: ReachplanError, names: dict[str, str]) -> ReachplanError:
     return exc
 
 
+ANGLE_MIN, ANGLE_MAX = ANGLE_TOLERANCE_RANGE
+
+
+class AxisGoal(_Request):
+    tool: Vec3 = Field(description="an axis fixed in the end-effector frame, e.g. [0, 0, 1] "
+                       "for its z (normalised; not the zero vector)")
+    direction: Vec3 = Field(description="where that axis must point, base frame (normalised; "
+                            "not the zero vector)")
+    angle_tolerance_rad: Finite = Field(0.05, ge=ANGLE_MIN, le=ANGLE_MAX,
+                                        description="half-angle of the cone about direction "
+                                        "that the axis must end in, rad")
+
+
 class Goal(_Request):
     position: Vec3 = Field(description="the goal point of the end-effector frame, m, base frame")
     tolerance_m: Finite = Field(0.01, ge=1e-4, le=0.5,
                                 description="the plan ends within this distance, m")
+    orientation: Quaternion | None = Field(
+        None, description="a full pose: the end-effector frame's orientation [x, y, z, w] in "
+        "the base frame (norm within 1e-3 of 1). Give this or axis, not both; neither: the "
+        "point alone")
+    angle_tolerance_rad: Finite | None = Field(
+        None, ge=ANGLE_MIN, le=ANGLE_MAX, description="with orientation: the largest angle of the "
+        "rotation between the reached and the asked orientation, rad (default 0.01)")
+    axis: AxisGoal | None = Field(
+        None, description="a partial pose: one tool axis along a direction, free to turn "
+        "about it (a top-down grasp: tool [0, 0, 1], direction [0, 0, -1])")
+
+    def to_orientation(self) -> Orientation | None:
+        """The orientation requirement, if any; a bad one names its field under ``goal``."""
+        if self.angle_tolerance_rad is not None and self.orientation is None:
+            raise InvalidInputError("applies to orientation only (an axis has its own)",
+                                    field="goal.angle_tolerance_rad")
+        if self.orientation is not None and self.axis is not None:
+            raise InvalidInputError("give orientation (a full pose) or axis, not both",
+                                    field="goal.axis")
+        try:
+            if self.orientation is not None:
+                return Orientation.pose(self.orientation, 0.01 if self.angle_tolerance_rad is None
+                                        else self.angle_tolerance_rad)
+            if self.axis is not None:
+                return Orientation.axis(self.axis.tool, self.axis.direction,
+                                        self.axis.angle_tolerance_rad)
+        except ReachplanError as exc:
+            raise exc.at("goal") from None
+        return None
 
 
 class PlanRequest(_Request):
@@ -244,6 +287,7 @@ class PlanRequest(_Request):
             raise _renamed(exc, {"tolerance_m": "goal.tolerance_m"}) from None
         return PlanJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
                        goal=np.array(self.goal.position),
+                       orientation=self.goal.to_orientation(),
                        start=None if self.start is None else np.array(self.start),
                        options=options, deadline_s=timeout_s)
 
@@ -442,6 +486,9 @@ class PlanMetrics(BaseModel):
     lattice_size: int
     goal_set_size: int
     end_effector_error_m: float | None
+    end_effector_angle_error_rad: float | None = Field(
+        description="how far the end orientation is from the goal's (the angle of the rotation "
+        "between them, or of the tool axis from the direction), rad; null for a point goal")
     energy_j: float
     duration_s: float
     total_time_s: float

@@ -7,6 +7,7 @@ import base64
 import csv
 import io
 import json
+import math
 import re
 import subprocess
 import sys
@@ -18,6 +19,8 @@ import pytest
 
 from core.benchmarks import MbmProblem, obstacle_from_dict
 from core.collision import CollisionWorld
+from core.model.kinematics import tool_rotation
+from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.model.scene import Pose, Sphere, obstacle_to_dict
 from service.app import ROS_TRAJECTORY
@@ -424,6 +427,47 @@ class TestPlans:
             422, "start_invalid", "start")
         assert {p["kind"] for p in error["details"]["colliding_pairs"]} == {"environment"}
 
+    def test_a_full_pose_and_an_axis_goal_end_turned_as_asked(
+            self, server: Server, mbm: dict[str, list[MbmProblem]], panda: Robot) -> None:
+        problem = mbm["box"][1]
+        raw = json.loads((REPO / "bench" / "mbm" / "box.json").read_text())["problems"][1]
+        quat = raw["goal_quats_xyzw_panda_hand_tcp"][0]
+        goal = {"position": problem.goal_point.tolist(), "tolerance_m": 0.01}
+        cases = [({"orientation": quat, "angle_tolerance_rad": 0.02},
+                  Orientation.pose(quat, 0.02)),
+                 ({"axis": {"tool": [0, 0, 1], "direction": [0, 0, -1],
+                            "angle_tolerance_rad": 0.0873}},
+                  Orientation.axis([0, 0, 1], [0, 0, -1], 0.0873))]
+        for extra, orientation in cases:
+            response = server.client.post("/v1/plans", json=plan_body(problem) | {
+                "goal": goal | extra})
+            assert response.status_code == 200, response.text
+            plan = PlanResponse.model_validate(response.json())
+            q_end = np.array(plan.table.q[-1])
+            # Our own forward kinematics on the table's last row, not the service's figure.
+            angle = orientation.error(tool_rotation(panda, q_end))
+            assert angle <= orientation.tolerance_rad
+            assert plan.metrics.end_effector_angle_error_rad == pytest.approx(angle, abs=1e-6)
+            assert np.linalg.norm(panda.ee_position(q_end) - problem.goal_point) <= 0.01
+            assert plan.verification.collision_free and plan.verification.limits_ok
+        # A point goal reports no angle.
+        point = server.client.post("/v1/plans", json=plan_body(problem)).json()
+        assert point["metrics"]["end_effector_angle_error_rad"] is None
+
+    def test_an_orientation_no_configuration_takes_is_unreachable(self, server: Server) -> None:
+        robot_id = server.client.post("/v1/robots", json={
+            "urdf": two_link_urdf(), "ee_frame": "tip"}).json()["id"]
+        body = {"robot": robot_id, "acceleration_limit": [2.0, 2.0]}
+        tilted = [math.sin(0.25), 0.0, 0.0, math.cos(0.25)]  # the arm turns about z only
+        error = error_of(server.client.post("/v1/plans", json=body | {
+            "goal": {"position": [0.6, 0.3, 0.0], "orientation": tilted}}),
+            422, "goal_unreachable", "goal.orientation")
+        assert "no configuration within the joint limits" in error["message"]
+        error_of(server.client.post("/v1/plans", json=body | {
+            "goal": {"position": [0.6, 0.3, 0.0],
+                     "axis": {"tool": [0, 0, 1], "direction": [1, 0, 0]}}}),
+            422, "goal_unreachable", "goal.axis")
+
     def test_no_path_when_the_arm_is_caged(self, server: Server) -> None:
         """A two-link arm between two walls 2 mm from its sides: no move of any joint is
         free at any step tried, so the lattice is exhausted."""
@@ -461,6 +505,28 @@ class TestBadInput:
         ({"goal": {"position": [0.4, 0, 0.4]}, "criterion": "fastest"}, "criterion"),
         ({"goal": {"position": [0.4, 0, 0.4]}, "colour": "red"}, "colour"),
         ({}, "goal"),
+        # Orientation goals: a non-unit quaternion, a zero axis, tolerances out of range,
+        # both kinds at once, a tolerance without the orientation it belongs to.
+        ({"goal": {"position": [0.4, 0, 0.4], "orientation": [0, 0, 0, 1.01]}},
+         "goal.orientation"),
+        ({"goal": {"position": [0.4, 0, 0.4], "orientation": [0, 0, 1]}}, "goal.orientation"),
+        ({"goal": {"position": [0.4, 0, 0.4], "orientation": [0, 0, 0, 1],
+                   "angle_tolerance_rad": 0.0}}, "goal.angle_tolerance_rad"),
+        ({"goal": {"position": [0.4, 0, 0.4], "angle_tolerance_rad": 0.1}},
+         "goal.angle_tolerance_rad"),
+        ({"goal": {"position": [0.4, 0, 0.4], "axis": {"tool": [0, 0, 0],
+                                                       "direction": [0, 0, -1]}}},
+         "goal.axis.tool"),
+        ({"goal": {"position": [0.4, 0, 0.4], "axis": {"tool": [0, 0, 1],
+                                                       "direction": [0, 0, 0]}}},
+         "goal.axis.direction"),
+        ({"goal": {"position": [0.4, 0, 0.4], "axis": {
+            "tool": [0, 0, 1], "direction": [0, 0, -1], "angle_tolerance_rad": 4.0}}},
+         "goal.axis.angle_tolerance_rad"),
+        ({"goal": {"position": [0.4, 0, 0.4], "axis": {"tool": [0, 0, 1]}}},
+         "goal.axis.direction"),
+        ({"goal": {"position": [0.4, 0, 0.4], "orientation": [0, 0, 0, 1],
+                   "axis": {"tool": [0, 0, 1], "direction": [0, 0, -1]}}}, "goal.axis"),
     ])
     def test_each_error_names_its_field(self, server: Server, body: dict, field: str) -> None:
         error_of(server.client.post("/v1/plans", json=body), 422, "invalid_input", field)
