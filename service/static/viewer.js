@@ -76,8 +76,10 @@ async function plan() {
   const m = answer.metrics;
   $("metrics").textContent = `${m.transitions} transitions, ${m.expanded} expanded, L/P ` +
     `${m.goal_directedness.toFixed(2)}, duration ${m.duration_s.toFixed(2)} s, energy ` +
-    `${m.energy_j.toFixed(1)} J, end-effector error ${(1000 * m.end_effector_error_m).toFixed(1)} mm, ` +
-    `collision-free: ${answer.verification.collision_free}`;
+    `${m.energy_j.toFixed(1)} J, end-effector error ${(1000 * m.end_effector_error_m).toFixed(1)} mm` +
+    (m.end_effector_angle_error_rad === null ? "" :
+      ` and ${m.end_effector_angle_error_rad.toFixed(4)} rad`) +
+    `, collision-free: ${answer.verification.collision_free}`;
   setStatus(`planned in ${((performance.now() - t0) / 1000).toFixed(2)} s: ${rows} rows`);
   state.playing = true;
   $("play").textContent = "Pause";
@@ -193,13 +195,48 @@ function draw() {
     polyline(ctx, state.kin.ee.slice(0, nFrames).map(project), "#2e7d32", []);  // smoothed
     dotAt(ctx, project(state.kin.ee[state.frame]), "#2e7d32", 4);
   }
-  if (state.request) dotAt(ctx, project(state.request.goal.position), "#d50000", 6);
+  if (state.request) drawGoal(ctx, project, state.request.goal);
   const t = state.plan ? state.plan.table.t[state.frames[state.frame]] : 0;
   $("time").textContent = `t = ${t.toFixed(2)} s`;
   ctx.fillStyle = "#333";
   ctx.font = "12px sans-serif";
-  ctx.fillText("blue dashed: discrete plan; green: smoothed path of the end effector; red: goal", 10, 18);
+  ctx.fillText("blue dashed: discrete plan; green: smoothed path of the end effector; red: goal"
+    + " (its frame, or purple: the cone of its axis)", 10, 18);
   drawPlots(t);
+}
+
+// The goal point; with a full pose its frame (x red, y green, z blue, 0.1 m), with an axis goal
+// the cone the tool axis must end in (purple, 0.12 m, apex at the point).
+const GOAL_AXES = ["#d50000", "#00a000", "#0050ff"];
+const CONE_COLOR = "#8e24aa";
+
+function drawGoal(ctx, project, goal) {
+  const p = goal.position;
+  const at = (v, s) => [p[0] + s * v[0], p[1] + s * v[1], p[2] + s * v[2]];
+  if (goal.orientation) {
+    const R = rotation(...goal.orientation);
+    GOAL_AXES.forEach((color, k) => {
+      polyline(ctx, [project(p), project(at([R[0][k], R[1][k], R[2][k]], 0.1))], color, []);
+    });
+  } else if (goal.axis) {
+    const d = norm(goal.axis.direction);
+    const tol = goal.axis.angle_tolerance_rad === undefined ? 0.05 : goal.axis.angle_tolerance_rad;
+    const length = 0.12;
+    const radius = length * Math.tan(Math.min(tol, 1.4));
+    // Two unit vectors square to the direction span the cone's rim.
+    const e1 = norm(cross(d, Math.abs(d[0]) < 0.9 ? [1, 0, 0] : [0, 1, 0]));
+    const e2 = cross(d, e1);
+    const rim = [];
+    for (let i = 0; i <= 24; i++) {
+      const a = (2 * Math.PI * i) / 24;
+      const c = at(d, length);
+      rim.push([0, 1, 2].map((k) => c[k] + radius * (Math.cos(a) * e1[k] + Math.sin(a) * e2[k])));
+    }
+    polyline(ctx, rim.map(project), CONE_COLOR, []);
+    for (let i = 0; i < 24; i += 6) polyline(ctx, [project(p), project(rim[i])], CONE_COLOR, []);
+    polyline(ctx, [project(p), project(at(d, length))], CONE_COLOR, [4, 3]);
+  }
+  dotAt(ctx, project(p), "#d50000", 6);
 }
 
 function drawGrid(ctx, project) {

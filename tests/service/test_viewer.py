@@ -119,8 +119,36 @@ def test_the_page_plans_and_animates_in_a_browser(server: Server, tmp_path: Path
             drawPlots(0);
             return [before, count()];
         }""")
+        # The goal's frame (its z axis blue, #0050ff) or its axis cone (purple, #8e24aa).
+        goal_marks = page.evaluate("""() => {
+            const count = (r, g, b) => {
+                const c = document.getElementById('view');
+                const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                let n = 0;
+                for (let i = 0; i < d.length; i += 4) {
+                    if (Math.abs(d[i] - r) < 12 && Math.abs(d[i + 1] - g) < 12
+                        && Math.abs(d[i + 2] - b) < 12) n++;
+                }
+                return n;
+            };
+            const point = state.request.goal;
+            const marks = () => [count(0, 80, 255), count(142, 36, 170)];
+            draw();
+            const plain = marks();
+            state.request.goal = {...point, orientation: [0, 0, 0, 1]};
+            draw();
+            const frame = marks();
+            state.request.goal = {...point, axis: {tool: [0, 0, 1], direction: [0, 0, -1],
+                                                   angle_tolerance_rad: 0.3}};
+            draw();
+            const cone = marks();
+            state.request.goal = point;
+            return [plain, frame, cone];
+        }""")
         browser.close()
     assert not errors, errors
+    plain, axes, cone = goal_marks
+    assert plain == [0, 0] and axes[0] > 8 and axes[1] == 0 and cone[1] > 50, goal_marks
     assert int(frame) > 0  # the animation advanced
     ink, robot = fractions["view"]
     assert ink > 0.05 and robot > 0.005, fractions  # scene drawn, the orange robot among it
