@@ -27,17 +27,30 @@ from core.search.options import PlannerOptions
 __all__ = ["GoalSet"]
 
 
+#: The retreat lengths tried, in units of ``approach_m``, for a point goal and for an oriented
+#: one. A point goal's inverse kinematics keeps the hand turned about as at the start, so it
+#: arrives turned; an oriented goal fixes the turn, which the hand must make before it enters
+#: the clutter around the goal: a longer straight approach moves that turn out of it. (On the
+#: first 25 MotionBenchMaker problems of each class with the full pose as goal, a first
+#: retreat of 3 approach_m instead of 1 took the median search time from 2.6 to 0.9 times the
+#: point goal's on table_under_pick, and changed the other classes by -10% to +8%.)
+RETREATS = (1.0, 0.5)
+ORIENTED_RETREATS = (3.0, 1.0, 0.5)
+
+
 def _retreat_lines(world: CollisionWorld, x: np.ndarray, goal: np.ndarray,
-                   options: PlannerOptions, data: pin.Data) -> Iterator[np.ndarray]:
+                   options: PlannerOptions, data: pin.Data,
+                   lengths: tuple[float, ...] = RETREATS) -> Iterator[np.ndarray]:
     """Straight retreats of the hand from goal configuration ``x``, in order of preference:
-    back along the tool axis, else straight up, ``options.approach_m`` long, then half that
-    (a grasp between close obstacles may only allow a short way out). Each is given as the
-    configurations from the retreated one back to ``x``, made only when asked for, and only
-    where the retreated configuration is free; the motion along it is not checked here."""
+    back along the tool axis, else straight up, ``options.approach_m`` long (times each of
+    ``lengths`` in turn: a grasp between close obstacles may only allow a short way out).
+    Each is given as the configurations from the retreated one back to ``x``, made only when
+    asked for, and only where the retreated configuration is free; the motion along it is not
+    checked here. The hand keeps its orientation along each."""
     robot = world.robot
     pin.framesForwardKinematics(robot.model, data, robot.to_q(x))
     tool_z = data.oMf[robot.ee_frame_id].rotation[:, 2].copy()
-    for length in (options.approach_m, 0.5 * options.approach_m):
+    for length in (k * options.approach_m for k in lengths):
         for direction in (-tool_z, np.array([0.0, 0.0, 1.0])):
             line = cartesian_line(robot, x, goal + length * direction, data=data,
                                   chain=world.chain)
@@ -249,7 +262,8 @@ class GoalSet:
             if self.colliding is None:
                 self.colliding = x
             return
-        lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data)
+        lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data,
+                                RETREATS if self.orientation is None else ORIENTED_RETREATS)
                  if self.options.approach_m > 0 else iter(()))
         line = next(lines, None)
         if line is None:

@@ -18,6 +18,8 @@ from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.model.scene import Box, Pose
 from core.pipeline import plan_motion
+from core.search.goal_set import GoalSet
+from core.search.options import PlannerOptions
 from core.search.planner import PlanStatus, plan_path
 from robots.build import build_robot
 from robots.builtin import load_builtin
@@ -140,3 +142,27 @@ def test_the_panda_plans_to_motion_bench_maker_poses_deterministically(scene: st
     np.testing.assert_array_equal(first.plan.waypoints, again.plan.waypoints)
     np.testing.assert_array_equal(first.timed.q, again.timed.q)
 
+
+
+def test_an_oriented_target_retreats_farther_than_a_point_goals() -> None:
+    """In free space the first retreat holds: 3 approach_m for an oriented goal (the hand
+    turns before it comes near), 1 for a point goal."""
+
+    panda = load_builtin("panda")
+    world = CollisionWorld(panda, [])
+    start = panda.reference
+    goal = np.array([0.5, 0.1, 0.4])
+    options = PlannerOptions()
+    down = Orientation.axis([0, 0, 1], [0, 0, -1], 0.05)
+    for orientation, length in ((None, 0.1), (down, 0.3)):
+        goal_set = GoalSet(world, goal, start, options, np.random.default_rng(0),
+                           orientation=orientation)
+        assert goal_set.ensure(1) >= 1
+        end = goal_set.approaches[0][-1]
+        assert np.linalg.norm(panda.ee_position(end) - goal) <= options.tolerance_m
+        retreat = np.linalg.norm(panda.ee_position(goal_set.targets[0]) - panda.ee_position(end))
+        assert retreat == pytest.approx(length, abs=0.005)
+        if orientation is not None:
+            # The hand keeps the goal's orientation all along the approach.
+            assert all(orientation.holds(tool_rotation(panda, x))
+                       for x in goal_set.approaches[0])
