@@ -34,6 +34,16 @@ from typing import TypeVar
 import numpy as np
 
 from core.collision import CollisionWorld
+from core.control import (
+    ControlOptions,
+    Gains,
+    Reference,
+    SafetyReport,
+    Simulated,
+    assess,
+    synthesise,
+)
+from core.control import simulate as simulate_loop
 from core.errors import InvalidInputError, ReachplanError
 from core.model.orientation import Orientation
 from core.model.robot import Robot
@@ -43,8 +53,8 @@ from core.motion.timing import TimedPath, time_path
 from core.motion.verification import Verification, table_clearance, verify
 from core.search.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
 
-__all__ = ["MotionLimits", "MotionOptions", "MotionPlan", "Timing", "motion_limits", "plan_motion",
-           "time_nodes"]
+__all__ = ["ControlOutcome", "MotionLimits", "MotionOptions", "MotionPlan", "Timing",
+           "motion_limits", "plan_motion", "time_nodes"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,6 +71,7 @@ class MotionOptions:
     verify_resolution_m: float = 0.005
     tighten_steps: int = 3
     position_margin_rad: float = 0.0  # rad (m for sliding joints) kept inside every limit
+    control: ControlOptions | None = None  # synthesise a control law and simulate the loop
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.position_margin_rad) and 0.0 <= self.position_margin_rad <= 1.0):
@@ -72,6 +83,28 @@ class MotionOptions:
             raise InvalidInputError("must lie in [0.001, 0.05] m", field="verify_resolution_m")
         if not 0 <= self.tighten_steps <= 6:
             raise InvalidInputError("must lie in [0, 6]", field="tighten_steps")
+
+
+@dataclass(frozen=True)
+class ControlOutcome:
+    """The control law for the answered table, its simulated closed loop and the loop's safety
+    check; ``retimed``: how many times the table was timed slower (each time at half the
+    velocity and acceleration limits of the one before) until the loop passed, 0 if it passed
+    at once or no slower table did (``tried`` says how many were tried)."""
+
+    gains: Gains
+    simulated: Simulated
+    report: SafetyReport
+    retimed: int
+    tried: int
+
+    @property
+    def advice(self) -> str:
+        advice = self.report.advice()
+        if advice and self.tried:
+            advice += (f" (tables down to {100 * 0.5**self.tried:g}% of the velocity and "
+                       "acceleration limits did not pass either)")
+        return advice
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -90,6 +123,7 @@ class MotionPlan:
     fallback: bool = False  # timed in chunks (and node to node where needed), not as one curve
     energy_j: float = 0.0
     verification: Verification | None = None
+    control: ControlOutcome | None = None
 
     @property
     def solved(self) -> bool:
@@ -330,6 +364,48 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
                   smoothed=None, tightened=tightened, fallback=True)
 
 
+def _closed_loop(world: CollisionWorld, timing: Timing, goal: np.ndarray,
+                 orientation: Orientation | None, options: MotionOptions
+                 ) -> tuple[Gains, Simulated, SafetyReport]:
+    """The law for a timed table, its simulated loop and the loop's safety check."""
+    control = options.control
+    assert control is not None
+    timed = timing.timed
+    gains = synthesise(world.robot, timed.q, timing.tau, control)
+    simulated = simulate_loop(world.robot, Reference(timed.t, timed.q, timed.qd, timed.qdd),
+                              gains, control)
+    report = assess(world, simulated, goal, options.planner.tolerance_m,
+                    orientation=orientation, period_s=options.sample_period_s,
+                    resolution_m=options.verify_resolution_m)
+    return gains, simulated, report
+
+
+def _controlled(world: CollisionWorld, plan: PlanResult, timing: Timing, limits: MotionLimits,
+                goal: np.ndarray, orientation: Orientation | None, options: MotionOptions
+                ) -> tuple[Timing, ControlOutcome]:
+    """The control law and its simulated loop for the verified ``timing``; where the loop
+    collides, saturates, leaves the limits or misses the goal, the same plan timed slower
+    (half the velocity and acceleration limits each try, ``retime_tries`` at most), kept
+    where its table still holds and its loop passes."""
+    control = options.control
+    assert control is not None
+    gains, simulated, report = _closed_loop(world, timing, goal, orientation, options)
+    tried = 0
+    while not report.safe and tried < control.retime_tries:
+        tried += 1
+        scale = 0.5**tried
+        slower = dataclasses.replace(
+            limits, velocity=limits.velocity * scale, acceleration=limits.acceleration * scale,
+            jerk=None if limits.jerk is None else limits.jerk * scale)
+        retimed = time_nodes(world, plan.waypoints, plan.step_rad, slower, options)
+        if not (retimed.check.collision_free and retimed.check.limits_ok):
+            continue
+        again = _closed_loop(world, retimed, goal, orientation, options)
+        if again[2].safe:
+            return retimed, ControlOutcome(*again, retimed=tried, tried=tried)
+    return timing, ControlOutcome(gains, simulated, report, retimed=0, tried=tried)
+
+
 def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 options: MotionOptions = MotionOptions(), *,
                 orientation: Orientation | None = None) -> MotionPlan:
@@ -354,8 +430,7 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         if again.solved:
             plan = again
             timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
-    timed, tau, check = timing.timed, timing.tau, timing.check
-    tightened, fallback = timing.tightened, timing.fallback
+    check = timing.check
     if not check.collision_free:  # not even the search at the check's resolution holds
         return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,
                           message="no timed motion passed the dense collision check")
@@ -363,13 +438,24 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         return MotionPlan(status=PlanStatus.LIMITS_UNMET, plan=plan, verification=check,
                           message="no timed motion held every limit: "
                           + check.worst_limit(robot.joint_names))
+    control = None
+    if options.control is not None:
+        timing, control = _controlled(world, plan, timing, limits, np.asarray(goal, dtype=float),
+                                      orientation, options)
+    timed, tau, check = timing.timed, timing.tau, timing.check
+    tightened, fallback = timing.tightened, timing.fallback
     check = dataclasses.replace(check, min_clearance_m=table_clearance(world, timed.q))
     energy = mechanical_energy(timed.t, timed.qd, tau)
     message = plan.message + ("; no smoothed path passed the collision check: the plan is "
                               "timed in chunks that stop between them, node to node where "
                               "a chunk's curve collides" if fallback else "")
+    if control is not None and control.retimed:
+        message += (f"; timed at {100 * 0.5**control.retimed:g}% of the velocity and "
+                    "acceleration limits, where the simulated control loop passed")
+    elif control is not None and not control.report.safe:
+        message += "; " + control.advice
     return MotionPlan(status=PlanStatus.SOLVED, message=message, plan=plan, timed=timed,
                       tau=tau, smoothed=timing.smoothed,
                       smoothing_bound=0.5 * math.sqrt(robot.dof) * plan.step_rad * 0.5**tightened,
                       tightened=tightened, fallback=fallback, energy_j=energy,
-                      verification=check)
+                      verification=check, control=control)

@@ -3,7 +3,8 @@ import graph of core, robots and service has no cycle and no upward import.
 
 The layers, lowest first: ``core._jit`` and ``core.errors``; ``core.model``;
 ``core.collision``; ``core.search`` and ``core.motion`` (side by side: neither imports the
-other); ``core.pipeline``, ``core.warmup`` and ``core.benchmarks``; ``robots``; ``service``.
+other); ``core.control``; ``core.pipeline``, ``core.warmup`` and ``core.benchmarks``;
+``robots``; ``service``.
 A module imports from its own package or from a lower layer only. Every import counts, those
 inside functions too.
 """
@@ -25,9 +26,10 @@ LAYERS = {
     "core.model": 1,
     "core.collision": 2,
     "core.search": 3, "core.motion": 3,
-    "core.pipeline": 4, "core.warmup": 4, "core.benchmarks": 4,
-    "robots": 5,
-    "service": 6,
+    "core.control": 4,
+    "core.pipeline": 5, "core.warmup": 5, "core.benchmarks": 5,
+    "robots": 6,
+    "service": 7,
 }
 
 
