@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TypeVar
@@ -97,6 +98,7 @@ class ControlOutcome:
     report: SafetyReport
     retimed: int
     tried: int
+    elapsed_s: float  # wall time of the laws, simulations and checks, retimings included
 
     @property
     def advice(self) -> str:
@@ -389,6 +391,7 @@ def _controlled(world: CollisionWorld, plan: PlanResult, timing: Timing, limits:
     where its table still holds and its loop passes."""
     control = options.control
     assert control is not None
+    t0 = time.perf_counter()
     gains, simulated, report = _closed_loop(world, timing, goal, orientation, options)
     tried = 0
     while not report.safe and tried < control.retime_tries:
@@ -402,8 +405,10 @@ def _controlled(world: CollisionWorld, plan: PlanResult, timing: Timing, limits:
             continue
         again = _closed_loop(world, retimed, goal, orientation, options)
         if again[2].safe:
-            return retimed, ControlOutcome(*again, retimed=tried, tried=tried)
-    return timing, ControlOutcome(gains, simulated, report, retimed=0, tried=tried)
+            return retimed, ControlOutcome(*again, retimed=tried, tried=tried,
+                                           elapsed_s=time.perf_counter() - t0)
+    return timing, ControlOutcome(gains, simulated, report, retimed=0, tried=tried,
+                                  elapsed_s=time.perf_counter() - t0)
 
 
 def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,

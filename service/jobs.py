@@ -25,7 +25,7 @@ from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.model.scene import Obstacle
 from core.motion.smoothing import smooth
-from core.pipeline import MotionOptions, MotionPlan, plan_motion
+from core.pipeline import ControlOutcome, MotionOptions, MotionPlan, plan_motion
 from core.search.planner import PlanResult, PlanStatus
 from core.warmup import warm_up
 from robots.registry import CustomRobotSpec, RobotRegistry
@@ -172,6 +172,41 @@ def _motion_answer(robot: Robot, motion: MotionPlan, elapsed_s: float) -> dict[s
     }
 
 
+def _control_answer(control: ControlOutcome, period_s: float,
+                    include_simulated: bool) -> dict[str, Any]:
+    gains, report, sim = control.gains, control.report, control.simulated
+    answer: dict[str, Any] = {
+        "law": gains.law.value,
+        "gains": {"kp": gains.kp.tolist(), "kd": gains.kd.tolist(),
+                  "headroom_nm": gains.headroom.tolist(),
+                  "correctable_error_rad": [_finite(v) for v in gains.correctable_error_rad]},
+        "simulation": {
+            "collision_free": report.collision_free,
+            "within_limits": report.within_limits,
+            "min_clearance_m": _finite(report.min_clearance_m),
+            "max_tracking_error_rad": report.max_tracking_error_rad,
+            "max_ee_deviation_m": report.max_ee_deviation_m,
+            "end_effector_error_m": report.end_effector_error_m,
+            "end_effector_angle_error_rad": report.end_angle_error_rad,
+            "goal_held": report.goal_held,
+            "worst_torque_ratio": report.worst_torque_ratio,
+            "saturated": report.saturated,
+            "retimed": control.retimed,
+            "safe": report.safe,
+            "advice": control.advice,
+            "samples_checked": report.samples_checked,
+            "elapsed_s": control.elapsed_s,
+        },
+        "simulated": None,
+    }
+    if include_simulated:
+        every = max(1, round(period_s / float(sim.t[1] - sim.t[0])))
+        rows = np.unique(np.r_[np.arange(0, len(sim.t), every), len(sim.t) - 1])
+        answer["simulated"] = {"t": sim.t[rows].tolist(), "q": _rows(sim.q[rows]),
+                               "qd": _rows(sim.qd[rows]), "tau": _rows(sim.tau[rows])}
+    return answer
+
+
 @dataclass(frozen=True, kw_only=True)
 class PlanJob:
     """``POST /v1/plans``: plan, smooth, time and verify."""
@@ -183,12 +218,18 @@ class PlanJob:
     options: MotionOptions
     deadline_s: float  # the whole job's, s; the pool stops the worker past it
     orientation: Orientation | None = None
+    include_simulated: bool = False
 
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
         t0 = time.perf_counter()
         robot = registry.get(self.robot)
         start = robot.reference if self.start is None else self.start
         world = CollisionWorld(robot, self.obstacles)
+        if self.options.control is not None:
+            try:  # per-joint friction fits this robot: said before any planning
+                self.options.control.friction(robot.dof)
+            except ReachplanError as exc:
+                raise exc.at("control") from None
         motion = plan_motion(world, self.goal, start, self.options,
                              orientation=self.orientation)
         if not motion.solved:
@@ -202,7 +243,11 @@ class PlanJob:
             raise ResourceLimitError(f"the table would have {rows} rows (at most "
                                      f"{MAX_TABLE_ROWS}): raise sample_period_s",
                                      field="sample_period_s")
-        return _motion_answer(robot, motion, time.perf_counter() - t0)
+        answer = _motion_answer(robot, motion, time.perf_counter() - t0)
+        if motion.control is not None:
+            answer["control"] = _control_answer(motion.control, self.options.sample_period_s,
+                                                self.include_simulated)
+        return answer
 
 
 @dataclass(frozen=True, kw_only=True)

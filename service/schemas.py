@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from core.control import ControlLaw, ControlOptions
 from core.errors import InvalidInputError, ReachplanError
 from core.model.orientation import ANGLE_TOLERANCE_RANGE, Orientation
 from core.model.scene import (
@@ -227,6 +228,54 @@ class Goal(_Request):
         return None
 
 
+PerJoint = Annotated[list[Finite], Field(min_length=1, max_length=64)]
+
+
+class FrictionIn(_Request):
+    viscous: Finite | PerJoint = Field(0.0, description="N m s/rad (N s/m for sliding "
+                                       "joints): one value for every joint, or one per joint")
+    coulomb: Finite | PerJoint = Field(0.0, description="N m (N): one value for every joint, "
+                                       "or one per joint")
+
+
+class ControlIn(_Request):
+    """A control law for the drives and the closed loop simulated under a declared mismatch."""
+
+    law: Literal["computed_torque", "pd_gravity"] = Field(
+        "computed_torque", description="computed torque (the inverse dynamics of the robot's "
+        "model with PD on the error), or PD with gravity compensation")
+    bandwidth_hz: Finite = Field(5.0, ge=0.1, le=50.0, description="closed-loop bandwidth")
+    damping_ratio: Finite = Field(1.0, ge=0.1, le=5.0)
+    rate_hz: Finite = Field(1000.0, ge=100.0, le=10_000.0,
+                            description="control rate; the torque is held over each period")
+    payload_kg: Finite = Field(0.0, ge=0.0, le=100.0, description="a mass at the end-effector "
+                               "frame that the law does not know of")
+    model_error: Finite = Field(0.0, ge=-0.5, le=1.0, description="the plant's link masses "
+                                "and inertias are (1 + this) times the law's model")
+    friction: FrictionIn | None = Field(None, description="joint friction of the plant: "
+                                        "viscous qd + coulomb tanh(qd / 0.01); default none")
+    torque_noise_nm: Finite = Field(0.0, ge=0.0, le=100.0, description="standard deviation "
+                                    "of a torque noise, drawn each control step")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="the noise's seed: results repeat")
+    settle_s: Finite = Field(0.5, ge=0.0, le=5.0, description="how long the last row is held "
+                             "after the table ends before the goal is checked")
+    retime_tries: int = Field(2, ge=0, le=4, description="slower tables (half the velocity "
+                              "and acceleration limits each) tried where the loop fails")
+
+    def to_core(self) -> ControlOptions:
+        def values(v: float | list[float]) -> float | tuple[float, ...]:
+            return tuple(v) if isinstance(v, list) else v
+
+        friction = self.friction or FrictionIn(viscous=0.0, coulomb=0.0)
+        return ControlOptions(law=ControlLaw(self.law), bandwidth_hz=self.bandwidth_hz,
+                              damping_ratio=self.damping_ratio, rate_hz=self.rate_hz,
+                              payload_kg=self.payload_kg, model_error=self.model_error,
+                              viscous=values(friction.viscous),
+                              coulomb=values(friction.coulomb),
+                              torque_noise_nm=self.torque_noise_nm, seed=self.seed,
+                              settle_s=self.settle_s, retime_tries=self.retime_tries)
+
+
 class PlanRequest(_Request):
     robot: RobotRef = "panda"
     start: Joints | None = Field(None, description="joint angles (rad) or positions (m); "
@@ -259,6 +308,12 @@ class PlanRequest(_Request):
         0.0, ge=0.0, le=1.0, description="keep the whole table this far (rad; m for sliding "
         "joints) inside every joint position limit; a joint that starts closer goes no "
         "farther out than it starts. Must be less than half of every joint's range")
+    control: ControlIn | None = Field(
+        None, description="synthesise a control law for the drives and simulate the closed "
+        "loop; the answer then has control (gains, the simulated motion's safety check)")
+    include: list[Literal["simulated"]] = Field(
+        default_factory=list, description="\"simulated\": also the simulated motion's table "
+        "(with control)")
 
     def to_job(self, *, job_timeout_s: float) -> PlanJob:
         timeout_s = min(DEFAULT_TIMEOUT_S, job_timeout_s) if self.timeout_s is None \
@@ -271,6 +326,12 @@ class PlanRequest(_Request):
         if search_s > timeout_s:
             raise InvalidInputError(f"must not exceed timeout_s ({timeout_s:g} s)",
                                     field="search_timeout_s")
+        if self.include and self.control is None:
+            raise InvalidInputError("\"simulated\" needs a control object", field="include")
+        try:
+            control = None if self.control is None else self.control.to_core()
+        except ReachplanError as exc:
+            raise exc.at("control") from None
         try:
             planner = PlannerOptions(criterion=Criterion(self.criterion), weight=self.weight,
                                      step_rad=self.step_rad, tolerance_m=self.goal.tolerance_m,
@@ -282,14 +343,15 @@ class PlanRequest(_Request):
                 acceleration_limit=(tuple(self.acceleration_limit)
                                     if self.acceleration_limit else None),
                 jerk_limit=tuple(self.jerk_limit) if self.jerk_limit else None,
-                position_margin_rad=self.position_margin_rad)
+                position_margin_rad=self.position_margin_rad, control=control)
         except ReachplanError as exc:
             raise _renamed(exc, {"tolerance_m": "goal.tolerance_m"}) from None
         return PlanJob(robot=self.robot, obstacles=_obstacles(self.obstacles),
                        goal=np.array(self.goal.position),
                        orientation=self.goal.to_orientation(),
                        start=None if self.start is None else np.array(self.start),
-                       options=options, deadline_s=timeout_s)
+                       options=options, deadline_s=timeout_s,
+                       include_simulated="simulated" in self.include)
 
 
 class CollisionRequest(_Request):
@@ -522,6 +584,54 @@ class PlanVerification(BaseModel):
                             "jerk where given, and position (with the requested margin)")
 
 
+class ControlGains(BaseModel):
+    kp: list[float] = Field(description="per joint: 1/s^2 for computed torque (it acts "
+                            "through the mass matrix), N m/rad for PD with gravity")
+    kd: list[float] = Field(description="per joint: 1/s, or N m s/rad")
+    headroom_nm: list[float] = Field(description="per joint, the effort limit less the "
+                                     "table's largest torque")
+    correctable_error_rad: list[float | None] = Field(
+        description="per joint, the largest error the law corrects from the table's torques "
+        "without saturating (null: unbounded)")
+
+
+class SimulationReport(BaseModel):
+    collision_free: bool = Field(description="the simulated motion passed the dense check")
+    within_limits: bool = Field(description="every simulated row inside the position limits")
+    min_clearance_m: float | None
+    max_tracking_error_rad: float
+    max_ee_deviation_m: float = Field(description="largest distance of the end effector from "
+                                      "where the table puts it at the same instant")
+    end_effector_error_m: float = Field(description="from the goal point, after settle_s")
+    end_effector_angle_error_rad: float | None
+    goal_held: bool
+    worst_torque_ratio: float = Field(description="largest |command| over an effort limit the "
+                                      "law asked for, before saturation")
+    saturated: bool
+    retimed: int = Field(description="how many times the table was timed at half the limits "
+                         "before the loop passed (0: the first table, or none passed)")
+    safe: bool = Field(description="collision-free, within the limits, not saturated, the "
+                       "goal held")
+    advice: str = Field(description="what failed and what would fix it; empty when safe")
+    samples_checked: int
+    elapsed_s: float = Field(description="the simulation's and checks' wall time")
+
+
+class SimulatedTable(BaseModel):
+    t: list[float]
+    q: list[list[float]]
+    qd: list[list[float]]
+    tau: list[list[float]] = Field(description="the law's command after saturation")
+
+
+class ControlAnswer(BaseModel):
+    law: Literal["computed_torque", "pd_gravity"]
+    gains: ControlGains
+    simulation: SimulationReport
+    simulated: SimulatedTable | None = Field(None, description="with include: [\"simulated\"]"
+                                             ", at the table's sample period")
+
+
 class PlanResponse(BaseModel):
     robot: str
     status: Literal["solved"]
@@ -534,6 +644,7 @@ class PlanResponse(BaseModel):
     metrics: PlanMetrics
     smoothing: Smoothing
     verification: PlanVerification
+    control: ControlAnswer | None = None
 
 
 class RosTime(BaseModel):

@@ -56,7 +56,10 @@ async function plan() {
   const request = JSON.parse($("request").value);
   setStatus("planning...");
   const t0 = performance.now();
-  const answer = await api("POST", "/v1/plans", request);
+  // With a control law, ask for the simulated motion too: its tracking error is plotted.
+  const sent = request.control && !(request.include || []).includes("simulated")
+    ? { ...request, include: [...(request.include || []), "simulated"] } : request;
+  const answer = await api("POST", "/v1/plans", sent);
   const rows = answer.table.q.length;
   const step = Math.max(1, Math.ceil(rows / MAX_FRAMES));
   state.frames = [];
@@ -301,7 +304,40 @@ function beyond(v, lower, upper) {
     || (upper !== null && isFinite(upper) && v > upper + tol);
 }
 
+// The simulated loop's tracking error per joint (q_ref - q), where the answer has one.
+function drawErrorPlot(tNow) {
+  const canvas = $("plot-err");
+  const sim = state.plan && state.plan.control && state.plan.control.simulated;
+  canvas.style.display = sim ? "" : "none";
+  if (!sim) return;
+  const ctx = canvas.getContext("2d");
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, canvas.width, canvas.height);
+  const table = state.plan.table;
+  const n = Math.min(sim.q.length, table.q.length);
+  const t = sim.t.slice(0, n);
+  const rows = sim.q.slice(0, n).map((r, i) => r.map((v, j) => 1000 * (table.q[i][j] - v)));
+  let big = 1e-6;
+  rows.forEach((r) => r.forEach((v) => { big = Math.max(big, Math.abs(v)); }));
+  const X = (x) => 40 + (canvas.width - 50) * x / t[t.length - 1];
+  const Y = (y) => canvas.height / 2 - (canvas.height - 40) / 2 * y / big;
+  ctx.fillStyle = "#333";
+  ctx.font = "12px sans-serif";
+  const s = state.plan.control.simulation;
+  ctx.fillText(`tracking error, mrad (${state.plan.control.law}; ` +
+    (s.safe ? "safe" : "not safe: " + s.advice.slice(0, 40) + "...") + ")", 8, 14);
+  ctx.strokeStyle = "#bbb";
+  ctx.strokeRect(40, 22, canvas.width - 50, canvas.height - 40);
+  ctx.fillText(big.toPrecision(3), 2, 30);
+  ctx.fillText((-big).toPrecision(3), 2, canvas.height - 18);
+  for (let j = 0; j < rows[0].length; j++) {
+    polyline(ctx, rows.map((r, i) => [X(t[i]), Y(r[j]), 1]), COLORS[j % COLORS.length], []);
+  }
+  polyline(ctx, [[X(tNow), 22, 1], [X(tNow), canvas.height - 18, 1]], "#000", [2, 2]);
+}
+
 function drawPlots(tNow) {
+  drawErrorPlot(tNow);
   const titles = { q: "q, rad", qd: "qd, rad/s", qdd: "qdd, rad/s^2", tau: "tau, N m" };
   for (const key of Object.keys(titles)) {
     const canvas = $("plot-" + key);

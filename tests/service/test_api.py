@@ -468,6 +468,46 @@ class TestPlans:
                      "axis": {"tool": [0, 0, 1], "direction": [1, 0, 0]}}}),
             422, "goal_unreachable", "goal.axis")
 
+    def test_a_control_law_and_its_simulated_loop(self, server: Server,
+                                                   mbm: dict[str, list[MbmProblem]],
+                                                   panda: Robot) -> None:
+        problem = mbm["box"][0]
+        plain = server.client.post("/v1/plans", json=plan_body(problem)).json()
+        assert "control" not in plain or plain["control"] is None
+        body = plan_body(problem, control={
+            "law": "computed_torque", "payload_kg": 0.5, "model_error": 0.05,
+            "friction": {"viscous": 0.1, "coulomb": [0.2] * 7}, "torque_noise_nm": 0.2,
+            "seed": 3}, include=["simulated"])
+        response = server.client.post("/v1/plans", json=body)
+        assert response.status_code == 200, response.text
+        plan = PlanResponse.model_validate(response.json())
+        assert plan.control is not None and plan.control.law == "computed_torque"
+        sim = plan.control.simulation
+        assert sim.collision_free and sim.safe and sim.advice == "" and not sim.saturated
+        assert len(plan.control.gains.kp) == 7
+        table = plan.control.simulated
+        assert table is not None
+        q_sim, q = np.array(table.q), np.array(plan.table.q)
+        # The simulated rows sit at the table's own times (the last row's aside: the motion
+        # ends between two), then the settling rows.
+        n = len(plan.table.t) - 1
+        assert np.allclose(table.t[:n], plan.table.t[:n], atol=1e-9)
+        error = np.max(np.abs(q_sim[:n] - q[:n]))
+        assert error == pytest.approx(sim.max_tracking_error_rad, rel=0.5)
+        # Our own forward kinematics on the simulated end: the goal still holds.
+        assert np.linalg.norm(panda.ee_position(q_sim[-1]) - problem.goal_point) == \
+            pytest.approx(sim.end_effector_error_m, abs=1e-9)
+        # The same request again: the same simulation (the noise is seeded).
+        again = server.client.post("/v1/plans", json=body).json()
+        assert again["control"]["simulated"]["q"] == response.json()["control"]["simulated"]["q"]
+        # A payload the drives cannot carry: the answer says so and what would fix it.
+        heavy = server.client.post("/v1/plans", json=plan_body(problem, control={
+            "payload_kg": 25.0, "retime_tries": 0})).json()
+        assert heavy["control"]["simulation"]["saturated"]
+        assert not heavy["control"]["simulation"]["safe"]
+        assert "saturates" in heavy["control"]["simulation"]["advice"]
+        assert heavy["control"]["simulated"] is None
+
     def test_no_path_when_the_arm_is_caged(self, server: Server) -> None:
         """A two-link arm between two walls 2 mm from its sides: no move of any joint is
         free at any step tried, so the lattice is exhausted."""
@@ -527,6 +567,18 @@ class TestBadInput:
          "goal.axis.direction"),
         ({"goal": {"position": [0.4, 0, 0.4], "orientation": [0, 0, 0, 1],
                    "axis": {"tool": [0, 0, 1], "direction": [0, 0, -1]}}}, "goal.axis"),
+        # Control: out of range, a bandwidth the rate cannot hold, friction per joint of the
+        # wrong length, the simulated table without a control object.
+        ({"goal": {"position": [0.4, 0, 0.4]}, "control": {"law": "pid"}}, "control.law"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "control": {"payload_kg": -1}},
+         "control.payload_kg"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "control": {"bandwidth_hz": 40,
+                                                          "rate_hz": 200}},
+         "control.bandwidth_hz"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "control": {"friction": {"viscous": [1, 2]}}},
+         "control.friction.viscous"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "include": ["simulated"]}, "include"),
+        ({"goal": {"position": [0.4, 0, 0.4]}, "include": ["everything"]}, "include[0]"),
     ])
     def test_each_error_names_its_field(self, server: Server, body: dict, field: str) -> None:
         error_of(server.client.post("/v1/plans", json=body), 422, "invalid_input", field)

@@ -145,8 +145,25 @@ def test_the_page_plans_and_animates_in_a_browser(server: Server, tmp_path: Path
             state.request.goal = point;
             return [plain, frame, cone];
         }""")
+        # A scene with a control law: the simulated loop's tracking error is plotted.
+        hidden = page.evaluate("getComputedStyle(document.getElementById('plot-err')).display")
+        names = page.evaluate("state.scenes.map((s) => s.name)")
+        page.select_option("#scene", str(next(i for i, n in enumerate(names) if "torque" in n)))
+        page.click("#plan")
+        page.wait_for_function("document.getElementById('status').textContent"
+                               ".startsWith('planned')", timeout=120_000)
+        tracking = page.evaluate("""() => {
+            const c = document.getElementById('plot-err');
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            let ink = 0;
+            for (let i = 0; i < d.length; i += 4) if (d[i] < 235 || d[i + 2] < 235) ink++;
+            return [getComputedStyle(c).display, ink / (d.length / 4),
+                    state.plan.control.simulated.q.length];
+        }""")
         browser.close()
     assert not errors, errors
+    assert hidden == "none"  # no control asked, no error plot
+    assert tracking[0] != "none" and tracking[1] > 0.02 and tracking[2] > 10, tracking
     plain, axes, cone = goal_marks
     assert plain == [0, 0] and axes[0] > 8 and axes[1] == 0 and cone[1] > 50, goal_marks
     assert int(frame) > 0  # the animation advanced
