@@ -178,7 +178,7 @@ def _control_answer(control: ControlOutcome, period_s: float,
     answer: dict[str, Any] = {
         "law": gains.law.value,
         "gains": {"kp": gains.kp.tolist(), "kd": gains.kd.tolist(),
-                  "headroom_nm": gains.headroom.tolist(),
+                  "headroom_nm": gains.headroom.tolist(), "bandwidth_hz": gains.bandwidth_hz,
                   "correctable_error_rad": [_finite(v) for v in gains.correctable_error_rad]},
         "simulation": {
             "collision_free": report.collision_free,

@@ -590,6 +590,9 @@ class ControlGains(BaseModel):
     kd: list[float] = Field(description="per joint: 1/s, or N m s/rad")
     headroom_nm: list[float] = Field(description="per joint, the effort limit less the "
                                      "table's largest torque")
+    bandwidth_hz: float = Field(description="the bandwidth the gains are designed for: the "
+                                "requested one, or lower where a PD law's sampled loop needed "
+                                "it")
     correctable_error_rad: list[float | None] = Field(
         description="per joint, the largest error the law corrects from the table's torques "
         "without saturating (null: unbounded)")

@@ -8,14 +8,16 @@ Two tracking laws, both with error ``e = q_ref - q`` and ``e_dot = qd_ref - qd``
   for the closed-loop bandwidth ``w = 2 pi f`` and damping ratio ``zeta``;
 - PD with gravity compensation: ``tau = Kp e + Kd e_dot + g(q)`` (Takegaki and Arimoto's
   law, no feed-forward of the motion). Per joint ``Kp = m w^2``, ``Kd = 2 zeta w m`` (N m/rad,
-  N m s/rad) with ``m`` the smallest inertia the joint sees along the table with the other
-  joints free, ``1 / (M^-1)_kk``: no mode of the loop is then much faster than the requested
-  bandwidth, and joints that see more inertia close slower. (Sized on the largest diagonal
-  inertia ``M_kk`` instead, every joint would close at least that fast, but modes of nearly
-  aligned joints, light in combination though heavy each, close many times faster: on a
-  MotionBenchMaker box motion of the Panda, 5 Hz asked, ``dt max eig(M^-1 Kd)`` reached 7 at
-  1 kHz, and the sampled loop went unstable and saturated without any mismatch. With these
-  gains it stays at 0.12.)
+  N m s/rad) with ``m`` the median along the table of the inertia the joint sees with the
+  other joints free, ``1 / (M^-1)_kk``. The sampled loop must stay well inside its stability
+  bound: where ``dt max eig(M(q)^-1 Kd)`` exceeds :data:`SAMPLED_DAMPING_LIMIT` at some row,
+  the bandwidth is lowered until it does not (and ``Gains.bandwidth_hz`` says so). Sized on the
+  largest diagonal inertia ``M_kk`` instead, modes of nearly aligned joints, light together
+  though each is heavy, close many times faster than asked: on a MotionBenchMaker box motion
+  of the Panda, 5 Hz asked, that figure reached 7 at 1 kHz, and the loop went unstable and
+  saturated without any mismatch; with the smallest free inertia instead of the median it
+  stayed at 0.12, but the heavy joints' gains were so low that the motion lagged by 12 cm
+  (5 cm with the median, where it is 0.5-0.8).
 
 The gains are checked against the torque limits along the table: the headroom each joint keeps
 above the table's own torques (RNEA), and the largest error it can correct from there without
@@ -34,7 +36,11 @@ import pinocchio as pin
 from core.errors import InvalidInputError
 from core.model.robot import Robot
 
-__all__ = ["ControlLaw", "ControlOptions", "Gains", "synthesise"]
+__all__ = ["SAMPLED_DAMPING_LIMIT", "ControlLaw", "ControlOptions", "Gains", "synthesise"]
+
+#: The largest ``dt eig(M^-1 Kd)`` a PD law's gains may reach along the table: a damper
+#: sampled with a held torque turns unstable near 2, and oscillates well before.
+SAMPLED_DAMPING_LIMIT = 1.0
 
 
 class ControlLaw(enum.Enum):
@@ -115,6 +121,7 @@ class Gains:
     kd: np.ndarray
     headroom: np.ndarray
     correctable_error_rad: np.ndarray
+    bandwidth_hz: float  # the bandwidth the gains were designed for (PD: lowered if needed)
 
 
 def synthesise(robot: Robot, q: np.ndarray, tau: np.ndarray,
@@ -125,21 +132,27 @@ def synthesise(robot: Robot, q: np.ndarray, tau: np.ndarray,
     data = robot.model.createData()
     Q = robot.to_q(np.atleast_2d(q))
     # Per joint along the table: the largest diagonal inertia (what it accelerates moved
-    # alone, the others held) and the smallest inertia with the others free, 1 / (M^-1)_kk.
-    held, free = np.zeros(robot.dof), np.full(robot.dof, np.inf)
+    # alone, the others held) and the inertia with the others free, 1 / (M^-1)_kk.
+    masses = []
     for row in Q:
         M = pin.crba(robot.model, data, row)
-        M = np.triu(M) + np.triu(M, 1).T  # Pinocchio fills the upper triangle
-        held = np.maximum(held, np.diag(M))
-        free = np.minimum(free, 1.0 / np.diag(np.linalg.inv(M)))
+        masses.append(np.triu(M) + np.triu(M, 1).T)  # Pinocchio fills the upper triangle
+    held = np.max([np.diag(M) for M in masses], axis=0)
+    free = np.median([1.0 / np.diag(np.linalg.inv(M)) for M in masses], axis=0)
     headroom = np.asarray(robot.effort_limit, dtype=float) - np.max(np.abs(tau), axis=0)
     if options.law is ControlLaw.COMPUTED_TORQUE:
         kp, kd = np.full(robot.dof, w * w), np.full(robot.dof, 2.0 * zeta * w)
         stiffness = held * kp  # torque per rad of error, through M, at most
     else:
+        dt = 1.0 / options.rate_hz
+        # The sampled damping at the rows (every few: neighbours differ little).
+        worst = max(float(np.max(np.linalg.eigvals(np.linalg.solve(M, np.diag(free))).real))
+                    for M in masses[::max(1, len(masses) // 50)]) * 2.0 * zeta * w * dt
+        if worst > SAMPLED_DAMPING_LIMIT:
+            w *= SAMPLED_DAMPING_LIMIT / worst
         kp, kd = free * w * w, free * 2.0 * zeta * w
         stiffness = kp
     with np.errstate(divide="ignore"):
         correctable = np.where(stiffness > 0, np.maximum(headroom, 0.0) / stiffness, np.inf)
     return Gains(law=options.law, kp=kp, kd=kd, headroom=headroom,
-                 correctable_error_rad=correctable)
+                 correctable_error_rad=correctable, bandwidth_hz=w / (2.0 * math.pi))

@@ -86,6 +86,29 @@ def test_without_mismatch_computed_torque_tracks_to_what_sampling_leaves(panda_m
     assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.1)
 
 
+def test_pd_gains_keep_the_sampled_loop_of_aligned_joints_stable(panda_motion) -> None:
+    """The Panda's first and third joints nearly aligned make a light combined mode; PD gains
+    sized on each joint's own diagonal inertia made the 1 kHz loop unstable (it saturated
+    without any mismatch). The gains now keep its sampled damping within the limit."""
+    import pinocchio as pin
+
+    from core.control.laws import SAMPLED_DAMPING_LIMIT
+
+    world, motion, _ = panda_motion
+    options = ControlOptions(law=ControlLaw.PD_GRAVITY)
+    gains = synthesise(world.robot, motion.timed.q, motion.tau, options)
+    data = world.robot.model.createData()
+    worst = 0.0
+    for q in motion.timed.q[::5]:
+        M = pin.crba(world.robot.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        worst = max(worst, float(np.max(np.linalg.eigvals(
+            np.linalg.solve(M, np.diag(gains.kd))).real)) / options.rate_hz)
+    assert worst <= SAMPLED_DAMPING_LIMIT * 1.05
+    sim = simulate(world.robot, reference_of(motion), gains, options)
+    assert sim.saturated == 0 and np.max(np.abs(sim.q - sim.q_ref)) < 0.2
+
+
 @pytest.mark.parametrize("law", list(ControlLaw))
 @pytest.mark.parametrize("zeta", [1.0, 0.4])
 def test_a_pendulum_responds_as_the_analytic_second_order_loop(
