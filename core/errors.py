@@ -13,6 +13,8 @@ __all__ = [
     "InvalidRobotError",
     "ReachplanError",
     "ResourceLimitError",
+    "RobotInUseError",
+    "StorageFullError",
     "UnknownRobotError",
 ]
 
@@ -60,3 +62,15 @@ class ResourceLimitError(InvalidInputError):
     """The input is well-formed but larger than the service's stated bounds."""
 
     code = "too_large"
+
+
+class StorageFullError(ReachplanError):
+    """Storing an upload would pass the store's quota (robots or bytes); nothing was stored."""
+
+    code = "storage_full"
+
+
+class RobotInUseError(ReachplanError):
+    """The robot cannot be removed (a built-in one)."""
+
+    code = "builtin_robot"

@@ -7,6 +7,11 @@ temporary folder renamed into place), and every mesh reference in the URDF is re
 that folder only. The description itself goes to ``data_dir/robots/<id>.json`` (written to a
 temporary file and renamed), so another process or replica sharing ``data_dir`` finds the robot
 by its id, and a restarted service still knows it.
+
+The store may have quotas (``max_robots``, ``max_bytes``): an upload that would pass either is
+refused before anything is written. :meth:`RobotRegistry.delete` removes an upload: its record
+first (from then on no process finds it: each checks the record before using a robot it has
+built), then its mesh folder, renamed aside and removed.
 """
 
 from __future__ import annotations
@@ -24,7 +29,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from core.errors import InvalidRobotError, ResourceLimitError, UnknownRobotError
+from core.errors import (
+    InvalidRobotError,
+    ResourceLimitError,
+    RobotInUseError,
+    StorageFullError,
+    UnknownRobotError,
+)
 from core.model.robot import Robot
 from robots.build import build_robot
 from robots.builtin import BUILTIN_ROBOTS, load_builtin
@@ -111,9 +122,11 @@ class RobotRegistry:
     Thread-safe. ``data_dir`` holds uploaded mesh files; by default a private temporary folder.
     """
 
-    def __init__(self, *, data_dir: str | None = None, limits: UrdfLimits = DEFAULT_URDF_LIMITS):
+    def __init__(self, *, data_dir: str | None = None, limits: UrdfLimits = DEFAULT_URDF_LIMITS,
+                 max_robots: int | None = None, max_bytes: int | None = None):
         self._data_dir = os.path.realpath(data_dir or tempfile.mkdtemp(prefix="reachplan-"))
         self._limits = limits
+        self._max_robots, self._max_bytes = max_robots, max_bytes
         self._robots: dict[str, Robot] = {}
         self._specs: dict[str, CustomRobotSpec] = {}
         self._lock = threading.Lock()
@@ -137,8 +150,32 @@ class RobotRegistry:
         with self._lock:
             return sorted(stored | set(self._specs))
 
+    def usage(self) -> tuple[int, int]:
+        """Stored uploads and the bytes their records and meshes take."""
+        count, size = 0, 0
+        for sub in ("robots", "meshes"):
+            for root, dirs, files in os.walk(os.path.join(self._data_dir, sub)):
+                dirs[:] = [d for d in dirs if not d.startswith(".")]  # staging, trash
+                for f in files:
+                    if f.startswith("."):
+                        continue
+                    size += os.path.getsize(os.path.join(root, f))
+                    count += sub == "robots" and f.endswith(".json")
+        return count, size
+
+    def is_stored(self, name: str) -> bool:
+        """Is an upload stored under the id ``name`` (in this process or any sharing the
+        store)?"""
+        path = self._record_path(name)
+        return path is not None and os.path.isfile(path)
+
     def get(self, name: str) -> Robot:
         """The robot registered under ``name`` (built-in name or ``sha256:`` id)."""
+        if name.startswith(ID_PREFIX) and not self.is_stored(name):
+            with self._lock:  # removed, perhaps by another process sharing the store
+                self._robots.pop(name, None)
+                self._specs.pop(name, None)
+            raise UnknownRobotError(f"no robot named {name[:80]!r}", field="robot")
         with self._lock:
             robot = self._robots.get(name)
             if robot is not None:
@@ -158,15 +195,59 @@ class RobotRegistry:
     def register(self, spec: CustomRobotSpec) -> str:
         """Validate, build and register an uploaded robot; returns its content id."""
         robot_id = spec.content_id()
+        stored = self.is_stored(robot_id)
         with self._lock:
-            if robot_id in self._robots:
+            if stored and robot_id in self._robots:
                 return robot_id
+        if not stored:
+            self._check_quota(spec)
         robot = self._build_custom(robot_id, spec)
         self._write_record(robot_id, spec)
         with self._lock:
             self._specs.setdefault(robot_id, spec)
             self._robots.setdefault(robot_id, robot)
         return robot_id
+
+    def _check_quota(self, spec: CustomRobotSpec) -> None:
+        """Refuse an upload that would pass the store's quotas (checked before any write;
+        replicas sharing a store may each let one upload past at the same moment)."""
+        if self._max_robots is None and self._max_bytes is None:
+            return
+        count, size = self.usage()
+        if self._max_robots is not None and count + 1 > self._max_robots:
+            raise StorageFullError(f"the store holds {count} robots, its limit "
+                                   f"(REACHPLAN_MAX_STORED_ROBOTS); remove one first")
+        adding = len(json.dumps(spec.to_record(), sort_keys=True)) + sum(
+            len(data) for data in spec.meshes.values())
+        if self._max_bytes is not None and size + adding > self._max_bytes:
+            raise StorageFullError(
+                f"storing {adding / 1e6:.1f} MB would take the store past its "
+                f"{self._max_bytes / 1e6:.0f} MB (REACHPLAN_MAX_STORED_MB); remove a robot first")
+
+    def delete(self, name: str) -> None:
+        """Remove an uploaded robot: its record, then its meshes (see the module docstring).
+        A built-in robot cannot be removed; an id nothing is stored under is unknown."""
+        if name in BUILTIN_ROBOTS:
+            raise RobotInUseError(f"{name!r} is a built-in robot and cannot be removed",
+                                  field="name")
+        path = self._record_path(name)
+        with self._lock:
+            self._robots.pop(name, None)
+            self._specs.pop(name, None)
+        try:
+            if path is None:
+                raise FileNotFoundError
+            os.unlink(path)
+        except FileNotFoundError:
+            raise UnknownRobotError(f"no uploaded robot {name[:80]!r}", field="name") from None
+        folder = os.path.join(self._data_dir, "meshes", name.removeprefix(ID_PREFIX))
+        trash = os.path.join(self._data_dir, "meshes", f".trash-{os.getpid()}-"
+                             f"{name.removeprefix(ID_PREFIX)[:16]}")
+        try:
+            os.rename(folder, trash)
+        except OSError:
+            return  # no meshes, or another process is removing them
+        shutil.rmtree(trash, ignore_errors=True)
 
     def _record_path(self, robot_id: str) -> str | None:
         hex_id = robot_id.removeprefix(ID_PREFIX)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import csv
+import hmac
 import io
 import logging
 import re
@@ -18,10 +19,11 @@ from contextlib import asynccontextmanager
 from importlib import resources
 from typing import Any, Literal
 
-from fastapi import FastAPI, Query, Request
+from fastapi import Depends, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -30,7 +32,7 @@ from core.errors import ReachplanError
 from robots.builtin import BUILTIN_ROBOTS
 from robots.registry import RobotRegistry
 from service.errors import CODES, ApiError, from_core
-from service.jobs import CollisionJob, DescribeJob, KinematicsJob
+from service.jobs import CollisionJob, DeleteJob, DescribeJob, KinematicsJob
 from service.schemas import (
     OBSTACLE_TYPES,
     CollisionRequest,
@@ -242,16 +244,52 @@ def _description() -> str:
             "| code | status | meaning |\n|---|---|---|\n" + rows)
 
 
+#: The bearer scheme the OpenAPI document declares (``/docs`` sends the key with it); the
+#: check itself is :func:`_key_checker`'s, so that a refusal has the service's error body.
+BEARER = HTTPBearer(auto_error=False, description="one of the service's API keys "
+                    "(REACHPLAN_API_KEYS); needed only where the service has keys")
+
+
+def _key_checker(keys: tuple[str, ...]) -> Any:
+    """A dependency that refuses a request without one of ``keys`` as its bearer token (none:
+    every request passes). Every key is compared, in constant time, whatever matched."""
+    encoded = [k.encode() for k in keys]
+
+    async def check(credentials: HTTPAuthorizationCredentials | None = Depends(BEARER)  # noqa: B008 - FastAPI's idiom
+                    ) -> None:
+        if not encoded:
+            return
+        given = (credentials.credentials if credentials is not None
+                 and credentials.scheme.lower() == "bearer" else "").encode()
+        matched = False
+        for key in encoded:
+            matched |= hmac.compare_digest(given, key)
+        if not matched:
+            raise ApiError("unauthorized", "send one of the service's API keys as "
+                           "Authorization: Bearer <key>" if not given else
+                           "the API key is not one of the service's",
+                           field="Authorization", headers={"WWW-Authenticate": "Bearer"})
+
+    return check
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The application; ``settings`` default to the environment's (``Settings.from_env``)."""
     settings = settings or Settings.from_env()
     pool = WorkerPool(settings)
     registry = RobotRegistry(data_dir=settings.data_dir)  # lists stored ids; builds nothing
     described: dict[str, dict[str, Any]] = {}
+    keyed = [Depends(_key_checker(settings.api_keys))]
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         logging.basicConfig(level=settings.log_level.upper())
+        if settings.api_keys:
+            logger.info("API keys: %d configured; /v1/ needs Authorization: Bearer <key>",
+                        len(settings.api_keys))
+        else:
+            logger.warning("API keys: none configured (REACHPLAN_API_KEYS); every route is "
+                           "open to anyone who can reach this address")
         # The workers start in the background: /healthz answers at once, /readyz once they
         # passed their self-test.
         starting = asyncio.create_task(pool.start())
@@ -307,6 +345,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     async def describe(name: str) -> dict[str, Any]:
         known(name)
+        if name not in BUILTIN_ROBOTS and not registry.is_stored(name):
+            described.pop(name, None)  # removed, perhaps through another replica
+            raise ApiError("unknown_robot", f"no robot named {name[:80]!r}", field="robot")
         if name in described:
             return described[name]
         # known() let only built-in names and content ids through: both are immutable.
@@ -325,26 +366,41 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"status": "ready", "workers": len(pool.pids), "worker_pids": pool.pids,
                 "jobs": pool.stats.as_dict()}
 
-    @app.get("/v1/robots", tags=["robots"], response_model=RobotList, responses=_errors(504),
+    @app.get("/v1/robots", tags=["robots"], response_model=RobotList,
+             responses=_errors(401, 504), dependencies=keyed,
              summary="built-in robots, with joints, limits and reference posture")
     async def list_robots() -> dict[str, Any]:
         robots = [await describe(name) for name in sorted(BUILTIN_ROBOTS)]
         return {"robots": robots, "uploaded": registry.custom_ids}
 
     @app.get("/v1/robots/{name}", tags=["robots"], response_model=RobotInfo,
-             responses=_errors(404, 422, 504), summary="one robot, built-in or uploaded")
+             responses=_errors(401, 404, 422, 504), dependencies=keyed,
+             summary="one robot, built-in or uploaded")
     async def get_robot(name: str) -> dict[str, Any]:
         return await describe(name)
 
+    @app.delete("/v1/robots/{name}", tags=["robots"], status_code=204,
+                responses=_errors(401, 404, 409, 504), dependencies=keyed,
+                summary="remove an uploaded robot from the store (built-in ones stay)")
+    async def delete_robot(name: str) -> Response:
+        if name in BUILTIN_ROBOTS:
+            raise ApiError("builtin_robot", f"{name!r} is a built-in robot and cannot be "
+                           "removed", field="name")
+        if not ROBOT_ID.match(name):
+            raise ApiError("unknown_robot", f"no uploaded robot {name[:80]!r}", field="name")
+        await pool.run(DeleteJob(robot=name))
+        described.pop(name, None)
+        return Response(status_code=204)
+
     @app.post("/v1/robots", tags=["robots"], status_code=201, response_model=RobotUploaded,
-              responses=_errors(422, 504),
+              responses=_errors(401, 422, 504, 507), dependencies=keyed,
               summary="register a robot (URDF, optional SRDF, meshes); answers its id")
     async def upload_robot(body: RobotUpload) -> dict[str, Any]:
         answer = await pool.run(body.to_job())
         described[answer["id"]] = answer["robot"]
         return answer
 
-    plan_responses = _errors(404, 406, 422, 504)
+    plan_responses = _errors(401, 404, 406, 422, 504)
     plan_responses[200] = {
         "model": PlanResponse,
         "description": "the plan (JSON); its joint table as CSV with Accept: text/csv; or as a "
@@ -353,7 +409,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     ROS_TRAJECTORY: {"schema": {
                         "$ref": "#/components/schemas/JointTrajectory"}}}}
 
-    @app.post("/v1/plans", tags=["planning"], responses=plan_responses,
+    @app.post("/v1/plans", tags=["planning"], responses=plan_responses, dependencies=keyed,
               summary="plan to a goal point: smoothed, timed, verified joint table")
     async def plan(body: PlanRequest, request: Request,
                    answer_format: Literal["json", "csv", "joint_trajectory"] | None = Query(
@@ -371,13 +427,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse(answer)
 
     @app.post("/v1/collisions", tags=["planning"], response_model=CollisionResponse,
-              responses=_errors(404, 422, 504),
+              responses=_errors(401, 404, 422, 504), dependencies=keyed,
               summary="check configurations in a scene (Coal or the point sweep)")
     async def collisions(body: CollisionRequest) -> Response:
         return await robot_job(body.to_job())
 
     @app.post("/v1/kinematics", tags=["planning"], response_model=KinematicsResponse,
-              responses=_errors(404, 422, 504),
+              responses=_errors(401, 404, 422, 504), dependencies=keyed,
               summary="placements of the robot's geometries and end effector; meshes to draw")
     async def kinematics(body: KinematicsRequest) -> Response:
         return await robot_job(body.to_job())
@@ -393,7 +449,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return Response(_static(name), media_type=VIEWER_FILES[name])
 
     @app.post("/v1/smooth", tags=["planning"], response_model=SmoothResponse,
-              responses=_errors(422, 504),
+              responses=_errors(401, 422, 504), dependencies=keyed,
               summary="the paper's polynomial smoother on posted nodes")
     async def smooth(body: SmoothRequest) -> Response:
         return JSONResponse(await pool.run(body.to_job()))

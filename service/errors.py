@@ -32,7 +32,12 @@ CODES: dict[str, ErrorCode] = {
     "budget_exhausted": ErrorCode(422, "the search ran out of expansions or time (timeout_s)"),
     "limits_unmet": ErrorCode(422, "a path was found, but no timed table of it held every "
                                    "limit; the message names the joint and the amount"),
+    "unauthorized": ErrorCode(401, "the service has API keys and the request carries none, or "
+                                   "a wrong one (Authorization: Bearer <key>)"),
     "unknown_robot": ErrorCode(404, "no robot is registered under that name or id"),
+    "builtin_robot": ErrorCode(409, "a built-in robot cannot be removed"),
+    "storage_full": ErrorCode(507, "the robot store is at its quota (REACHPLAN_MAX_STORED_ROBOTS "
+                                   "or REACHPLAN_MAX_STORED_MB); nothing was stored"),
     "not_found": ErrorCode(404, "no such route"),
     "method_not_allowed": ErrorCode(405, "the route does not take that method"),
     "not_acceptable": ErrorCode(406, "the Accept header asks for a type the route cannot give"),

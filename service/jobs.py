@@ -33,6 +33,7 @@ from service.drawing import coal_mesh, obstacle_mesh
 
 __all__ = [
     "CollisionJob",
+    "DeleteJob",
     "DescribeJob",
     "KinematicsJob",
     "PlanFailedError",
@@ -352,6 +353,17 @@ class DescribeJob:
     def run(self, registry: RobotRegistry) -> dict[str, Any]:
         robot = registry.get(self.robot)
         return robot_info(robot, builtin=self.robot in registry.builtin_names)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DeleteJob:
+    """``DELETE /v1/robots/{id}``: remove an uploaded robot from the store."""
+
+    robot: str
+
+    def run(self, registry: RobotRegistry) -> dict[str, Any]:
+        registry.delete(self.robot)
+        return {"id": self.robot}
 
 
 @dataclass(frozen=True, kw_only=True)

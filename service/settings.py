@@ -14,6 +14,10 @@ Only ``service/`` reads the environment; everything below it takes plain values.
 | ``REACHPLAN_DATA_DIR`` | ``$XDG_DATA_HOME/reachplan`` (``~/.local/share/reachplan``) | uploads |
 | ``REACHPLAN_PRELOAD`` | ``panda`` | built-in robots each worker loads before it reports ready |
 | ``REACHPLAN_LOG_LEVEL`` | ``info`` | logging level |
+| ``REACHPLAN_API_KEYS`` | unset | comma-separated keys: ``/v1/`` then needs one as bearer |
+| ``REACHPLAN_API_KEYS_FILE`` | unset | a file of keys, one a line (``#`` comments skipped) |
+| ``REACHPLAN_MAX_STORED_ROBOTS`` | ``200`` | uploads the store holds; past it 507 |
+| ``REACHPLAN_MAX_STORED_MB`` | ``2048`` | MB the store may take; past it 507 |
 """
 
 from __future__ import annotations
@@ -52,6 +56,24 @@ def _int(env: Mapping[str, str], name: str, default: int, lo: int, hi: int) -> i
     return int(_number(env, name, default, lo, hi, int))
 
 
+def _api_keys(env: Mapping[str, str]) -> tuple[str, ...]:
+    """The keys of ``REACHPLAN_API_KEYS`` and of the file ``REACHPLAN_API_KEYS_FILE`` names."""
+    keys = [k.strip() for k in env.get("REACHPLAN_API_KEYS", "").split(",")]
+    path = env.get("REACHPLAN_API_KEYS_FILE", "")
+    if path:
+        try:
+            with open(path, encoding="utf-8") as f:
+                keys += [line.strip() for line in f if not line.lstrip().startswith("#")]
+        except OSError as exc:
+            raise InvalidInputError(f"cannot read the file ({exc.strerror})",
+                                    field="REACHPLAN_API_KEYS_FILE") from None
+    keys = [k for k in keys if k]
+    if any(len(k) < 16 or any(c.isspace() or not c.isprintable() for c in k) for k in keys):
+        raise InvalidInputError("every key needs at least 16 printable characters and no "
+                                "spaces", field="REACHPLAN_API_KEYS")
+    return tuple(dict.fromkeys(keys))
+
+
 @dataclass(frozen=True, kw_only=True)
 class Settings:
     host: str = "127.0.0.1"
@@ -64,6 +86,12 @@ class Settings:
     data_dir: str = ""
     preload: tuple[str, ...] = ("panda",)
     log_level: str = "info"
+    api_keys: tuple[str, ...] = ()  # empty: every route is open
+    max_stored_robots: int = 200
+    max_stored_mb: int = 2048
+
+    def __repr__(self) -> str:  # never the keys, wherever settings are logged
+        return f"Settings({self.host}:{self.port}, {len(self.api_keys)} API keys)"
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None) -> Settings:
@@ -76,6 +104,9 @@ class Settings:
             raise InvalidInputError("expected critical, error, warning, info or debug",
                                     field="REACHPLAN_LOG_LEVEL")
         return cls(
+            api_keys=_api_keys(env),
+            max_stored_robots=_int(env, "REACHPLAN_MAX_STORED_ROBOTS", 200, 0, 10**7),
+            max_stored_mb=_int(env, "REACHPLAN_MAX_STORED_MB", 2048, 0, 10**8),
             host=env.get("REACHPLAN_HOST", "127.0.0.1"),
             port=_int(env, "REACHPLAN_PORT", 8000, 1, 65535),
             workers=_int(env, "REACHPLAN_WORKERS", workers_default, 1, 64),

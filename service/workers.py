@@ -77,7 +77,7 @@ def _answer(job: Any, registry: Any) -> tuple[Any, ...]:
 
 
 def _worker_main(conn: Connection, data_dir: str, memory_mb: int, preload: tuple[str, ...],
-                 log_level: str) -> None:
+                 log_level: str, quotas: tuple[int, int]) -> None:
     """A worker's life: self-test, then one job at a time until its pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops the workers itself
     logging.basicConfig(level=log_level.upper(),
@@ -85,7 +85,8 @@ def _worker_main(conn: Connection, data_dir: str, memory_mb: int, preload: tuple
     _limit_resources(memory_mb)
     from robots.registry import RobotRegistry
 
-    registry = RobotRegistry(data_dir=data_dir)
+    registry = RobotRegistry(data_dir=data_dir, max_robots=quotas[0],
+                             max_bytes=quotas[1] * 1024 * 1024)
     checks = [_answer(SelfTestJob(robot=name), registry) for name in preload]
     failed = [c for c in checks if c[0] != "ok"]
     conn.send(("failed", failed[0][2]) if failed else ("ready", os.getpid()))
@@ -118,7 +119,7 @@ class _Worker:
         self.process = ctx.Process(
             target=_worker_main, name="reachplan-worker", daemon=True,
             args=(child, settings.data_dir, settings.worker_memory_mb, settings.preload,
-                  settings.log_level))
+                  settings.log_level, (settings.max_stored_robots, settings.max_stored_mb)))
         self.process.start()
         child.close()
         self.conn: Connection = parent

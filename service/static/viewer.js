@@ -9,9 +9,21 @@ const MAX_FRAMES = 240;
 const state = { robots: {}, scenes: [], plan: null, kin: null, frames: [], nWay: 0,
                 frame: 0, playing: false, az: -0.9, el: 0.45, dist: 2.4, target: [0.3, 0, 0.4] };
 
-async function api(method, path, body) {
-  const response = await fetch(path, { method, headers: { "Content-Type": "application/json" },
+// Where the service has API keys, the page asks for one on the first 401 and keeps it for the
+// tab's life (sessionStorage), sending it as a bearer token with every call.
+async function api(method, path, body, asked = false) {
+  const headers = { "Content-Type": "application/json" };
+  const key = sessionStorage.getItem("reachplan-api-key");
+  if (key) headers.Authorization = "Bearer " + key;
+  const response = await fetch(path, { method, headers,
                                       body: body === undefined ? undefined : JSON.stringify(body) });
+  if (response.status === 401 && !asked) {
+    const given = window.prompt("This reachplan service needs an API key:");
+    if (given) {
+      sessionStorage.setItem("reachplan-api-key", given.trim());
+      return api(method, path, body, true);
+    }
+  }
   const data = await response.json();
   if (!response.ok) {
     const e = data.error || {};
