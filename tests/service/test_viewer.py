@@ -173,3 +173,32 @@ def test_the_page_plans_and_animates_in_a_browser(server: Server, tmp_path: Path
         assert fractions[plot][0] > 0.02, (plot, fractions)
     assert shot.stat().st_size > 10_000
     assert red[0] == 0 and red[1] >= 9, red  # no row beyond before; one marker after
+
+
+def test_the_page_asks_a_keyed_service_for_its_key(tmp_path: Path) -> None:
+    """With API keys the page still loads; the API answers its first call 401, the page asks
+    for the key, and with it the robots list comes and the page is ready."""
+    playwright = pytest.importorskip("playwright.sync_api", reason="Playwright is not installed")
+    executable = chromium()
+    if executable is None:
+        pytest.skip("no Chromium on this machine (Debian package chromium)")
+    key = "viewer-key-0123456789abcdef"
+    with Server(tmp_path, REACHPLAN_WORKERS="1", REACHPLAN_API_KEYS=key) as keyed, \
+            playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable,
+                                    args=["--no-sandbox", "--disable-gpu"])
+        page = browser.new_page()
+        asked: list[str] = []
+
+        def answer(dialog) -> None:
+            asked.append(dialog.message)
+            dialog.accept(key)
+
+        page.on("dialog", answer)
+        page.goto(keyed.url + "/viewer")
+        page.wait_for_function("document.getElementById('status').textContent"
+                               ".startsWith('ready')", timeout=60_000)
+        robots = page.evaluate("Object.keys(state.robots)")
+        browser.close()
+    assert len(asked) == 1 and "API key" in asked[0]
+    assert "panda" in robots
