@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,37 +53,31 @@ def obstacle_from_dict(o: Mapping[str, Any]) -> Obstacle:
     raise InvalidInputError(f"unknown obstacle type {o['type']!r}", field="type")
 
 
-def load_mbm_scene(directory: str | os.PathLike[str], scene: str) -> list[MbmProblem]:
-    """All problems of one scene class, in file order."""
-    if scene not in MBM_SCENES:
-        raise InvalidInputError(f"unknown scene {scene!r}; known: {list(MBM_SCENES)}",
-                                field="scene")
+def _load(directory: str | os.PathLike[str], scene: str, known: tuple[str, ...],
+          in_limits: Callable[[Mapping[str, Any]], bool], quat_key: str) -> list[MbmProblem]:
+    if scene not in known:
+        raise InvalidInputError(f"unknown scene {scene!r}; known: {list(known)}", field="scene")
     with open(os.path.join(directory, f"{scene}.json"), encoding="utf-8") as f:
         doc = json.load(f)
     return [
         MbmProblem(scene=scene, index=int(p["index"]), start=np.array(p["start"]),
                    goal=np.array(p["goals"][0]), goal_point=np.array(p["goal_points"][0]),
                    obstacles=tuple(obstacle_from_dict(o) for o in p["obstacles"]),
-                   goal_in_limits=bool(p["goals_in_erd_limits"][0]),
-                   goal_quat=np.array(p["goal_quats_xyzw_panda_hand_tcp"][0]))
+                   goal_in_limits=in_limits(p), goal_quat=np.array(p[quat_key][0]))
         for p in doc["problems"]
     ]
+
+
+def load_mbm_scene(directory: str | os.PathLike[str], scene: str) -> list[MbmProblem]:
+    """All problems of one Panda scene class, in file order."""
+    return _load(directory, scene, MBM_SCENES, lambda p: bool(p["goals_in_erd_limits"][0]),
+                 "goal_quats_xyzw_panda_hand_tcp")
 
 
 def load_fetch_scene(directory: str | os.PathLike[str], scene: str,
                      robot: Robot) -> list[MbmProblem]:
     """All problems of one Fetch scene class, in file order; ``goal_in_limits`` against
     ``robot``'s limits (MotionBenchMaker planned some goals with wider ones)."""
-    if scene not in FETCH_SCENES:
-        raise InvalidInputError(f"unknown scene {scene!r}; known: {list(FETCH_SCENES)}",
-                                field="scene")
-    with open(os.path.join(directory, f"{scene}.json"), encoding="utf-8") as f:
-        doc = json.load(f)
-    return [
-        MbmProblem(scene=scene, index=int(p["index"]), start=np.array(p["start"]),
-                   goal=np.array(p["goals"][0]), goal_point=np.array(p["goal_points"][0]),
-                   obstacles=tuple(obstacle_from_dict(o) for o in p["obstacles"]),
-                   goal_in_limits=bool(np.all(robot.within_limits(np.array(p["goals"][0])))),
-                   goal_quat=np.array(p["goal_quats_xyzw"][0]))
-        for p in doc["problems"]
-    ]
+    return _load(directory, scene, FETCH_SCENES,
+                 lambda p: bool(np.all(robot.within_limits(np.array(p["goals"][0])))),
+                 "goal_quats_xyzw")

@@ -20,6 +20,11 @@ that still breaks a limit is never a success: the answer is ``limits_unmet``.
 The search certifies its transitions at ``motion_resolution_m`` (1 cm), the dense check at
 ``verify_resolution_m`` (5 mm): where even the node-to-node table fails the finer check, the
 search runs again at the check's resolution before the answer is ``no_path``.
+
+With ``control`` (:mod:`core.control`) the verified table also gets a control law for the
+drives and its closed loop simulated under the declared mismatch; where the simulated motion
+collides, saturates, leaves the position limits or misses the goal, the plan is timed slower
+(half the limits each try) and kept where its loop passes, and the answer says so.
 """
 
 from __future__ import annotations
@@ -366,10 +371,11 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
                   smoothed=None, tightened=tightened, fallback=True)
 
 
-def _closed_loop(world: CollisionWorld, timing: Timing, goal: np.ndarray,
+def _closed_loop(world: CollisionWorld, timing: Timing, limits: MotionLimits, goal: np.ndarray,
                  orientation: Orientation | None, options: MotionOptions
                  ) -> tuple[Gains, Simulated, SafetyReport]:
-    """The law for a timed table, its simulated loop and the loop's safety check."""
+    """The law for a timed table, its simulated loop and the loop's safety check (against
+    the robot's own position limits: a margin the table kept is room for the loop)."""
     control = options.control
     assert control is not None
     timed = timing.timed
@@ -378,7 +384,8 @@ def _closed_loop(world: CollisionWorld, timing: Timing, goal: np.ndarray,
                               gains, control)
     report = assess(world, simulated, goal, options.planner.tolerance_m,
                     orientation=orientation, period_s=options.sample_period_s,
-                    resolution_m=options.verify_resolution_m)
+                    resolution_m=options.verify_resolution_m,
+                    limits=(limits.lower, limits.upper))
     return gains, simulated, report
 
 
@@ -392,7 +399,7 @@ def _controlled(world: CollisionWorld, plan: PlanResult, timing: Timing, limits:
     control = options.control
     assert control is not None
     t0 = time.perf_counter()
-    gains, simulated, report = _closed_loop(world, timing, goal, orientation, options)
+    gains, simulated, report = _closed_loop(world, timing, limits, goal, orientation, options)
     tried = 0
     while not report.safe and tried < control.retime_tries:
         tried += 1
@@ -403,7 +410,7 @@ def _controlled(world: CollisionWorld, plan: PlanResult, timing: Timing, limits:
         retimed = time_nodes(world, plan.waypoints, plan.step_rad, slower, options)
         if not (retimed.check.collision_free and retimed.check.limits_ok):
             continue
-        again = _closed_loop(world, retimed, goal, orientation, options)
+        again = _closed_loop(world, retimed, slower, goal, orientation, options)
         if again[2].safe:
             return retimed, ControlOutcome(*again, retimed=tried, tried=tried,
                                            elapsed_s=time.perf_counter() - t0)

@@ -218,14 +218,17 @@ class SafetyReport:
 
 def assess(world: CollisionWorld, simulated: Simulated, goal: np.ndarray, tolerance_m: float,
            *, orientation: Orientation | None = None, period_s: float = 0.01,
-           resolution_m: float = 0.005) -> SafetyReport:
+           resolution_m: float = 0.005,
+           limits: tuple[np.ndarray, np.ndarray] | None = None) -> SafetyReport:
     """The safety check of a simulated motion (see the module docstring): rows every
-    ``period_s`` (and the last) through the dense check at ``resolution_m``."""
+    ``period_s`` (and the last) through the dense check at ``resolution_m``; every row inside
+    ``limits`` (lower, upper; default the world's robot's)."""
     robot = world.robot
+    lower, upper = (robot.lower, robot.upper) if limits is None else limits
     every = max(1, round(period_s / float(simulated.t[1] - simulated.t[0])))
     rows = np.unique(np.r_[np.arange(0, len(simulated.t), every), len(simulated.t) - 1])
     q = simulated.q[rows]
-    within_limits = bool(np.all(robot.within_limits(simulated.q)))
+    within_limits = bool(np.all((simulated.q >= lower - 1e-9) & (simulated.q <= upper + 1e-9)))
     collision_free = world.path_is_free(q, resolution_m=resolution_m)
     hands = robot.ee_positions(q)
     deviation = float(np.max(np.linalg.norm(hands - robot.ee_positions(simulated.q_ref[rows]),

@@ -247,3 +247,22 @@ def test_friction_per_joint_must_match_the_robot() -> None:
     viscous, coulomb = ControlOptions(viscous=0.3, coulomb=(1.0, 2.0)).friction(2)
     np.testing.assert_array_equal(viscous, [0.3, 0.3])
     np.testing.assert_array_equal(coulomb, [1.0, 2.0])
+
+
+def test_a_position_margin_is_room_for_the_loop() -> None:
+    """A table that runs along a joint limit leaves the simulated loop no room: its tracking
+    error, however small, takes it past. With a margin the table keeps inside, the loop is
+    checked against the robot's own limits and passes."""
+    panda = load_builtin("panda")
+    # Its table reaches joint 5's lower limit on the way (the start is far from it).
+    problem = next(p for p in load_mbm_scene(REPO / "bench" / "mbm", "bookshelf_small")
+                   if p.index == 5)
+    world = CollisionWorld(panda, problem.obstacles)
+    control = ControlOptions(retime_tries=0)
+    tight = plan_motion(world, problem.goal_point, problem.start, MotionOptions(control=control))
+    assert tight.solved and tight.verification.min_position_margin_rad < 1e-6
+    assert not tight.control.report.within_limits
+    assert "position_margin_rad" in tight.control.advice
+    roomy = plan_motion(world, problem.goal_point, problem.start,
+                        MotionOptions(control=control, position_margin_rad=0.01))
+    assert roomy.solved and roomy.control.report.within_limits, roomy.control.advice
