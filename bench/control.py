@@ -111,9 +111,10 @@ def main() -> None:
             f"| {100 * statistics.mean(row['safe']):.0f}% |")
     lines += [
         "",
-        f"Cost of one simulation with its safety check, per second of simulated motion: median "
-        f"{statistics.median(cost_per_second):.3f} s, p95 {nearest_rank(cost_per_second, 0.95):.3f} "
-        f"s ({len(cost_per_second)} simulations).", ""]
+        "Cost of one simulation with its safety check, per second of simulated motion: median "
+        f"{statistics.median(cost_per_second):.3f} s, p95 "
+        f"{nearest_rank(cost_per_second, 0.95):.3f} s ({len(cost_per_second)} simulations).",
+        ""]
     if args.out is not None:
         png = args.out.with_suffix(".png")
         plot(results, png)
