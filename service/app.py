@@ -380,7 +380,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return await describe(name)
 
     @app.delete("/v1/robots/{name}", tags=["robots"], status_code=204,
-                responses=_errors(401, 404, 409, 504), dependencies=keyed,
+                responses=_errors(401, 404, 409, 422, 504), dependencies=keyed,
                 summary="remove an uploaded robot from the store (built-in ones stay)")
     async def delete_robot(name: str) -> Response:
         if name in BUILTIN_ROBOTS:
@@ -470,6 +470,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         for name, sub in model.pop("$defs", {}).items():
             components.setdefault(name, sub)
         components["JointTrajectory"] = model
+        if not settings.api_keys:
+            # Without keys the bearer scheme is declared but not required (an empty
+            # requirement is OpenAPI's "or nothing"): the document says what this service does.
+            for operations in schema.get("paths", {}).values():
+                for operation in operations.values():
+                    if operation.get("security"):
+                        operation["security"] = [*operation["security"], {}]
         return schema
 
     app.openapi = openapi  # type: ignore[method-assign]

@@ -245,7 +245,8 @@ class ControlIn(_Request):
         "computed_torque", description="computed torque (the inverse dynamics of the robot's "
         "model with PD on the error), or PD with gravity compensation")
     bandwidth_hz: Finite = Field(5.0, ge=0.1, le=50.0, description="closed-loop bandwidth")
-    damping_ratio: Finite = Field(1.0, ge=0.1, le=5.0)
+    damping_ratio: Finite = Field(1.0, ge=0.1, le=5.0, description="of the closed loop's "
+                                  "error dynamics; 1: critically damped")
     rate_hz: Finite = Field(1000.0, ge=100.0, le=10_000.0,
                             description="control rate; the torque is held over each period")
     payload_kg: Finite = Field(0.0, ge=0.0, le=100.0, description="a mass at the end-effector "

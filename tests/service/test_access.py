@@ -76,7 +76,8 @@ class TestKeys:
         document = keyed.client.get("/openapi.json").json()
         schemes = document["components"]["securitySchemes"]
         assert any(s["type"] == "http" and s["scheme"] == "bearer" for s in schemes.values())
-        assert document["paths"]["/v1/plans"]["post"]["security"]
+        # Required here (keys are set); a service without keys declares it optional.
+        assert {} not in document["paths"]["/v1/plans"]["post"]["security"]
         assert "401" in document["paths"]["/v1/plans"]["post"]["responses"]
         log = keyed.log.read_text()
         assert "3 configured" in log
