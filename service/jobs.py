@@ -201,8 +201,7 @@ def _control_answer(control: ControlOutcome, period_s: float,
         "simulated": None,
     }
     if include_simulated:
-        every = max(1, round(period_s / float(sim.t[1] - sim.t[0])))
-        rows = np.unique(np.r_[np.arange(0, len(sim.t), every), len(sim.t) - 1])
+        rows = sim.rows(period_s)
         answer["simulated"] = {"t": sim.t[rows].tolist(), "q": _rows(sim.q[rows]),
                                "qd": _rows(sim.qd[rows]), "tau": _rows(sim.tau[rows])}
     return answer

@@ -111,6 +111,11 @@ class Simulated:
     saturated: int
     worst_torque_ratio: float
 
+    def rows(self, period_s: float) -> np.ndarray:
+        """Indices of the rows ``period_s`` apart (a table's own period), and the last."""
+        every = max(1, round(period_s / float(self.t[1] - self.t[0])))
+        return np.unique(np.r_[np.arange(0, len(self.t), every), len(self.t) - 1])
+
 
 def simulate(robot: Robot, reference: Reference, gains: Gains, options: ControlOptions, *,
              initial: tuple[np.ndarray, np.ndarray] | None = None) -> Simulated:
@@ -225,8 +230,7 @@ def assess(world: CollisionWorld, simulated: Simulated, goal: np.ndarray, tolera
     ``limits`` (lower, upper; default the world's robot's)."""
     robot = world.robot
     lower, upper = (robot.lower, robot.upper) if limits is None else limits
-    every = max(1, round(period_s / float(simulated.t[1] - simulated.t[0])))
-    rows = np.unique(np.r_[np.arange(0, len(simulated.t), every), len(simulated.t) - 1])
+    rows = simulated.rows(period_s)
     q = simulated.q[rows]
     within_limits = bool(np.all((simulated.q >= lower - 1e-9) & (simulated.q <= upper + 1e-9)))
     collision_free = world.path_is_free(q, resolution_m=resolution_m)
