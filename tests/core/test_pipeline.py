@@ -199,3 +199,56 @@ def test_the_fetch_reaches_a_goal_its_torso_lift_brings_within_reach() -> None:
     motion = plan_motion(world, np.array(problem["goal_points"][0]), np.array(problem["start"]))
     assert motion.status is PlanStatus.SOLVED, motion.message
     assert motion.verification is not None and motion.verification.limits_ok
+
+
+def open_box(centre: np.ndarray, inner: tuple[float, float, float],
+             wall: float = 0.01) -> list:
+    """Five walls around an inner space of ``inner`` (m) at ``centre``, open towards -x (the
+    robot's side)."""
+    from core.model.scene import Box, Pose
+
+    (cx, cy, cz), (sx, sy, sz) = centre, inner
+    hx, hy, hz = (s / 2 + wall / 2 for s in inner)
+    return [Box(name="back", pose=Pose(position=[cx + hx, cy, cz]),
+                size=[wall, sy + 2 * wall, sz + 2 * wall]),
+            *(Box(name=f"side{s:+d}", pose=Pose(position=[cx, cy + s * hy, cz]),
+                  size=[sx + 2 * wall, wall, sz + 2 * wall]) for s in (1, -1)),
+            *(Box(name=f"lid{s:+d}", pose=Pose(position=[cx, cy, cz + s * hz]),
+                  size=[sx + 2 * wall, sy + 2 * wall, wall]) for s in (1, -1))]
+
+
+@pytest.mark.parametrize("name", ["panda", "xarm7"])
+def test_a_goal_inside_a_box_open_on_one_side(name: str) -> None:
+    """A narrow passage: the goal 5 cm behind the middle of a 30 x 25 x 25 cm box open towards
+    the robot; the hand must go in through the opening. (A 25 x 20 x 20 cm box still fails
+    for the Panda within the default budget: the planner's known weakness in narrow
+    passages.)"""
+    robot = robot_named(name)
+    centre = np.array([0.55, 0.0, 0.35])
+    world = CollisionWorld(robot, open_box(centre, (0.3, 0.25, 0.25)))
+    goal = centre + np.array([0.05, 0.0, 0.0])
+    motion = plan_motion(world, goal, robot.reference)
+    assert motion.solved, motion.message
+    assert motion.verification is not None and motion.verification.collision_free
+    assert np.linalg.norm(robot.ee_position(motion.timed.q[-1]) - goal) <= 0.01
+
+
+def test_the_fetch_plans_deterministically() -> None:
+    import json
+    from pathlib import Path
+
+    from core.benchmarks import obstacle_from_dict
+
+    fetch = Path(__file__).resolve().parents[2] / "bench" / "fetch"
+    root = fetch / "robot"
+    robot = build_robot((root / "fetch.urdf").read_text(), name="fetch", ee_frame="gripper_link",
+                        srdf=(root / "fetch.srdf").read_text(),
+                        mesh_resolver=lambda n: str(root / n),
+                        acceleration_limit=[0.5] + [2.0] * 7)
+    problem = json.loads((fetch / "table_pick.json").read_text())["problems"][0]
+    world = CollisionWorld(robot, [obstacle_from_dict(o) for o in problem["obstacles"]])
+    goal, start = np.array(problem["goal_points"][0]), np.array(problem["start"])
+    first, again = (plan_motion(world, goal, start) for _ in range(2))
+    assert first.solved and again.solved
+    np.testing.assert_array_equal(first.plan.waypoints, again.plan.waypoints)
+    np.testing.assert_array_equal(first.timed.q, again.timed.q)
