@@ -78,7 +78,6 @@ class Row:
     ours: list[float] = field(default_factory=list)  # time to a verified table, s
     ours_ok: int = 0
     point: list[float] = field(default_factory=list)  # the same, to the point alone
-    point_ok: int = 0
     rrt: list[float] = field(default_factory=list)  # RRTConnect plan-only, s
     rrt_ok: int = 0
     angle: list[float] = field(default_factory=list)  # end angle error of ours, rad
@@ -154,7 +153,6 @@ def record(row: Row, label: str, index: int, ours: tuple[float, float, str],
     row.point.append(point[0])
     row.rrt.append(rrt)
     row.ours_ok += ours[2] == "solved"
-    row.point_ok += point[2] == "solved"
     row.rrt_ok += not math.isnan(rrt)
     if ours[2] != "solved":
         row.failures.append(f"#{index} {ours[2]}")

@@ -20,6 +20,7 @@ from core.search import PlannerOptions, PlanStatus, plan_path
 from robots.build import build_robot
 from tests.core.motion.paths import ROBOTS, path_into_limits, robot_named
 from tests.robots_planar import pendulum_urdf, slider_urdf
+from tests.service.server import REPO
 
 #: Problems (the scene file's ``index``) whose tables left the Panda's position limits by up
 #: to 0.05 rad before the smoother held its curves inside them.
@@ -179,24 +180,22 @@ def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
         assert not np.array_equal(first.waypoints, motion.plan.waypoints)
 
 
+def fetch_problem(scene: str, index: int) -> tuple[CollisionWorld, MbmProblem]:
+    """The Fetch as ``bench/pose.py`` builds it, in problem ``index`` (0-based) of ``scene``."""
+    from bench.pose import fetch_robot
+    from core.benchmarks import load_fetch_scene
+
+    robot = fetch_robot()
+    problem = load_fetch_scene(REPO / "bench" / "fetch", scene, robot)[index]
+    return CollisionWorld(robot, problem.obstacles), problem
+
+
 def test_the_fetch_reaches_a_goal_its_torso_lift_brings_within_reach() -> None:
     """Fetch table_pick #2 was answered goal_unreachable (1.07 m from the first joint, beyond
     a reach of 1.0 m) though MotionBenchMaker's own goal configuration puts the gripper there:
     the reach left out the travel of the first joint, a prismatic torso lift."""
-    import json
-    from pathlib import Path
-
-    from core.benchmarks import obstacle_from_dict
-
-    fetch = Path(__file__).resolve().parents[2] / "bench" / "fetch"
-    root = fetch / "robot"
-    robot = build_robot((root / "fetch.urdf").read_text(), name="fetch", ee_frame="gripper_link",
-                        srdf=(root / "fetch.srdf").read_text(),
-                        mesh_resolver=lambda n: str(root / n),
-                        acceleration_limit=[0.5] + [2.0] * 7)
-    problem = json.loads((fetch / "table_pick.json").read_text())["problems"][1]
-    world = CollisionWorld(robot, [obstacle_from_dict(o) for o in problem["obstacles"]])
-    motion = plan_motion(world, np.array(problem["goal_points"][0]), np.array(problem["start"]))
+    world, problem = fetch_problem("table_pick", 1)
+    motion = plan_motion(world, problem.goal_point, problem.start)
     assert motion.status is PlanStatus.SOLVED, motion.message
     assert motion.verification is not None and motion.verification.limits_ok
 
@@ -234,21 +233,8 @@ def test_a_goal_inside_a_box_open_on_one_side(name: str) -> None:
 
 
 def test_the_fetch_plans_deterministically() -> None:
-    import json
-    from pathlib import Path
-
-    from core.benchmarks import obstacle_from_dict
-
-    fetch = Path(__file__).resolve().parents[2] / "bench" / "fetch"
-    root = fetch / "robot"
-    robot = build_robot((root / "fetch.urdf").read_text(), name="fetch", ee_frame="gripper_link",
-                        srdf=(root / "fetch.srdf").read_text(),
-                        mesh_resolver=lambda n: str(root / n),
-                        acceleration_limit=[0.5] + [2.0] * 7)
-    problem = json.loads((fetch / "table_pick.json").read_text())["problems"][0]
-    world = CollisionWorld(robot, [obstacle_from_dict(o) for o in problem["obstacles"]])
-    goal, start = np.array(problem["goal_points"][0]), np.array(problem["start"])
-    first, again = (plan_motion(world, goal, start) for _ in range(2))
+    world, problem = fetch_problem("table_pick", 0)
+    first, again = (plan_motion(world, problem.goal_point, problem.start) for _ in range(2))
     assert first.solved and again.solved
     np.testing.assert_array_equal(first.plan.waypoints, again.plan.waypoints)
     np.testing.assert_array_equal(first.timed.q, again.timed.q)
