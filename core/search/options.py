@@ -71,6 +71,12 @@ class PlannerOptions:
             the goal, this much larger on every side (0: the whole reach).
         force: F_k per joint for the energy criterion (default: URDF effort limits).
         velocity: V_k per joint for the time criterion (default: URDF velocity limits).
+        connect_after: after this many lattice attempts have spent their share without a
+            plan, two trees (:mod:`core.search.connect`) grow from the start and from the goal
+            set's targets until they meet, for ``connect_share`` of the time left; the lattice
+            attempts then go on if they did not meet (-1: never).
+        connect_share: the fraction of the time left that the two trees may take.
+        connect_range_rad: the longest edge of the trees, in the lever-scaled joint norm.
         compiled_search: run the search with its open lists compiled
             (:mod:`core.search.lattice_search`) where it can; off, the general search runs, with
             the same result (up to 1.5 times slower on the MotionBenchMaker problems).
@@ -97,6 +103,9 @@ class PlannerOptions:
     seed: int = 0
     force: tuple[float, ...] | None = None
     velocity: tuple[float, ...] | None = None
+    connect_after: int = 1
+    connect_share: float = 0.5
+    connect_range_rad: float = 0.5
     compiled_search: bool = True
 
     def __post_init__(self) -> None:
@@ -117,6 +126,10 @@ class PlannerOptions:
             ("second_queue_after", 0 <= self.second_queue_after <= 2_000_000,
              "must lie in [0, 2000000]"),
             ("field_pad_m", 0.0 <= self.field_pad_m <= 5.0, "must lie in [0, 5] m"),
+            ("connect_after", -1 <= self.connect_after <= 5, "must lie in [-1, 5]"),
+            ("connect_share", 0.0 < self.connect_share <= 1.0, "must lie in (0, 1]"),
+            ("connect_range_rad", 0.01 <= self.connect_range_rad <= 10.0,
+             "must lie in [0.01, 10]"),
             ("long_moves", all(isinstance(n, int) and 2 <= n <= 50 for n in self.long_moves),
              "every entry must be an integer in [2, 50]"),
         ]

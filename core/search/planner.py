@@ -52,6 +52,7 @@ from core.model.kinematics import (
 )
 from core.model.orientation import Orientation, OrientationKind
 from core.search.best_first import Queue, SearchBudget, SearchOutcome, SearchStatus, best_first
+from core.search.connect import connect, shortcut
 from core.search.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.search.goal_set import GoalSet
 from core.search.heuristics import ObstacleAwareDistance, StraightLine
@@ -375,6 +376,41 @@ class _StepSearch:
         return None
 
 
+#: Seeded random shortcuts of a path the two trees found (after the greedy pass).
+SHORTCUT_TRIES = 100
+
+
+def _two_trees(world: CollisionWorld, start: np.ndarray, goal_set: GoalSet,
+               options: PlannerOptions, step: float, deadline: float, finish_by: float,
+               clock: Callable[[], float], max_nodes: int) -> tuple[np.ndarray | None, int]:
+    """Plan by two trees (:func:`core.search.connect.connect`) from the start to the goal
+    set's targets until ``deadline``, then along the target's approach: the plan's nodes one
+    lattice step apart, or None; and how many tree nodes were added (at most ``max_nodes``).
+    The path is shortened until ``finish_by`` (the plan's own deadline)."""
+    goal_set.ensure(options.goal_set_size)
+    # Every root's approach checked first (a target whose approach is blocked moves to its next
+    # retreat, at last to the goal configuration itself), so a tree that meets one is done.
+    for i in range(len(goal_set)):
+        while not goal_set.approach_ok(i):
+            pass
+    if not len(goal_set):
+        return None, 0
+    lower, upper = world.robot.limits_around(start)
+    found = connect(world, start, goal_set.target_array(), lower=lower, upper=upper,
+                    range_rad=options.connect_range_rad,
+                    resolution_m=options.motion_resolution_m,
+                    rng=np.random.default_rng(options.seed), deadline=deadline, clock=clock,
+                    max_nodes=max_nodes)
+    if found.path is None:
+        return None, found.nodes
+    path = shortcut(world, found.path, resolution_m=options.motion_resolution_m,
+                    rng=np.random.default_rng(options.seed + 1), tries=SHORTCUT_TRIES,
+                    deadline=finish_by, clock=clock)
+    path = np.vstack([path, goal_set.approaches[found.root]])
+    nodes = np.vstack([path[:1], *(_split(a, b, step) for a, b in itertools.pairwise(path))])
+    return nodes, found.nodes
+
+
 def _orientation_problem(world: CollisionWorld, goal_set: GoalSet,
                          orientation: Orientation) -> tuple[PlanStatus, str,
                                                             tuple[ContactPair, ...]]:
@@ -477,6 +513,24 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     step = options.step_rad
     lattice_size = Lattice(origin=start, step_rad=step, lower=robot.lower,
                            upper=robot.upper).size
+
+    def solved(nodes: np.ndarray, cost: float, message: str, step: float) -> PlanResult:
+        # The hand along the plan: compiled on a chain (the same placements as Pinocchio's,
+        # to rounding: core.model.kinematics.Chain.of checks them).
+        ee = (chain_hands(np.ascontiguousarray(nodes, dtype=float), *world.chain.arrays)
+              if world.chain is not None else robot.ee_positions(nodes))
+        transitions = len(nodes) - 1
+        return result(
+            PlanStatus.SOLVED, message, waypoints=nodes, transitions=transitions,
+            goal_directedness=transitions / max(1, totals["expanded"]),
+            joint_path_length_rad=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0),
+                                                              axis=1))),
+            ee_path_length_m=float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))),
+            cost=cost, cost_unit=criterion.unit, ee_error_m=float(np.linalg.norm(ee[-1] - goal)),
+            ee_angle_error_rad=(None if orientation is None else orientation.error(
+                tool_rotation(robot, nodes[-1], data))), step_rad=step,
+            lattice_size=lattice_size, goal_set_size=len(goal_set), **totals)
+
     last_status = SearchStatus.EXHAUSTED
     long_moves = options.long_moves
     for attempt in range(options.refinements + 1):
@@ -508,23 +562,19 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                 tail = np.vstack([nodes[-1:], outcome.finish])
                 cost += float(np.sum(criterion.edges(np.diff(tail, axis=0))))
                 nodes = np.vstack([nodes, outcome.finish])
-            # The hand along the plan: compiled on a chain (the same placements as
-            # Pinocchio's, to rounding: core.model.kinematics.Chain.of checks them).
-            ee = (chain_hands(np.ascontiguousarray(nodes, dtype=float), *world.chain.arrays)
-                  if world.chain is not None else robot.ee_positions(nodes))
-            transitions = len(nodes) - 1
-            return result(
-                PlanStatus.SOLVED, f"solved at step {step:g} rad", waypoints=nodes,
-                transitions=transitions,
-                goal_directedness=transitions / max(1, totals["expanded"]),
-                joint_path_length_rad=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0),
-                                                                  axis=1))),
-                ee_path_length_m=float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))),
-                cost=cost, cost_unit=criterion.unit,
-                ee_error_m=float(np.linalg.norm(ee[-1] - goal)),
-                ee_angle_error_rad=(None if orientation is None else orientation.error(
-                    tool_rotation(robot, nodes[-1], data))), step_rad=step,
-                lattice_size=lattice_size, goal_set_size=len(goal_set), **totals)
+            return solved(nodes, cost, f"solved at step {step:g} rad", step)
+        if (attempt + 1 == options.connect_after and outcome.status is not SearchStatus.EXHAUSTED
+                and clock() < deadline and expansions_left > 0):
+            # The trees' nodes count against the expansions: max_expansions bounds them too.
+            joined, added = _two_trees(world, start, goal_set, options, step,
+                                       clock() + options.connect_share * (deadline - clock()),
+                                       deadline, clock, expansions_left)
+            totals["generated"] += added
+            expansions_left -= added
+            if joined is not None:
+                cost = float(np.sum(criterion.edges(np.diff(joined, axis=0))))
+                return solved(joined, cost, "solved by two trees from the start and the goal "
+                              f"set, after {attempt + 1} lattice attempts", step)
         if clock() >= deadline or expansions_left <= 0:
             break
         if outcome.status is SearchStatus.EXHAUSTED:

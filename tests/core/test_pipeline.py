@@ -18,9 +18,8 @@ from core.motion.smoothing import LIMIT_TOLERANCE
 from core.pipeline import MotionOptions, motion_limits, plan_motion, time_nodes
 from core.search import PlannerOptions, PlanStatus, plan_path
 from robots.build import build_robot
-from tests.core.motion.paths import ROBOTS, path_into_limits, robot_named
+from tests.core.motion.paths import ROBOTS, fetch_problem, path_into_limits, robot_named
 from tests.robots_planar import pendulum_urdf, slider_urdf
-from tests.service.server import REPO
 
 #: Problems (the scene file's ``index``) whose tables left the Panda's position limits by up
 #: to 0.05 rad before the smoother held its curves inside them.
@@ -166,28 +165,20 @@ def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
     """The search certifies its transitions at 1 cm, the dense check at 5 mm, each covering
     the motion its own way: on these two the dense check met a graze (shallower than the
     search's resolution) even in the node-to-node table of the first plan, and the answer was
-    no_path. The search at the check's resolution finds a plan that holds."""
+    no_path. The search at the check's resolution finds a plan that holds. (The lattice alone:
+    with the trees, bookshelf_small #88 is planned another way that holds at once.)"""
     problem = _problem(mbm, scene, index)
     world = CollisionWorld(panda, problem.obstacles)
+    lattice = PlannerOptions(connect_after=-1)
     motion = plan_motion(world, problem.goal_point, problem.start,
-                         MotionOptions(position_margin_rad=margin))
+                         MotionOptions(planner=lattice, position_margin_rad=margin))
     assert motion.solved and motion.verification is not None and motion.timed is not None
     assert motion.verification.collision_free and motion.verification.limits_ok
     # Searched at the check's resolution: the first plan (the default search) is not it.
     first = plan_path(world, problem.goal_point, problem.start,
-                      PlannerOptions()) if margin == 0.0 else None
+                      lattice) if margin == 0.0 else None
     if first is not None:
         assert not np.array_equal(first.waypoints, motion.plan.waypoints)
-
-
-def fetch_problem(scene: str, index: int) -> tuple[CollisionWorld, MbmProblem]:
-    """The Fetch as ``bench/pose.py`` builds it, in problem ``index`` (0-based) of ``scene``."""
-    from bench.pose import fetch_robot
-    from core.benchmarks import load_fetch_scene
-
-    robot = fetch_robot()
-    problem = load_fetch_scene(REPO / "bench" / "fetch", scene, robot)[index]
-    return CollisionWorld(robot, problem.obstacles), problem
 
 
 def test_the_fetch_reaches_a_goal_its_torso_lift_brings_within_reach() -> None:

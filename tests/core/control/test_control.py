@@ -27,6 +27,7 @@ from core.motion.dynamics import torques
 from core.motion.smoothing import smooth
 from core.motion.timing import time_path
 from core.pipeline import MotionOptions, MotionPlan, plan_motion
+from core.search.planner import PlannerOptions
 from robots.build import build_robot
 from robots.builtin import load_builtin
 from tests.robots_planar import pendulum_urdf
@@ -252,17 +253,21 @@ def test_friction_per_joint_must_match_the_robot() -> None:
 def test_a_position_margin_is_room_for_the_loop() -> None:
     """A table that runs along a joint limit leaves the simulated loop no room: its tracking
     error, however small, takes it past. With a margin the table keeps inside, the loop is
-    checked against the robot's own limits and passes."""
+    checked against the robot's own limits and passes. (The lattice's plan: the two trees
+    plan this problem another way, which stays 1e-5 rad inside.)"""
     panda = load_builtin("panda")
     # Its table reaches joint 5's lower limit on the way (the start is far from it).
     problem = next(p for p in load_mbm_scene(REPO / "bench" / "mbm", "bookshelf_small")
                    if p.index == 5)
     world = CollisionWorld(panda, problem.obstacles)
     control = ControlOptions(retime_tries=0)
-    tight = plan_motion(world, problem.goal_point, problem.start, MotionOptions(control=control))
+    lattice = PlannerOptions(connect_after=-1)
+    tight = plan_motion(world, problem.goal_point, problem.start,
+                        MotionOptions(planner=lattice, control=control))
     assert tight.solved and tight.verification.min_position_margin_rad < 1e-6
     assert not tight.control.report.within_limits
     assert "position_margin_rad" in tight.control.advice
     roomy = plan_motion(world, problem.goal_point, problem.start,
-                        MotionOptions(control=control, position_margin_rad=0.01))
+                        MotionOptions(planner=lattice, control=control,
+                                      position_margin_rad=0.01))
     assert roomy.solved and roomy.control.report.within_limits, roomy.control.advice

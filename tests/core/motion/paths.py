@@ -1,10 +1,15 @@
 """Random paths that run along and into a robot's joint position limits, and the robots the
-limit tests use: every built-in arm and a lift with a sliding joint."""
+limit tests use: every built-in arm and a lift with a sliding joint; the Fetch in its
+MotionBenchMaker problems."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+from core.benchmarks import MbmProblem, load_fetch_scene
+from core.collision import CollisionWorld
 from core.model.robot import Robot
 from robots.build import build_robot
 from robots.builtin import load_builtin
@@ -21,6 +26,7 @@ def _robot(name: str) -> Robot:
 
 
 _CACHE: dict[str, Robot] = {}
+REPO = Path(__file__).resolve().parents[3]
 
 
 def robot_named(name: str) -> Robot:
@@ -47,3 +53,14 @@ def path_into_limits(robot: Robot, rng: np.random.Generator, step: float) -> np.
         x = np.clip(x + move * (rng.random(dof) < 0.8), lower, upper)
         nodes.append(x.copy())
     return np.array(nodes)
+
+
+def fetch_problem(scene: str, index: int) -> tuple[CollisionWorld, MbmProblem]:
+    """The Fetch as ``bench/pose.py`` builds it, in problem ``index`` (0-based) of ``scene``."""
+    from bench.pose import fetch_robot
+
+    robot = _CACHE.get("fetch")
+    if robot is None:
+        robot = _CACHE["fetch"] = fetch_robot()
+    problem = load_fetch_scene(REPO / "bench" / "fetch", scene, robot)[index]
+    return CollisionWorld(robot, problem.obstacles), problem

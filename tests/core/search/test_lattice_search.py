@@ -170,7 +170,8 @@ def test_the_planner_gets_the_same_plan_either_way(panda: Robot,
     for compiled in (True, False):
         world = CollisionWorld(panda, problem.obstacles)
         options = PlannerOptions(criterion=criterion, heuristic=heuristic,
-                                 max_expansions=max_expansions, compiled_search=compiled)
+                                 max_expansions=max_expansions, compiled_search=compiled,
+                                 connect_after=-1)  # the lattice alone: both searches
         results.append(plan_path(world, problem.goal_point, problem.start, options))
         checks.append(world.checks)
     a, b = results

@@ -29,10 +29,10 @@ def yaw(angle: float) -> np.ndarray:
     return np.array([0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2)])
 
 
-# A* on the lattice: admissible straight-line estimate, w = 0.5, no goal snapping, so the
-# answer is the cheapest lattice path into the tolerance ball.
+# A* on the lattice: admissible straight-line estimate, w = 0.5, no goal snapping and no
+# trees, so the answer is the cheapest lattice path into the tolerance ball.
 ASTAR = dict(heuristic=Heuristic.STRAIGHT_LINE, weight=0.5, snap_ik_iterations=0,
-             refinements=0, tolerance_m=0.03, step_rad=0.05)
+             refinements=0, tolerance_m=0.03, step_rad=0.05, connect_after=-1)
 
 
 def lattice_optimum(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
@@ -315,3 +315,42 @@ def test_field_estimates_at_once_match_one_by_one(panda: Robot,
                        else [queue.heuristic(v) for v in vertices])
     np.testing.assert_allclose(answers[0], answers[1], rtol=0, atol=1e-9)
     assert len(set(answers[0])) > 40  # the vertices read different values
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "ur10", "xarm7", "slider", "fetch"])
+def test_goals_that_free_configurations_reach_are_never_called_unreachable(name: str) -> None:
+    """For every robot: the tool's point, and its whole pose, at random free configurations
+    within the limits are goals a plan can reach, so the answer is never ``goal_unreachable``
+    or ``no_path`` (the Fetch's goal 1.07 m from its first joint was, when the reach left out
+    the torso lift's travel). The search budget is small: the answer is all that is asked."""
+    from core.model.kinematics import tool_rotation
+    from core.model.orientation import Orientation
+    from tests.core.motion.paths import fetch_problem, robot_named
+
+    robot = fetch_problem("box", 0)[0].robot if name == "fetch" else robot_named(name)
+    world = CollisionWorld(robot)
+    rng = np.random.default_rng(11)
+    lower, upper = robot.limits_around(robot.reference)
+    start = robot.reference
+    assert world.is_free(start)
+    goals = 0
+    options = PlannerOptions(max_expansions=20, connect_after=-1)
+    while goals < 20:
+        x = rng.uniform(lower, upper)
+        if not world.is_free(x):
+            continue
+        goals += 1
+        point = robot.ee_position(x)
+        rotation = tool_rotation(robot, x)
+        pose = Orientation.pose(pin_quaternion(rotation), 0.01)
+        for orientation in (None, pose):
+            result = plan_path(world, point, start, options, orientation=orientation)
+            assert result.status not in (PlanStatus.GOAL_UNREACHABLE, PlanStatus.NO_PATH), (
+                f"{name} at {x.round(3).tolist()}: {result.message}")
+
+
+def pin_quaternion(rotation: np.ndarray) -> list[float]:
+    import pinocchio as pin
+
+    q = pin.Quaternion(rotation)
+    return [q.x, q.y, q.z, q.w]
