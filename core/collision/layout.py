@@ -151,11 +151,13 @@ def _clearance_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, movin
 
 
 def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_self: int,
-                  obstacle_ids: list[int], *, sphere_bounds: bool) -> SphereLayout:
+                  obstacle_ids: list[int], *, sphere_bounds: bool,
+                  distance_geom: pin.GeometryModel | None = None) -> SphereLayout:
     """The layout of a world whose geometry model ``geom`` holds the robot's geometries, then
     the obstacles (``obstacle_ids``); ``moving``: the robot geometries that some joint
     carries; the first ``n_self`` pairs are the self pairs, the rest robot-obstacle pairs.
-    ``sphere_bounds``: make the clearance bounds' arrays (chains only)."""
+    ``sphere_bounds``: make the clearance bounds' arrays (chains only). ``distance_geom``: the
+    model the world measures distances in (:mod:`core.collision.hulls`; default ``geom``)."""
     model = robot.model
     n_robot = robot.collision_model.ngeoms
     # Bounding sphere of every robot geometry, centre in the geometry's own frame (oMg
@@ -223,7 +225,8 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
     # Coal's distances stand in for margin checks in the certified cover wherever the
     # spheres say which pairs to measure (chains) and every shape's distance is cheap.
     exact = bound_arrays is not None and all(
-        cheap_distance(obj.geometry) for obj in geom.geometryObjects)
+        cheap_distance(obj.geometry)
+        for obj in (geom if distance_geom is None else distance_geom).geometryObjects)
     return SphereLayout(
         sphere_centres=sphere_centres, sphere_radius=sphere_radius, motion_radii=motion_radii,
         carried=carried, sphere_radii=sphere_radii, self_cols=self_cols,

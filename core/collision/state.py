@@ -31,6 +31,7 @@ from core.collision._kernels import (
     chain_close_pairs,
     chain_single_joint_radii,
 )
+from core.collision.hulls import distance_model
 from core.collision.layout import sphere_layout
 from core.collision.pairs import ContactPair, contact, margin_map, obstacle_name, static_contacts
 from core.errors import InvalidInputError
@@ -108,8 +109,13 @@ class StateQueries:
                                                             self.margin_m))
         # The spheres, the joints that carry them and the arrays of the compiled bounds
         # (:mod:`core.collision.layout`); kept as attributes, read on every check.
+        # Distances are measured with the robot's meshes as their hulls: never more than the
+        # meshes' own, so what they certify holds, at a fraction of the cost.
+        self._distance_model = distance_model(geom, n_robot)
+        self._distance_data = (self.geometry_data if self._distance_model is geom
+                               else self._make_geometry_data(self._distance_model))
         layout = sphere_layout(robot, geom, moving, self._n_self, obstacle_ids,
-                               sphere_bounds=sphere_bounds)
+                               sphere_bounds=sphere_bounds, distance_geom=self._distance_model)
         self.layout = layout
         self._motion_radii = layout.motion_radii
         self._moving = moving
@@ -178,8 +184,10 @@ class StateQueries:
         :meth:`clearance_bounds` measures it (obstacles less ``margin_m``, self pairs times
         the self factor), at most ``cap``: Coal's distance for every pair the spheres cannot
         hold ``cap`` apart, the spheres' bound for the rest (so ``cap`` where they hold every
-        pair). Zero or less: some pair touches (by Coal's distance; ask :meth:`is_free` for
-        the verdict). ``-inf`` where it is not derived (see :attr:`exact`)."""
+        pair). The robot's triangle meshes are measured as their hulls
+        (:mod:`core.collision.hulls`): never more than the meshes' distance. Zero or less: some
+        pair touches, or its hulls do (ask :meth:`is_free` for the verdict). ``-inf`` where
+        it is not derived (see :attr:`exact`)."""
         if not self.exact or self.static_collisions:
             return -math.inf
         assert self._bound_arrays is not None
@@ -188,7 +196,7 @@ class StateQueries:
         if not len(pairs):
             return float(cap)
         self.distances += 1
-        gm, gdata = self.geometry_model, self.geometry_data
+        gm, gdata = self._distance_model, self._distance_data
         pin.updateGeometryPlacements(self.model, self.data, gm, gdata, self.robot.to_q(x))
         best = float(cap)
         n_self, scale, margin = self._n_self, self._self_scale, self.margin_m
@@ -225,7 +233,8 @@ class StateQueries:
                 else pin.BroadPhaseManager_DynamicAABBTreeCollisionManager)
         return kind(self.model, self.geometry_model, gdata)
 
-    def _configure(self, gdata: pin.GeometryData) -> None:
+    def _configure(self, gdata: pin.GeometryData, geom: pin.GeometryModel | None = None
+                   ) -> None:
         """Request settings every geometry data of this world gets.
 
         Pinocchio turns on Coal's cached GJK guess for every pair. With it, a box-box pair that
@@ -239,7 +248,8 @@ class StateQueries:
             for request in gdata.distanceRequests:
                 request.enable_cached_gjk_guess = False
         if self.margin_m > 0.0:
-            gdata.setSecurityMargins(self.geometry_model, self._margin_map(0.0, 0.0), True, True)
+            gdata.setSecurityMargins(self.geometry_model if geom is None else geom,
+                                     self._margin_map(0.0, 0.0), True, True)
 
 
     def _margin_map(self, extra_env: float, extra_self: float) -> np.ndarray:
@@ -248,9 +258,10 @@ class StateQueries:
         return margin_map(self.geometry_model.ngeoms, self.robot.collision_model.ngeoms,
                           self.margin_m + extra_env, extra_self)
 
-    def _make_geometry_data(self) -> pin.GeometryData:
-        gdata = pin.GeometryData(self.geometry_model)
-        self._configure(gdata)
+    def _make_geometry_data(self, geom: pin.GeometryModel | None = None) -> pin.GeometryData:
+        geom = self.geometry_model if geom is None else geom
+        gdata = pin.GeometryData(geom)
+        self._configure(gdata, geom)
         return gdata
 
 

@@ -114,6 +114,27 @@ def test_primitive_distances_match_coals(kind: str) -> None:
             assert bound <= 1e-6
 
 
+def _sphere_mesh(n: int) -> dict:
+    """A closed triangle mesh of a 5 cm ball, about 2 n^2 triangles."""
+    theta = np.linspace(0.0, math.pi, n + 1)[1:-1]
+    phi = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    ring = [[0.05 * math.sin(t) * math.cos(p), 0.05 * math.sin(t) * math.sin(p),
+             0.05 * math.cos(t)] for t in theta for p in phi]
+    vertices = [[0.0, 0.0, 0.05], *ring, [0.0, 0.0, -0.05]]
+    top, bottom = 0, len(vertices) - 1
+
+    def at(i: int, j: int) -> int:
+        return 1 + i * n + j % n
+
+    triangles = [[top, at(0, j), at(0, j + 1)] for j in range(n)]
+    for i in range(len(theta) - 1):
+        for j in range(n):
+            triangles += [[at(i, j), at(i + 1, j), at(i + 1, j + 1)],
+                          [at(i, j), at(i + 1, j + 1), at(i, j + 1)]]
+    triangles += [[bottom, at(len(theta) - 1, j + 1), at(len(theta) - 1, j)] for j in range(n)]
+    return {"vertices": vertices, "triangles": triangles}
+
+
 def _scene() -> list:
     """Obstacles of every kind around the Panda's usual workspace."""
     cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
@@ -196,7 +217,9 @@ def test_distances_replace_margin_checks_only_where_they_are_cheap(panda: Robot)
                        resolution=0.04)
     assert not CollisionWorld(panda, [cloud]).exact
     assert CollisionWorld(load_builtin("ur5")).exact  # meshes of 450-1200 triangles
-    assert not CollisionWorld(load_builtin("xarm7")).exact  # 3700-8000
+    assert CollisionWorld(load_builtin("xarm7")).exact  # 3700-8000, measured as their hulls
+    big = Mesh(name="big", pose=Pose(position=[0.5, -0.3, 0.3]), **_sphere_mesh(80))
+    assert not CollisionWorld(panda, [big]).exact  # an obstacle's large mesh stays a mesh
     measured, margins = CollisionWorld(panda, _scene()), CollisionWorld(panda, _scene())
     margins.exact = False
     rng = np.random.default_rng(8)
@@ -293,3 +316,36 @@ def test_robots_without_a_chain_get_no_bound() -> None:
     world = CollisionWorld(robot)
     assert world.chain is None
     assert np.all(world.clearance_bounds(np.zeros((3, robot.dof))) == -math.inf)
+
+
+@pytest.mark.parametrize("name", ["ur10", "xarm7"])
+def test_distances_with_the_meshes_hulls_never_exceed_the_meshes_own(name: str) -> None:
+    """Robots whose links are triangle meshes measure distances with the hulls in their place
+    (a mesh's distance costs 0.2-2.3 ms, a hull's some 7 us): never more than the meshes'
+    distance, so whatever they certify the meshes would have; not positive where the meshes
+    touch; and positive at most free configurations, where they certify something.
+    (The hulls fill an arm's concave bends, so near its own links they fall short: measuring
+    those pairs again on the meshes cost the UR10's motion checks twice the time it saved.)"""
+    from robots.builtin import load_builtin
+
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, _scene())
+    assert world.exact
+    gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+    rng = np.random.default_rng(5)
+    lower, upper = robot.limits_around(robot.reference)
+    positive, free = 0, 0
+    for x in rng.uniform(lower, upper, size=(120, robot.dof)):
+        pin.updateGeometryPlacements(robot.model, robot.model.createData(), gm, gd,
+                                     robot.to_q(x))
+        brute = min(pin.computeDistance(gm, gd, k).min_distance
+                    for k in range(len(gm.collisionPairs)))
+        cap = 0.1
+        measured = world.exact_clearance(x, cap)
+        if not world.is_free(x):
+            assert measured <= 0.0
+            continue
+        free += 1
+        assert measured <= min(brute - world.DISTANCE_SLACK_M, cap) + 2e-6
+        positive += measured > 0.0
+    assert free > 40 and positive > 0.6 * free
