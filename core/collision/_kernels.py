@@ -29,7 +29,7 @@ __all__ = ["chain_arc", "chain_clearance_bound", "chain_clearance_bounds", "chai
 @compiled
 def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                              translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                             frame_parent: int, frame_offset: np.ndarray,
+                             frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray,
                              sphere_joint: np.ndarray, sphere_local: np.ndarray,
                              sphere_radius: np.ndarray, carried: np.ndarray) -> np.ndarray:
     """:meth:`core.collision.CollisionWorld.single_joint_radii` for a chain: per joint k,
@@ -40,7 +40,7 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
     dof = x.shape[0]
     R, o, _ = fk_workspace(n, dof)
     fk_placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
-                R, o)
+                  sliding, R, o)
     G = sphere_joint.shape[0]
     centres = np.empty((G, 3))
     fk_sphere_centres(R, o, sphere_joint, sphere_local, centres)
@@ -64,7 +64,7 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
 def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_env: bool,
                        parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
                        axes: np.ndarray, column: np.ndarray, frame_parent: int,
-                       frame_offset: np.ndarray, sphere_joint: np.ndarray,
+                       frame_offset: np.ndarray, sliding: np.ndarray, sphere_joint: np.ndarray,
                        sphere_local: np.ndarray, sphere_radius: np.ndarray,
                        carried: np.ndarray, self_cols: np.ndarray) -> np.ndarray:
     """:meth:`core.collision.CollisionWorld._speed_bounds` for a chain: at configuration
@@ -85,7 +85,7 @@ def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_en
     ang = np.zeros((Y.shape[0], dof, 3))
     for m in range(Y.shape[0]):
         fk_placements(Y[m], parents, rotation, translation, axes, column, frame_parent,
-                    frame_offset, R, o)
+                    frame_offset, sliding, R, o)
         fk_sphere_centres(R, o, sphere_joint, sphere_local, centres[m])
         for j in range(1, n):
             k = j - 1
@@ -195,9 +195,10 @@ def curvature_bound(rates: np.ndarray, motion_radii: np.ndarray) -> float:
 def chain_arc(X: np.ndarray, loose: np.ndarray, tight: np.ndarray, motion_radii: np.ndarray,
               with_env: bool, parents: np.ndarray, rotation: np.ndarray,
               translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-              frame_parent: int, frame_offset: np.ndarray, sphere_joint: np.ndarray,
-              sphere_local: np.ndarray, sphere_radius: np.ndarray, carried: np.ndarray,
-              self_cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray,
+              sphere_joint: np.ndarray, sphere_local: np.ndarray, sphere_radius: np.ndarray,
+              carried: np.ndarray, self_cols: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:meth:`core.collision.CollisionWorld._arc` on a chain, operation for operation: the
     rows ``Y``, the displacement bound at each and each row's fractional index in ``X``."""
     n_seg, dof = X.shape[0] - 1, X.shape[1]
@@ -240,7 +241,7 @@ def chain_arc(X: np.ndarray, loose: np.ndarray, tight: np.ndarray, motion_radii:
             rates[m] = d
             m += 1
     u = chain_speed_bounds(configs[:n_conf], at, rates, with_env, parents, rotation,
-                           translation, axes, column, frame_parent, frame_offset,
+                           translation, axes, column, frame_parent, frame_offset, sliding,
                            sphere_joint, sphere_local, sphere_radius, carried, self_cols)
     Y = np.empty((n_rows, dof))
     arc = np.empty(n_rows)
@@ -332,10 +333,10 @@ def _pair_bounds(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray, vi
     ``geom_first[g]:geom_first[g + 1]`` of ``sphere_local`` and ``sphere_radius``. (One loop
     for both uses: a call per pair would cost more than the pair's bound.)"""
     (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
-     rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
+     rotation, translation, axes, frame_offset, sliding, geom_local, geom_radius, sphere_local,
      sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = views
     fk_placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
-                R, o)
+                  sliding, R, o)
     fk_sphere_centres(R, o, geom_joint, geom_local, gc)
     listing = pair.shape[0] > 0
     n_self, M = self_pairs.shape[0], moving.shape[0]
@@ -461,11 +462,12 @@ def pack_clearance(chain: tuple[Any, ...], geom_joint: np.ndarray, geom_local: n
     """The arguments of :func:`_clearance_bound` after the workspace and before the margins
     (a chain's arrays, :attr:`core.model.kinematics.Chain.arrays`, then the spheres and obstacles)
     as one integer and one float array, in the order :func:`_unpack_clearance` reads them."""
-    parents, rotation, translation, axes, column, frame_parent, frame_offset = chain
+    parents, rotation, translation, axes, column, frame_parent, frame_offset, sliding = chain
     counts = [len(parents), len(geom_joint), len(sphere_radius), len(moving), len(ob_kind),
               len(self_pairs), int(frame_parent)]
-    ints = np.concatenate([np.array(counts), parents, column, geom_joint, geom_first, moving,
-                           ob_kind, np.asarray(self_pairs).reshape(-1)]).astype(np.int64)
+    ints = np.concatenate([np.array(counts), parents, column, sliding, geom_joint, geom_first,
+                           moving, ob_kind, np.asarray(self_pairs).reshape(-1)]
+                          ).astype(np.int64)
     floats = np.concatenate([np.ravel(a) for a in (
         rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
         sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)]).astype(float)
@@ -481,7 +483,8 @@ def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
     i = _PACK_HEADER
     parents = ints[i:i + n]
     column = ints[i + n:i + 2 * n]
-    i += 2 * n
+    sliding = ints[i + 2 * n:i + 3 * n]
+    i += 3 * n
     geom_joint = ints[i:i + G]
     geom_first = ints[i + G:i + 2 * G + 1]
     i += 2 * G + 1
@@ -509,8 +512,8 @@ def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
     ob_centre = floats[f + 6 * K:f + 9 * K].reshape((K, 3))
     ob_radius = floats[f + 9 * K:f + 10 * K]
     return (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
-            rotation, translation, axes, frame_offset, geom_local, geom_radius, sphere_local,
-            sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)
+            rotation, translation, axes, frame_offset, sliding, geom_local, geom_radius,
+            sphere_local, sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)
 
 
 def warm_up() -> None:

@@ -33,15 +33,19 @@ def fk_workspace(n: int, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 @compiled
 def fk_placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                 translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
+                frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray, R: np.ndarray,
                 o: np.ndarray) -> tuple[float, float, float]:
-    """Forward kinematics of a chain of turning joints (see :class:`core.model.kinematics.Chain`):
-    every joint's world rotation ``R`` and origin ``o`` (filled in place, joint 0 the base)
-    and the end-effector point."""
+    """Forward kinematics of a chain (see :class:`core.model.kinematics.Chain`): every joint's
+    world rotation ``R`` and origin ``o`` (filled in place, joint 0 the base) and the
+    end-effector point. ``sliding[j]`` is 1 where joint j slides along its axis (its frame
+    then moves by the coordinate times the axis, after its placement); empty: every joint
+    turns."""
     n = parents.shape[0]
+    any_slides = sliding.shape[0] > 0
     for j in range(1, n):
         p = parents[j]
-        th = x[column[j]]
+        slides = any_slides and sliding[j] != 0
+        th = 0.0 if slides else x[column[j]]
         s = math.sin(th)
         c = 1.0 - math.cos(th)
         ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
@@ -67,6 +71,11 @@ def fk_placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
             R[j, r, 2] = m0 * t02 + m1 * t12 + m2 * t22
             o[j, r] = (o[p, r] + R[p, r, 0] * translation[j, 0] + R[p, r, 1] * translation[j, 1]
                        + R[p, r, 2] * translation[j, 2])
+        if slides:
+            d = x[column[j]]
+            for r in range(3):
+                o[j, r] += d * (R[j, r, 0] * axes[j, 0] + R[j, r, 1] * axes[j, 1]
+                                + R[j, r, 2] * axes[j, 2])
     f = frame_parent
     hx = (o[f, 0] + R[f, 0, 0] * frame_offset[0] + R[f, 0, 1] * frame_offset[1]
           + R[f, 0, 2] * frame_offset[2])
@@ -117,12 +126,13 @@ def fk_placed(R: np.ndarray, o: np.ndarray, j: int, local: np.ndarray,
 @compiled
 def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                        translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                       frame_parent: int, frame_offset: np.ndarray, R: np.ndarray,
-                       o: np.ndarray, J: np.ndarray) -> tuple[float, float, float]:
+                       frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray,
+                       R: np.ndarray, o: np.ndarray, J: np.ndarray
+                       ) -> tuple[float, float, float]:
     """:func:`_placements`, and the end-effector point's Jacobian ``J`` ``(3, dof)`` (filled
     in place)."""
     hx, hy, hz = fk_placements(x, parents, rotation, translation, axes, column, frame_parent,
-                             frame_offset, R, o)
+                             frame_offset, sliding, R, o)
     n = parents.shape[0]
     f = frame_parent
     for k in range(J.shape[1]):
@@ -131,8 +141,11 @@ def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
         if not fk_carries(parents, j, f):  # the point stays where it is
             continue
         zx, zy, zz = fk_axis(R, axes, j)
-        dx, dy, dz = hx - o[j, 0], hy - o[j, 1], hz - o[j, 2]
         k = column[j]
+        if sliding.shape[0] > 0 and sliding[j] != 0:  # the point moves along the axis
+            J[0, k], J[1, k], J[2, k] = zx, zy, zz
+            continue
+        dx, dy, dz = hx - o[j, 0], hy - o[j, 1], hz - o[j, 2]
         J[0, k] = zy * dz - zz * dy
         J[1, k] = zz * dx - zx * dz
         J[2, k] = zx * dy - zy * dx
@@ -140,11 +153,23 @@ def _hand_and_jacobian(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
 
 
 @compiled
+def _angular_rows(R: np.ndarray, axes: np.ndarray, parents: np.ndarray, column: np.ndarray,
+                  f: int, sliding: np.ndarray, J6: np.ndarray) -> None:
+    """Rows 3-5 of ``J6``: how each joint turns joint ``f``'s frame, in the world (a joint
+    that does not carry the frame does not turn it, nor does a sliding one)."""
+    for j in range(1, parents.shape[0]):
+        turns = fk_carries(parents, j, f) and not (sliding.shape[0] > 0 and sliding[j] != 0)
+        z = fk_axis(R, axes, j) if turns else (0.0, 0.0, 0.0)
+        J6[3, column[j]], J6[4, column[j]], J6[5, column[j]] = z
+
+
+@compiled
 def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
                       upper: np.ndarray, tolerance: float, max_iterations: int, damping: float,
                       parents: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
                       axes: np.ndarray, column: np.ndarray, frame_parent: int,
-                      frame_offset: np.ndarray) -> tuple[np.ndarray, float, int]:
+                      frame_offset: np.ndarray, sliding: np.ndarray
+                      ) -> tuple[np.ndarray, float, int]:
     """:func:`core.model.kinematics.solve_position_ik`'s damped least squares for a chain, step for
     step: ``(x, error, iterations)``."""
     n = parents.shape[0]
@@ -156,7 +181,7 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
     dx = np.empty(dof)
     for it in range(1, max_iterations + 1):
         hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column,
-                                        frame_parent, frame_offset, R, o, J)
+                                        frame_parent, frame_offset, sliding, R, o, J)
         e0, e1, e2 = target[0] - hx, target[1] - hy, target[2] - hz
         error = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         if error <= tolerance:
@@ -186,7 +211,7 @@ def chain_position_ik(seed: np.ndarray, target: np.ndarray, lower: np.ndarray,
     error = math.inf
     if max_iterations > 0:  # the error of the last step's result, not of the one before
         hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column,
-                                        frame_parent, frame_offset, R, o, J)
+                                        frame_parent, frame_offset, sliding, R, o, J)
         error = math.sqrt((target[0] - hx) ** 2 + (target[1] - hy) ** 2
                           + (target[2] - hz) ** 2)
     return x, error, max_iterations
@@ -197,7 +222,7 @@ def chain_position_iks(seeds: np.ndarray, target: np.ndarray, lower: np.ndarray,
                        upper: np.ndarray, tolerance: float, max_iterations: int,
                        damping: float, parents: np.ndarray, rotation: np.ndarray,
                        translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                       frame_parent: int, frame_offset: np.ndarray
+                       frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`chain_position_ik` from each row of ``seeds`` ``(m, dof)``, in one call: the
     solutions ``(m, dof)`` and their errors ``(m,)``."""
@@ -206,7 +231,8 @@ def chain_position_iks(seeds: np.ndarray, target: np.ndarray, lower: np.ndarray,
     for i in range(seeds.shape[0]):
         x, error, _ = chain_position_ik(seeds[i], target, lower, upper, tolerance,
                                         max_iterations, damping, parents, rotation,
-                                        translation, axes, column, frame_parent, frame_offset)
+                                        translation, axes, column, frame_parent, frame_offset,
+                                        sliding)
         out[i] = x
         errors[i] = error
     return out, errors
@@ -215,12 +241,13 @@ def chain_position_iks(seeds: np.ndarray, target: np.ndarray, lower: np.ndarray,
 @compiled
 def chain_null_projector(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                          translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                         frame_parent: int, frame_offset: np.ndarray) -> np.ndarray:
+                         frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray
+                         ) -> np.ndarray:
     """``I - J+ J`` ``(dof, dof)`` at ``x``, J the end-effector point's Jacobian: joint
     motions that, to first order, leave the point where it is."""
     R, o, J = fk_workspace(parents.shape[0], x.shape[0])
     _hand_and_jacobian(x, parents, rotation, translation, axes, column, frame_parent,
-                       frame_offset, R, o, J)
+                       frame_offset, sliding, R, o, J)
     return np.eye(x.shape[0]) - np.linalg.pinv(J) @ J
 
 
@@ -258,7 +285,7 @@ def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
                          upper: np.ndarray, step_m: float, tolerance: float, iterations: int,
                          frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                          translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                         frame_parent: int, frame_offset: np.ndarray
+                         frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray
                          ) -> tuple[np.ndarray, bool]:
     """:func:`core.model.kinematics.cartesian_line` for a chain, step for step: the configurations
     ``(m + 1, dof)`` and whether the arm followed the whole line (the rows are then valid)."""
@@ -268,7 +295,7 @@ def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
     x = x0.copy()
     f = frame_parent
     hx, hy, hz = fk_placements(x, parents, rotation, translation, axes, column, f,
-                             frame_offset, R, o)
+                             frame_offset, sliding, R, o)
     R0 = R[f] @ frame_rotation
     p0 = np.array([hx, hy, hz])
     length = math.sqrt(np.sum((target - p0) ** 2))
@@ -283,7 +310,7 @@ def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
         position_error = 0.0
         for it in range(iterations + 1):
             hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column, f,
-                                            frame_offset, R, o, J)
+                                            frame_offset, sliding, R, o, J)
             err[0], err[1], err[2] = p_i[0] - hx, p_i[1] - hy, p_i[2] - hz
             position_error = math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)
             if it == iterations:
@@ -295,11 +322,7 @@ def chain_cartesian_line(x0: np.ndarray, target: np.ndarray, lower: np.ndarray,
                 break
             # The frame's Jacobian in the world frame at its origin: J (linear), axes.
             J6[:3] = J
-            for j in range(1, n):
-                k = column[j]
-                # Joints that do not carry the frame do not turn it.
-                z = fk_axis(R, axes, j) if fk_carries(parents, j, f) else (0.0, 0.0, 0.0)
-                J6[3, k], J6[4, k], J6[5, k] = z
+            _angular_rows(R, axes, parents, column, f, sliding, J6)
             A[:, :] = J6 @ J6.T
             for r in range(6):
                 A[r, r] += 1e-4
@@ -315,27 +338,23 @@ def _oriented_task(x: np.ndarray, target: np.ndarray, goal_rotation: np.ndarray,
                    tool_axis: np.ndarray, direction: np.ndarray, mode: int,
                    frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                    translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                   frame_parent: int, frame_offset: np.ndarray, R: np.ndarray, o: np.ndarray,
-                   J: np.ndarray, J6: np.ndarray, err: np.ndarray) -> tuple[float, float]:
+                   frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray,
+                   R: np.ndarray, o: np.ndarray, J: np.ndarray, J6: np.ndarray,
+                   err: np.ndarray) -> tuple[float, float]:
     """The oriented goal's task at ``x``: its error ``err`` ``(6,)`` (the point's, then the
     rotation vector that turns the tool onto the goal) and Jacobian ``J6`` ``(6, dof)``, both
     in the world frame and filled in place; returns the position error (m) and the angle
     error (rad). ``mode`` 0: the whole rotation ``goal_rotation``; 1: the tool frame's
     ``tool_axis`` along ``direction``, the turn about that axis left out of the task (the
     angular rows are projected off the axis, so the least squares leaves it free)."""
-    n = parents.shape[0]
     f = frame_parent
     hx, hy, hz = _hand_and_jacobian(x, parents, rotation, translation, axes, column, f,
-                                    frame_offset, R, o, J)
+                                    frame_offset, sliding, R, o, J)
     err[0], err[1], err[2] = target[0] - hx, target[1] - hy, target[2] - hz
     position_error = math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)
     tool = R[f] @ frame_rotation
     J6[:3] = J
-    for j in range(1, n):
-        k = column[j]
-        # Joints that do not carry the frame do not turn it.
-        z = fk_axis(R, axes, j) if fk_carries(parents, j, f) else (0.0, 0.0, 0.0)
-        J6[3, k], J6[4, k], J6[5, k] = z
+    _angular_rows(R, axes, parents, column, f, sliding, J6)
     if mode == 0:
         turn = log3(goal_rotation @ tool.T)
         err[3], err[4], err[5] = turn[0], turn[1], turn[2]
@@ -373,7 +392,7 @@ def chain_oriented_ik(seed: np.ndarray, target: np.ndarray, goal_rotation: np.nd
                       angle_tolerance: float, max_iterations: int, damping: float,
                       frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                       translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                      frame_parent: int, frame_offset: np.ndarray
+                      frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray
                       ) -> tuple[np.ndarray, float, float, int]:
     """:func:`core.model.kinematics.solve_oriented_ik`'s damped least squares for a chain,
     step for step: ``(x, position error, angle error, iterations)``."""
@@ -389,7 +408,7 @@ def chain_oriented_ik(seed: np.ndarray, target: np.ndarray, goal_rotation: np.nd
     for it in range(1, max_iterations + 1):
         error, angle = _oriented_task(x, target, goal_rotation, tool_axis, direction, mode,
                                       frame_rotation, parents, rotation, translation, axes,
-                                      column, frame_parent, frame_offset, R, o, J, J6, err)
+                                      column, frame_parent, frame_offset, sliding, R, o, J, J6, err)
         if error <= tolerance and angle <= angle_tolerance:
             return x, error, angle, it
         A[:, :] = J6 @ J6.T
@@ -406,7 +425,7 @@ def chain_oriented_ik(seed: np.ndarray, target: np.ndarray, goal_rotation: np.nd
     if max_iterations > 0:  # the errors of the last step's result, not of the one before
         error, angle = _oriented_task(x, target, goal_rotation, tool_axis, direction, mode,
                                       frame_rotation, parents, rotation, translation, axes,
-                                      column, frame_parent, frame_offset, R, o, J, J6, err)
+                                      column, frame_parent, frame_offset, sliding, R, o, J, J6, err)
     return x, error, angle, max_iterations
 
 
@@ -417,7 +436,7 @@ def chain_oriented_iks(seeds: np.ndarray, target: np.ndarray, goal_rotation: np.
                        angle_tolerance: float, max_iterations: int, damping: float,
                        frame_rotation: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                        translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                       frame_parent: int, frame_offset: np.ndarray
+                       frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`chain_oriented_ik` from each row of ``seeds`` ``(m, dof)``, in one call: the
     solutions ``(m, dof)``, their position errors and angle errors ``(m,)``."""
@@ -428,7 +447,7 @@ def chain_oriented_iks(seeds: np.ndarray, target: np.ndarray, goal_rotation: np.
         x, error, angle, _ = chain_oriented_ik(
             seeds[i], target, goal_rotation, tool_axis, direction, mode, lower, upper,
             tolerance, angle_tolerance, max_iterations, damping, frame_rotation, parents,
-            rotation, translation, axes, column, frame_parent, frame_offset)
+            rotation, translation, axes, column, frame_parent, frame_offset, sliding)
         out[i] = x
         errors[i] = error
         angles[i] = angle
@@ -441,7 +460,7 @@ def chain_oriented_null_projector(x: np.ndarray, goal_rotation: np.ndarray,
                                   frame_rotation: np.ndarray, parents: np.ndarray,
                                   rotation: np.ndarray, translation: np.ndarray,
                                   axes: np.ndarray, column: np.ndarray, frame_parent: int,
-                                  frame_offset: np.ndarray) -> np.ndarray:
+                                  frame_offset: np.ndarray, sliding: np.ndarray) -> np.ndarray:
     """``I - J+ J`` ``(dof, dof)`` at ``x``, J the oriented goal's task Jacobian
     (:func:`_oriented_task`): joint motions that, to first order, keep the tool's point and
     what the goal asks of its orientation."""
@@ -450,35 +469,36 @@ def chain_oriented_null_projector(x: np.ndarray, goal_rotation: np.ndarray,
     J6 = np.zeros((6, dof))
     _oriented_task(x, np.zeros(3), goal_rotation, tool_axis, direction, mode, frame_rotation,
                    parents, rotation, translation, axes, column, frame_parent, frame_offset,
-                   R, o, J, J6, np.zeros(6))
+                   sliding, R, o, J, J6, np.zeros(6))
     return np.eye(dof) - np.linalg.pinv(J6) @ J6
 
 
 @compiled
 def chain_hands(X: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                 translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                frame_parent: int, frame_offset: np.ndarray) -> np.ndarray:
+                frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray) -> np.ndarray:
     """End-effector positions ``(N, 3)`` at the configurations ``X`` ``(N, dof)``."""
     n = parents.shape[0]
     R, o, _ = fk_workspace(n, X.shape[1])
     out = np.empty((X.shape[0], 3))
     for i in range(X.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = fk_placements(
-            X[i], parents, rotation, translation, axes, column, frame_parent, frame_offset, R, o)
+            X[i], parents, rotation, translation, axes, column, frame_parent, frame_offset,
+            sliding, R, o)
     return out
 
 
 @compiled
 def chain_placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
                      translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
-                     frame_parent: int, frame_offset: np.ndarray
+                     frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every joint's world rotation ``(njoints, 3, 3)`` and origin ``(njoints, 3)`` at the
     configuration ``x``, and the end-effector point ``(3,)``: what every kernel here builds
     on, for :meth:`core.model.kinematics.Chain.of` to check against Pinocchio."""
     R, o, _ = fk_workspace(parents.shape[0], x.shape[0])
     hx, hy, hz = fk_placements(x, parents, rotation, translation, axes, column, frame_parent,
-                             frame_offset, R, o)
+                             frame_offset, sliding, R, o)
     return R, o, np.array([hx, hy, hz])
 
 
@@ -487,7 +507,7 @@ def sample_chain() -> tuple[Any, ...]:
     the warm-ups: the argument types the callers use."""
     return (np.array([0, 0], dtype=np.int64), np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)),
             np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), np.array([0, 0], dtype=np.int64),
-            1, np.array([1.0, 0.0, 0.0]))
+            1, np.array([1.0, 0.0, 0.0]), np.array([0, 0], dtype=np.int64))
 
 
 def warm_up() -> None:

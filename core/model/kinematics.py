@@ -313,12 +313,13 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Chain:
-    """A robot whose every joint turns about one axis (revolute or continuous), as arrays:
-    the compiled kernels (:mod:`core.model._kernels`) run its kinematics (:attr:`arrays`).
+    """A robot whose every joint has one coordinate and turns about (revolute, continuous) or
+    slides along (prismatic) one axis, as arrays: the compiled kernels
+    (:mod:`core.model._kernels`) run its kinematics (:attr:`arrays`).
 
     Per joint: its parent, placement in the parent (rotation, translation), axis in its own
-    frame and coordinate. Built by :meth:`of`, which checks the kernels' placements against
-    Pinocchio.
+    frame, coordinate and whether it slides. Built by :meth:`of`, which checks the kernels'
+    placements against Pinocchio.
     """
 
     parents: np.ndarray
@@ -329,30 +330,40 @@ class Chain:
     frame_parent: int  # the end-effector frame's joint, and its placement in that joint's frame
     frame_offset: np.ndarray
     frame_rotation: np.ndarray
+    sliding: np.ndarray  # per joint, 1 where it slides (joint 0, the base, 0)
+
+    @property
+    def turning(self) -> bool:
+        """Does every joint turn? The collision bounds are derived for turning joints only."""
+        return not bool(np.any(self.sliding))
 
     @classmethod
     def of(cls, robot: Robot) -> Chain | None:
-        """The robot's chain, or None where a joint is not a one-coordinate turning joint or
-        the compiled placements differ from Pinocchio's (checked at two configurations)."""
+        """The robot's chain, or None where a joint has more than one coordinate or the
+        compiled placements differ from Pinocchio's (checked at two configurations)."""
         model = robot.model
         n = model.njoints
         if n - 1 != robot.dof or model.nv != robot.dof:
             return None
         axes = np.zeros((n, 3))
         column = np.zeros(n, dtype=int)
+        sliding = np.zeros(n, dtype=np.int64)
         data = model.createData()
         q = robot.to_q(np.zeros(robot.dof))
         for j in range(1, n):
             if model.joints[j].nv != 1:
                 return None
             column[j] = model.joints[j].idx_v
-            # A turning joint's own column of its local Jacobian: no linear part, the axis (a
-            # sliding joint has the linear part, and is refused here).
+            # The joint's own column of its local Jacobian: a turning joint's has no linear
+            # part and the axis as its angular one, a sliding joint's the reverse.
             local = np.asarray(pin.computeJointJacobian(model, data, q, j)).reshape(6, -1)
-            motion = local[:, column[j]]
-            if np.linalg.norm(motion[:3]) > 1e-12 or abs(np.linalg.norm(motion[3:]) - 1) > 1e-9:
+            linear, angular = local[:3, column[j]], local[3:, column[j]]
+            if np.linalg.norm(linear) <= 1e-12 and abs(np.linalg.norm(angular) - 1) <= 1e-9:
+                axes[j] = angular
+            elif np.linalg.norm(angular) <= 1e-12 and abs(np.linalg.norm(linear) - 1) <= 1e-9:
+                axes[j], sliding[j] = linear, 1
+            else:
                 return None
-            axes[j] = motion[3:]
         frame = model.frames[robot.ee_frame_id]
         chain = cls(parents=np.array(model.parents, dtype=int),
                     rotation=np.array([model.jointPlacements[j].rotation for j in range(n)]),
@@ -360,7 +371,8 @@ class Chain:
                                           for j in range(n)]),
                     axes=axes, column=column, frame_parent=int(frame.parentJoint),
                     frame_offset=np.array(frame.placement.translation, dtype=float),
-                    frame_rotation=np.ascontiguousarray(frame.placement.rotation, dtype=float))
+                    frame_rotation=np.ascontiguousarray(frame.placement.rotation, dtype=float),
+                    sliding=sliding)
         X = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(2, robot.dof))
         for x in X:
             R, o, hand = chain_placements(x, *chain.arrays)
@@ -380,8 +392,10 @@ class Chain:
     @functools.cached_property
     def arrays(self) -> tuple[Any, ...]:
         """The chain as the compiled kernels take it (:mod:`core.model._kernels`): parents,
-        placements, axes, columns, the end-effector frame's joint and offset."""
+        placements, axes, columns, the end-effector frame's joint and offset, which joints
+        slide."""
         return (np.array(self.parents, dtype=np.int64), np.array(self.rotation, dtype=float),
                 np.array(self.translation, dtype=float), np.array(self.axes, dtype=float),
                 np.array(self.column, dtype=np.int64), int(self.frame_parent),
-                np.array(self.frame_offset, dtype=float))
+                np.array(self.frame_offset, dtype=float),
+                np.array(self.sliding, dtype=np.int64))

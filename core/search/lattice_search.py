@@ -111,7 +111,7 @@ def _pop(hf, hh, hc, hv, hu, hg, hsize, q):
 def _push_estimated(queues, ids, parents_of, g_of, kinds, target_of, weight, coords, origin,
                     step, targets, cost_kind, cost_weights, scale, cells, f_origin, voxel,
                     goal, penalty, parents, rotation, translation, axes, column,
-                    frame_parent, frame_offset, hf, hh, hc, hv, hu, hg, hsize,
+                    frame_parent, frame_offset, sliding, hf, hh, hc, hv, hu, hg, hsize,
                     counters):
     """Pushes vertices ``ids`` (with their parents and g) into each open list of
     ``queues``, in that order, with its estimates: the cost to its goal target (infinite, so
@@ -128,7 +128,7 @@ def _push_estimated(queues, ids, parents_of, g_of, kinds, target_of, weight, coo
         if kinds[q] == FIELD:
             if field_h.shape[0] == 0 and n > 0:
                 hands = chain_hands(X, parents, rotation, translation, axes, column,
-                                    frame_parent, frame_offset)
+                                    frame_parent, frame_offset, sliding)
                 field_h = scale * field_values(hands, cells, f_origin, voxel, goal, penalty)
             h = field_h
         elif target_of[q] >= targets.shape[0]:
@@ -171,7 +171,7 @@ def _forbid_edge(bad_edges, key):
 @compiled
 def _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active, counters, max_expansions,
           timed_out, coords, origin, step, goal, parents, rotation, translation, axes, column,
-          frame_parent, frame_offset):
+          frame_parent, frame_offset, sliding):
     """Pops open lists in turn until an entry that is neither stale nor forbidden; returns
     (status, vertex, parent, g, distance of its hand from ``goal``). Status: 0 every open
     list is empty, 1 the expansions are used up, 2 the time is (as measured before the
@@ -207,7 +207,7 @@ def _next(flags, best_g, hf, hh, hc, hv, hu, hg, hsize, active, counters, max_ex
             x[k] = origin[k] + step * coords[v, k]
         R, o, _ = fk_workspace(parents.shape[0], dof)
         hx, hy, hz = fk_placements(x, parents, rotation, translation, axes, column, frame_parent,
-                                 frame_offset, R, o)
+                                 frame_offset, sliding, R, o)
         return _POPPED, v, u, g, hand_distance(hx, hy, hz, goal)
 
 

@@ -15,6 +15,7 @@ from core.collision import CollisionWorld
 from core.collision._kernels import chain_clearance_bounds, chain_close_pairs, pack_clearance
 from core.collision.spheres import BOX, CAPSULE, CYLINDER, SPHERE, robot_spheres, spheres_around
 from core.errors import InvalidInputError
+from core.model._kernels import sample_chain
 from core.model.robot import Robot
 from core.model.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Pose, Sphere
 
@@ -90,10 +91,8 @@ def test_primitive_distances_match_coals(kind: str) -> None:
     code, shape, size = shapes[kind]
     q = pin.Quaternion(*rng.normal(size=4)).normalized()
     R, p = q.toRotationMatrix(), np.array([0.3, -0.2, 0.1])
-    # The chain: one joint at the origin turning about z (the warm-up's chain).
-    chain = (np.array([0, 0], dtype=np.int64), np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)),
-             np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), np.array([0, 0], dtype=np.int64),
-             1, np.zeros(3))
+    # The chain: one joint at the origin turning about z (the warm-ups' chain).
+    chain = sample_chain()
     point = coal.Sphere(1e-9)
     for _ in range(60):
         c = p + rng.uniform(-0.8, 0.8, size=3)
@@ -306,15 +305,16 @@ def test_motion_verdicts_are_the_same_without_spheres(panda: Robot, mbm) -> None
     assert fast.checks < 0.7 * plain.checks
 
 
-def test_robots_without_a_chain_get_no_bound() -> None:
-    """The bound rides on the chain's compiled kinematics: elsewhere it says nothing
-    (``-inf``) and every check is Coal's."""
+def test_robots_with_a_sliding_joint_get_no_bound() -> None:
+    """The bound is derived for turning joints: a chain with a sliding one has its kinematics
+    compiled, and the bound says nothing (``-inf``), so every check is Coal's."""
     from robots.build import build_robot
     from tests.robots_planar import planar_urdf
 
     robot = build_robot(planar_urdf(joint3="prismatic"), name="slider", ee_frame="tip")
     world = CollisionWorld(robot)
-    assert world.chain is None
+    assert world.chain is not None and not world.chain.turning
+    assert not world.exact
     assert np.all(world.clearance_bounds(np.zeros((3, robot.dof))) == -math.inf)
 
 

@@ -126,13 +126,20 @@ def test_the_null_space_keeps_the_pose_or_the_axis(panda: Robot) -> None:
         assert o.error(tool_rotation(panda, moved)) < 1e-6
 
 
-def test_a_sliding_joint_robot_reaches_an_oriented_goal_through_pinocchio() -> None:
+def test_a_sliding_joint_robot_reaches_an_oriented_goal_compiled_and_through_pinocchio(
+        ) -> None:
     robot = build_robot(slider_urdf(), name="slider", ee_frame="tip")
-    assert Chain.of(robot) is None  # the lift slides: no compiled chain
+    chain = Chain.of(robot)
+    assert chain is not None and not chain.turning  # the lift slides, compiled all the same
     x = np.array([0.25, 0.7, -0.9])
     R = tool_rotation(robot, x)
-    ik = solve_oriented_ik(robot, robot.ee_position(x), Orientation.pose(quaternion(R), 1e-3),
-                           np.array([0.1, 0.2, -0.3]), tolerance_m=1e-4)
+    pose = Orientation.pose(quaternion(R), 1e-3)
+    seed = np.array([0.1, 0.2, -0.3])
+    ik = solve_oriented_ik(robot, robot.ee_position(x), pose, seed, tolerance_m=1e-4)
     assert ik.error_m <= 1e-4 and ik.angle_error_rad <= 1e-3
     # Planar: the yaw decides the elbow, and the lift the height.
     np.testing.assert_allclose(ik.x, x, atol=1e-3)
+    fast = solve_oriented_ik(robot, robot.ee_position(x), pose, seed, tolerance_m=1e-4,
+                             chain=chain)
+    np.testing.assert_allclose(fast.x, ik.x, atol=1e-9)
+    assert fast.iterations == ik.iterations

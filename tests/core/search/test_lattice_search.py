@@ -9,7 +9,7 @@ import pytest
 
 from core.benchmarks import MbmProblem
 from core.collision import CollisionWorld
-from core.model._kernels import chain_hands
+from core.model._kernels import chain_hands, sample_chain
 from core.model.robot import Robot
 from core.search._kernels import time_costs
 from core.search.best_first import Queue, SearchBudget, SearchStatus, best_first
@@ -36,9 +36,7 @@ TARGETS = np.array([[0.8, 0.0], [0.0, 0.8], [-0.6, 0.7]])
 WALL = {(3, j) for j in range(-10, 8)}
 REFUSED = {((2, 8), (3, 8)), ((3, 8), (4, 8))}
 # A one-joint chain: the target lists never use it.
-CHAIN = (np.array([0, 0], dtype=np.int64), np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)),
-         np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), np.array([0, 0], dtype=np.int64), 1,
-         np.array([1.0, 0.0, 0.0]))
+CHAIN = sample_chain()
 
 
 def _config(v: Vertex) -> np.ndarray:
