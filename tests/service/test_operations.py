@@ -81,19 +81,19 @@ def test_a_full_queue_answers_503_with_retry_after(small: Server) -> None:
 
 
 def test_a_plan_past_its_timeout_is_stopped_with_504(small: Server) -> None:
-    """Building a world of 1000 distant boxes, then timing and checking a motion this slow
-    (10 mrad/s) sampled every millisecond (66k rows) takes seconds; the search itself ends
-    well inside its budget (given the whole deadline, so that it cannot answer 422 first):
-    the worker is killed at the request's timeout_s."""
+    """Building a world of 1000 distant boxes, then timing, checking and answering a motion
+    this slow (10 mrad/s) sampled every millisecond (66k rows) takes about a second; the
+    search itself ends well inside its budget (given the whole deadline, so that it cannot
+    answer 422 first): the worker is killed at the request's timeout_s, a fraction of that."""
     small.wait_until_ready()
     far = [{"type": "box", "size": [0.05, 0.05, 0.05], "position": [3.0 + 0.1 * (i % 10),
                                                                     0.1 * (i // 10), 0.0]}
            for i in range(1000)]
-    slow = PLAN | {"velocity_limit": [0.01] * 7, "sample_period_s": 0.001, "timeout_s": 1.0,
-                   "search_timeout_s": 1.0, "obstacles": far}
+    slow = PLAN | {"velocity_limit": [0.01] * 7, "sample_period_s": 0.001, "timeout_s": 0.3,
+                   "search_timeout_s": 0.3, "obstacles": far}
     t0 = time.monotonic()
     error_of(small.client.post("/v1/plans", json=slow), 504, "planning_timeout")
-    assert time.monotonic() - t0 < 1.9  # stopped at its own 1 s, not the 2 s job limit
+    assert time.monotonic() - t0 < 1.5  # stopped at its own 0.3 s, not the 2 s job limit
     small.wait_until_ready()
     assert plan_once_served(small).status_code == 200
 
