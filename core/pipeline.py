@@ -19,7 +19,10 @@ that still breaks a limit is never a success: the answer is ``limits_unmet``.
 
 The search certifies its transitions at ``motion_resolution_m`` (1 cm), the dense check at
 ``verify_resolution_m`` (5 mm): where even the node-to-node table fails the finer check, the
-search runs again at the check's resolution before the answer is ``no_path``.
+search runs again at the check's resolution, and where that plan grazes too, once more with the
+obstacles kept half that resolution further away (``margin_m``): between two checks no robot
+point moves more than the resolution, so every point of such a plan's straight transitions
+keeps clear of the obstacles, not only the checked ones. Only then is the answer ``no_path``.
 
 With ``control`` (:mod:`core.control`) the verified table also gets a control law for the
 drives and its closed loop simulated under the declared mismatch; where the simulated motion
@@ -442,6 +445,15 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         if again.solved:
             plan = again
             timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
+        if not timing.check.collision_free:
+            # A graze thinner than the resolution between two checks, again: plan with the
+            # obstacles half a resolution further off (a start or goal that close to one is
+            # refused there, and the answer stays the graze's), and verify in the real world.
+            apart = world.with_margin(world.margin_m + 0.5 * options.verify_resolution_m)
+            padded = plan_path(apart, goal, start, finer, orientation=orientation)
+            if padded.solved:
+                plan = padded
+                timing = time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
     check = timing.check
     if not check.collision_free:  # not even the search at the check's resolution holds
         return MotionPlan(status=PlanStatus.NO_PATH, plan=plan, verification=check,

@@ -147,6 +147,12 @@ class StateQueries:
         return type(self)(robot, self.obstacles, margin_m=self.margin_m,
                           n_threads=self.n_threads, sphere_bounds=self.sphere_bounds)
 
+    def with_margin(self, margin_m: float) -> Self:
+        """A world of the same kind, robot, obstacles and settings with another safety margin
+        (``margin_m``): its own data and counters."""
+        return type(self)(self.robot, self.obstacles, margin_m=margin_m,
+                          n_threads=self.n_threads, sphere_bounds=self.sphere_bounds)
+
     def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
                          floor: float = -math.inf) -> np.ndarray:
         """Per configuration of ``X`` ``(N, dof)``, a lower bound (m) on how far the robot

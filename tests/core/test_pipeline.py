@@ -223,6 +223,23 @@ def test_a_goal_inside_a_box_open_on_one_side(name: str) -> None:
     assert np.linalg.norm(robot.ee_position(motion.timed.q[-1]) - goal) <= 0.01
 
 
+def test_a_plan_that_grazes_between_checks_is_planned_clear_of_the_obstacles() -> None:
+    """Fetch table_under_pick #10 with its full goal pose (known feasible: the file's goal
+    configuration is free). Its plan, certified at 1 cm, grazes the table between two checks;
+    so does the plan of the search again at the dense check's 5 mm. It was answered
+    ``no_path``; the search with the obstacles kept 2.5 mm further off plans it clear."""
+    from core.model.orientation import Orientation
+
+    world, problem = fetch_problem("table_under_pick", 9)
+    assert problem.index == 10
+    pose = Orientation.pose(problem.goal_quat, 0.01)
+    motion = plan_motion(world, problem.goal_point, problem.start, orientation=pose)
+    assert motion.solved, motion.message
+    assert motion.verification is not None and motion.verification.collision_free
+    hand = world.robot.ee_position(motion.timed.q[-1])
+    assert np.linalg.norm(hand - problem.goal_point) <= 0.01
+
+
 def test_the_fetch_plans_deterministically() -> None:
     world, problem = fetch_problem("table_pick", 0)
     first, again = (plan_motion(world, problem.goal_point, problem.start) for _ in range(2))

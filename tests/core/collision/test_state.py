@@ -69,6 +69,15 @@ class TestPlanarArm:
             assert near.is_free(x[0]) and near.are_free(x).all()
             assert not far.is_free(x[0]) and not far.are_free(x).any()
 
+    def test_a_world_with_another_margin_keeps_the_rest(self, arm: Robot) -> None:
+        sphere = Sphere(name="ball", pose=Pose(position=[0.5, 0.5, 0.0]), radius=0.1)
+        gap = 0.5 - 0.1 - THICK / 2
+        near = CollisionWorld(arm, [sphere], margin_m=gap - 0.01, sphere_bounds=False)
+        far = near.with_margin(gap + 0.01)
+        assert near.is_free(np.zeros(3)) and not far.is_free(np.zeros(3))
+        assert far.margin_m == gap + 0.01 and far.obstacles == near.obstacles
+        assert far.robot is near.robot and not far.sphere_bounds
+
     def test_mesh_obstacle(self, arm: Robot) -> None:
         # A tetrahedron standing across the arm's line at x = 0.8 (on link3), and one moved away.
         tet = np.array([[0.0, -0.1, -0.1], [0.0, 0.1, -0.1], [0.0, 0.0, 0.1], [0.05, 0.0, 0.0]])
