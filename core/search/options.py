@@ -104,7 +104,7 @@ class PlannerOptions:
     force: tuple[float, ...] | None = None
     velocity: tuple[float, ...] | None = None
     connect_after: int = 1
-    connect_share: float = 0.5
+    connect_share: float = 0.8
     connect_range_rad: float = 0.5
     compiled_search: bool = True
 
