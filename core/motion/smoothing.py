@@ -190,17 +190,59 @@ def fit_piece(x: np.ndarray, degree: int, *, u0: float = 0.0,
 LIMIT_SAMPLES = 6
 
 
+def least_squares_within(E: np.ndarray, f: np.ndarray, G: np.ndarray,
+                         g: np.ndarray) -> np.ndarray | None:
+    """The z that minimises ``|E z - f|`` subject to ``G z >= g``, exactly (Lawson and
+    Hanson's least squares with inequality constraints, chapter 23): with ``E = Q R``, the
+    shift ``y = R z - Q^T f`` turns it into the least distance programme ``min |y|`` subject
+    to ``G R^-1 y >= g - G R^-1 Q^T f``, whose solution comes from one non-negative least
+    squares problem. None where ``E`` has not full column rank or the constraints admit no
+    z.
+
+    Most constraints (samples of a curve against its limits) are far from binding, so the
+    programme is solved on the ones the last answer breaks, adding those the new answer
+    breaks until it keeps them all: each answer is the optimum of fewer constraints, so one
+    that keeps every constraint is the optimum of all of them."""
+    from scipy.optimize import nnls
+
+    m = E.shape[1]
+    if E.shape[0] < m:
+        return None
+    Q, R = np.linalg.qr(E)
+    diagonal = np.abs(np.diag(R))
+    if diagonal.size == 0 or float(np.min(diagonal)) <= 1e-10 * float(np.max(diagonal)):
+        return None
+    free = np.linalg.solve(R, Q.T @ f)  # the unconstrained least squares
+    H = np.linalg.solve(R.T, G.T).T  # G R^-1
+    h = g - G @ free
+    e = np.zeros(m + 1)
+    e[-1] = 1.0
+    z, taken = free, np.zeros(len(g), dtype=bool)
+    for _ in range(len(g) + 1):
+        broken = (G @ z < g - 1e-12) & ~taken
+        if not np.any(broken):
+            return z
+        taken |= broken
+        M = np.vstack([H[taken].T, h[taken][None, :]])
+        u, _ = nnls(M, e, maxiter=50 * M.shape[1])
+        r = M @ u - e
+        if abs(float(r[-1])) <= 1e-12:
+            return None  # the constraints contradict each other
+        z = free + np.linalg.solve(R, -r[:m] / r[-1])
+    return None
+
+
 def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
                 start_derivatives: np.ndarray | None = None,
                 end_derivatives: np.ndarray | None = None) -> Piece | None:
     """``piece`` (fitted to nodes ``x``) with each coordinate that leaves ``[lower, upper]``
     refitted within them: the same degree and end conditions (kept exactly), the least
     squares of the node deviations, the limits as constraints at :data:`LIMIT_SAMPLES` points
-    per node interval (SLSQP, a small quadratic programme), from the fit itself. The range
+    per node interval (a small quadratic programme, solved exactly by
+    :func:`least_squares_within`; by SLSQP from the fit itself where that does not apply). The range
     is then taken exactly; where it still leaves the limits between samples, the constraints
     move inwards by what is missing (twice at most). None where no such fit is found."""
     from scipy.linalg import null_space
-    from scipy.optimize import minimize
 
     x = np.asarray(x, dtype=float)
     n, degree = len(x), piece.degree
@@ -230,14 +272,12 @@ def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarra
                 rows.append(-VN)
                 bounds.append(Vp - upper[k] + shift)
             G, g = np.vstack(rows), np.concatenate(bounds)
-            result = minimize(
-                lambda z: float(np.sum((base + BN @ z - target) ** 2)),  # noqa: B023
-                N.T @ (piece.coef[:, k] - particular),
-                jac=lambda z: 2.0 * BN.T @ (base + BN @ z - target),  # noqa: B023
-                constraints=[{"type": "ineq", "fun": lambda z: G @ z - g,  # noqa: B023
-                              "jac": lambda z: G}],  # noqa: B023
-                method="SLSQP", options={"maxiter": 200, "ftol": 1e-14})
-            coef[:, k] = particular + N @ result.x
+            z = least_squares_within(BN, target - base, G, g)
+            if z is not None:
+                coef[:, k] = particular + N @ z
+            else:
+                coef[:, k] = particular + N @ _slsqp(BN, base, target, G, g,
+                                                     N.T @ (piece.coef[:, k] - particular))
             one = Piece(piece.u0, piece.u1, coef[:, k:k + 1])
             excess = limit_excess([one], lower[k:k + 1], upper[k:k + 1])
             if excess <= LIMIT_TOLERANCE:
@@ -246,6 +286,20 @@ def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarra
         else:
             return None
     return Piece(piece.u0, piece.u1, coef)
+
+
+def _slsqp(BN: np.ndarray, base: np.ndarray, target: np.ndarray, G: np.ndarray, g: np.ndarray,
+           start: np.ndarray) -> np.ndarray:
+    """:func:`least_squares_within` by SLSQP from ``start``, where the exact way does not apply
+    (a rank-deficient fit)."""
+    from scipy.optimize import minimize
+
+    result = minimize(
+        lambda z: float(np.sum((base + BN @ z - target) ** 2)), start,
+        jac=lambda z: 2.0 * BN.T @ (base + BN @ z - target),
+        constraints=[{"type": "ineq", "fun": lambda z: G @ z - g, "jac": lambda z: G}],
+        method="SLSQP", options={"maxiter": 200, "ftol": 1e-14})
+    return np.asarray(result.x, dtype=float)
 
 
 def _deviation(piece: Piece, x: np.ndarray) -> float:

@@ -16,6 +16,7 @@ from core.motion.smoothing import (
     Piece,
     fit_piece,
     hold_within,
+    least_squares_within,
     limit_excess,
     piece_range,
     smooth,
@@ -42,6 +43,42 @@ def test_piece_range_is_the_true_range(seed: int, degree: int) -> None:
     # Fine samples come within their spacing's worth of the extremes.
     assert np.allclose(values.min(axis=0), lo, atol=1e-4 * np.abs(piece.coef).sum())
     assert np.allclose(values.max(axis=0), hi, atol=1e-4 * np.abs(piece.coef).sum())
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 10), p=st.integers(1, 40))
+def test_the_constrained_least_squares_is_the_optimum(seed: int, m: int, p: int) -> None:
+    """Against the optimality conditions: the answer keeps every constraint, and no feasible
+    point near it (steps along random directions, cut back into the constraints) does
+    better; where the unconstrained optimum is feasible, it is that."""
+    rng = np.random.default_rng(seed)
+    E, f = rng.normal(size=(m + 3, m)), rng.normal(size=m + 3)
+    G = rng.normal(size=(p, m))
+    g = G @ rng.normal(size=m) - rng.uniform(0.0, 0.5, size=p)  # feasible by construction
+    z = least_squares_within(E, f, G, g)
+    assert z is not None
+    assert np.all(G @ z >= g - 1e-8)
+    cost = float(np.sum((E @ z - f) ** 2))
+    free = np.linalg.lstsq(E, f, rcond=None)[0]
+    if np.all(G @ free >= g):
+        np.testing.assert_allclose(z, free, atol=1e-9)
+    for d in rng.normal(size=(200, m)):
+        for t in (1e-3, 1e-2, 1e-1):
+            y = z + t * d
+            if np.all(G @ y >= g):
+                assert float(np.sum((E @ y - f) ** 2)) >= cost - 1e-9
+
+
+def test_constrained_least_squares_that_cannot_hold_say_so() -> None:
+    E = np.eye(2)
+    # z0 >= 1 and -z0 >= 0 contradict each other.
+    G, g = np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([1.0, 0.0])
+    assert least_squares_within(E, np.zeros(2), G, g) is None
+    # A fit with fewer equations than unknowns, or a column that repeats another, has no
+    # unique optimum: left to the general solver.
+    assert least_squares_within(np.ones((1, 2)), np.zeros(1), G[:1], g[:1]) is None
+    assert least_squares_within(np.array([[1.0, 1.0], [2.0, 2.0], [0.0, 0.0]]), np.zeros(3),
+                                G[:1], g[:1]) is None
 
 
 def test_a_fit_that_overshoots_is_held_within_the_limits() -> None:
