@@ -32,10 +32,11 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
                              frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray,
                              sphere_joint: np.ndarray, sphere_local: np.ndarray,
                              sphere_radius: np.ndarray, carried: np.ndarray) -> np.ndarray:
-    """:meth:`core.collision.CollisionWorld.single_joint_radii` for a chain: per joint k,
-    the largest distance from its axis of any bounding sphere it carries (centre's distance
-    plus radius; spheres by joint ``sphere_joint``, centre ``sphere_local`` in that joint's
-    frame; ``carried[k, g]``), ``(dof,)``."""
+    """:meth:`core.collision.CollisionWorld.single_joint_radii` for a chain: per turning
+    joint k, the largest distance from its axis of any bounding sphere it carries (centre's
+    distance plus radius; spheres by joint ``sphere_joint``, centre ``sphere_local`` in that
+    joint's frame; ``carried[k, g]``); per sliding joint, 1 where it carries any (every point
+    moves with it, as far as it slides), ``(dof,)``."""
     n = parents.shape[0]
     dof = x.shape[0]
     R, o, _ = fk_workspace(n, dof)
@@ -52,6 +53,9 @@ def chain_single_joint_radii(x: np.ndarray, parents: np.ndarray, rotation: np.nd
         for g in range(G):
             if not carried[k, g]:
                 continue
+            if sliding[j]:
+                out[k] = turn
+                break
             dx, dy, dz = centres[g, 0] - o[j, 0], centres[g, 1] - o[j, 1], centres[g, 2] - o[j, 2]
             cx, cy, cz = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
             bound = math.sqrt(cx * cx + cy * cy + cz * cz) + turn * sphere_radius[g]

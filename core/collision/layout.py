@@ -210,21 +210,21 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
     obstacles = obstacle_primitives([geom.geometryObjects[o] for o in obstacle_ids])
     self_factor = self_margin_factor(model, geom, n_self)
     chain = Chain.of(robot)
-    # The compiled bounds below are derived for turning joints: a chain with a sliding joint
-    # (a torso lift) has its kinematics compiled, its bounds from the general code.
-    turning = chain if chain is not None and chain.turning else None
-    # The direction-aware measure's curvature bound is derived for turning joints (a
-    # chain: :class:`Chain`), and for self pairs whose relative motion is that of the
-    # joints between them (a serial chain: factor 1); other robots keep the per-joint
-    # bound.
-    direction_aware = self_factor == 1.0 and turning is not None
-    # The spheres as the compiled single-joint radii take them (turning chains only).
-    radii_arrays = None if turning is None else (
+    # The direction-aware measure's curvature bound is derived for turning joints (a chain
+    # whose every joint turns: :attr:`Chain.turning`), and for self pairs whose relative
+    # motion is that of the joints between them (a serial chain: factor 1); other robots
+    # keep the per-joint bound. A sliding joint (a torso lift) has no curvature of its own
+    # but makes the others' axes travel, which the bound does not count.
+    direction_aware = self_factor == 1.0 and chain is not None and chain.turning
+    # The spheres as the compiled single-joint radii take them (chains only).
+    radii_arrays = None if chain is None else (
         np.array(np.array(sphere_joints)[sphere_slot], dtype=np.int64),
         np.array(sphere_local, dtype=float), np.array(sphere_radii, dtype=float),
         np.array(carried, dtype=np.bool_))
-    bound_arrays = (_clearance_arrays(robot, geom, turning, moving, n_self, obstacles)
-                    if sphere_bounds and turning is not None else None)
+    # The spheres' clearance bound at a configuration is geometry only (the chain's
+    # placements), so it holds for sliding joints as for turning ones.
+    bound_arrays = (_clearance_arrays(robot, geom, chain, moving, n_self, obstacles)
+                    if sphere_bounds and chain is not None else None)
     # Coal's distances stand in for margin checks in the certified cover wherever the
     # spheres say which pairs to measure (chains) and every shape's distance is cheap.
     exact = bound_arrays is not None and all(

@@ -305,17 +305,49 @@ def test_motion_verdicts_are_the_same_without_spheres(panda: Robot, mbm) -> None
     assert fast.checks < 0.7 * plain.checks
 
 
-def test_robots_with_a_sliding_joint_get_no_bound() -> None:
-    """The bound is derived for turning joints: a chain with a sliding one has its kinematics
-    compiled, and the bound says nothing (``-inf``), so every check is Coal's."""
-    from robots.build import build_robot
-    from tests.robots_planar import planar_urdf
+def test_the_fetchs_bound_with_its_sliding_torso_never_exceeds_coals_clearance() -> None:
+    """A chain with a sliding joint (the Fetch's torso lift) gets the spheres' bound too, as
+    it is geometry at one configuration: random postures in a benchmark scene, the bound at
+    most Coal's clearance, positive only where Coal finds no contact, and positive at most
+    free postures; not the direction-aware measure, derived for turning joints only."""
+    from tests.core.motion.paths import fetch_problem
 
-    robot = build_robot(planar_urdf(joint3="prismatic"), name="slider", ee_frame="tip")
-    world = CollisionWorld(robot)
+    world, _ = fetch_problem("bookshelf_tall", 0)
+    robot = world.robot
     assert world.chain is not None and not world.chain.turning
-    assert not world.exact
-    assert np.all(world.clearance_bounds(np.zeros((3, robot.dof))) == -math.inf)
+    assert world._bound_arrays is not None and not world._direction_aware
+    rng = np.random.default_rng(5)
+    X = rng.uniform(robot.lower, robot.upper, size=(300, robot.dof))
+    bounds = world.clearance_bounds(X)
+    free = world.are_free(X)
+    for x, bound in zip(X, bounds, strict=True):
+        clearance = world.clearance(x)
+        assert bound <= (clearance if clearance > 0 else 0.0) + 1e-9
+    assert not np.any((bounds > 0) & ~free)
+    assert np.mean(bounds[free] > 0) > 0.3
+    assert np.any(~free)
+
+
+def test_the_fetchs_motion_verdicts_are_the_same_without_spheres() -> None:
+    """Straight motions from the Fetch's start in a shelf scene, the torso moving too:
+    certified free or not, the same with the spheres' bound as with Coal alone."""
+    from tests.core.motion.paths import fetch_problem
+
+    world, problem = fetch_problem("bookshelf_tall", 0)
+    robot = world.robot
+    plain = CollisionWorld(robot, problem.obstacles, sphere_bounds=False)
+    rng = np.random.default_rng(6)
+    verdicts = []
+    for _ in range(60):
+        a = np.clip(problem.start + rng.normal(scale=0.1, size=robot.dof), robot.lower,
+                    robot.upper)
+        b = np.clip(a + rng.normal(scale=0.5, size=robot.dof), robot.lower, robot.upper)
+        if not (world.is_free(a) and world.is_free(b)):
+            continue
+        verdict = world.path_collision(np.array([a, b]), resolution_m=0.01) is None
+        assert verdict == (plain.path_collision(np.array([a, b]), resolution_m=0.01) is None)
+        verdicts.append(verdict)
+    assert 0 < sum(verdicts) < len(verdicts)
 
 
 @pytest.mark.parametrize("name", ["ur10", "xarm7"])

@@ -168,18 +168,22 @@ def test_single_joint_radius_bounds_every_point(panda: Robot, seed: int, joint: 
     assert radii[joint] <= world.motion_radii[joint] + 1e-9
 
 
-@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7", "fetch"])
 def test_compiled_single_joint_radii_match_pinocchios(name: str) -> None:
-    """Chains get the radii from compiled code; the Pinocchio path (kept for other robots)
-    gives the same figures."""
-    robot = load_builtin(name)
+    """Chains get the radii from compiled code, the Fetch's sliding torso included; the
+    Pinocchio path (kept for other robots) gives the same figures."""
+    from tests.core.motion.paths import fetch_problem
+
+    robot = fetch_problem("box", 0)[0].robot if name == "fetch" else load_builtin(name)
     fast, plain = CollisionWorld(robot), CollisionWorld(robot)
     assert fast._radii_arrays is not None
     plain._radii_arrays = None
     rng = np.random.default_rng(4)
     for x in rng.uniform(robot.lower, robot.upper, size=(20, robot.dof)):
         expected = plain.single_joint_radii(x)
-        np.testing.assert_allclose(fast.single_joint_radii(x), expected, rtol=0, atol=1e-12)
+        # The two compose the placements in different orders: the Fetch's eight joints
+        # part by about 1e-12 m, far below any resolution.
+        np.testing.assert_allclose(fast.single_joint_radii(x), expected, rtol=0, atol=1e-10)
         assert np.all(expected > 0)
 
 
