@@ -142,32 +142,40 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
     args = parser.parse_args()
     warm_up()
-    rows = {}
-    for name in args.robots:
-        robot = fetch_robot() if name == "fetch" else load_builtin(name)
-        rng = np.random.default_rng(args.seed + 1)
-        measured = []
-        for i, scene in enumerate(scenes(robot, args.scenes, args.seed)):
-            measured.append(costs(robot, scene, rng))
-            s, m, e, n = measured[-1]
+    robots = {name: fetch_robot() if name == "fetch" else load_builtin(name)
+              for name in args.robots}
+    drawn = {name: scenes(robot, args.scenes, args.seed) for name, robot in robots.items()}
+    rngs = {name: np.random.default_rng(args.seed + 1) for name in robots}
+    measured: dict[str, list[tuple[float, float, float, int]]] = {name: [] for name in robots}
+    # Scene by scene, every robot in turn: the machine's drift over the run reaches them all.
+    for i in range(args.scenes):
+        for name, robot in robots.items():
+            if i >= len(drawn[name]):
+                continue
+            scene = drawn[name][i]
+            measured[name].append(costs(robot, scene, rngs[name]))
+            s, m, e, n = measured[name][-1]
             print(f"{name} {scene[0]} #{i}: state {1e6 * s:.0f} us, motion {1e6 * m:.0f} us, "
                   f"expansion {1e3 * e:.2f} ms ({n} expansions)", flush=True)
+    rows = {}
+    for name, values in measured.items():
         # An expansion's cost over all the scenes' searches together: a search that ends at
         # once (a snap) is mostly the goal set and the field, not expansions.
-        rows[name] = [statistics.median(v[0] for v in measured),
-                      statistics.median(v[1] for v in measured),
-                      sum(v[2] * v[3] for v in measured) / max(1, sum(v[3] for v in measured))]
+        rows[name] = [statistics.median(v[0] for v in values),
+                      statistics.median(v[1] for v in values),
+                      sum(v[2] * v[3] for v in values) / max(1, sum(v[3] for v in values))]
     base = rows.get("panda")
     lines = ["# One unit of work per robot, on the same generated scenes", "",
              f"Python {platform.python_version()}, {platform.machine()}; {args.scenes} scenes "
              f"per robot (table, shelf, pillars, cage in turn), seed {args.seed}. Medians over "
              "the scenes of each scene's mean (expansions: all the searches' time over all "
-             "their expansions); ratio: over the Panda's. Command: `python bench/work.py`.",
+             "their expansions); ratio: over the Panda's; the robots measured in turn, scene "
+             "by scene. Command: `python bench/work.py`.",
              "",
              "| robot | joints | state check, us | ratio | certified motion check (0.2 rad), "
              "us | ratio | expansion, ms | ratio |", "|---|---|---|---|---|---|---|---|"]
     for name, (s, m, e) in rows.items():
-        dof = (fetch_robot() if name == "fetch" else load_builtin(name)).dof
+        dof = robots[name].dof
         r = ([s / base[0], m / base[1], e / base[2]] if base is not None
              else [math.nan] * 3)
         lines.append(f"| {name} | {dof} | {1e6 * s:.0f} | {r[0]:.2f} | {1e6 * m:.0f} "
