@@ -108,6 +108,7 @@ class GoalSet:
         self._checked: list[bool] = []
         self._lines: list[Iterator[np.ndarray]] = []
         self._array: np.ndarray | None = None
+        self._offset_tried = False  # whether the goal configurations in contact were moved off
         self.version = 0  # counts changes to existing targets
 
     def __len__(self) -> int:
@@ -163,19 +164,55 @@ class GoalSet:
             self._seeds_used += 1
             if not self.targets:
                 limit = self.options.goal_set_seeds * 4
+        if not self.targets and self._n_solutions and not self._offset_tried:
+            self._offset_from_contact()
         return len(self.targets)
 
     #: Iterations of the goal set's inverse kinematics per seed.
     IK_ITERATIONS = 60
 
-    def _ik(self, seed: np.ndarray) -> IkResult:
+    #: How far off the goal point, as a fraction of the tolerance, the inverse kinematics
+    #: aims where every goal configuration collides (:meth:`_offset_from_contact`).
+    CONTACT_OFFSET = 0.5
+
+    def _offset_from_contact(self) -> None:
+        """Every goal configuration found collides: where the goal point lies on an object
+        (a grasp point on a can, say), a hand that reaches the point exactly touches it, and
+        the free ones keep the tool a few millimetres off, inside the tolerance. So the
+        inverse kinematics runs again from each of them (up to ``goal_set_seeds``) to a point
+        :data:`CONTACT_OFFSET` of the tolerance off the goal, in a seeded random direction;
+        a free configuration whose tool is within the tolerance of the goal itself (and the
+        orientation's) becomes a target. Once per goal set."""
+        self._offset_tried = True
+        robot, tolerance = self.world.robot, self.options.tolerance_m
+        count = min(self._n_solutions, self.options.goal_set_seeds)
+        directions = self.rng.standard_normal((count, 3))
+        found: list[np.ndarray] = []
+        for x, d in zip(self._solutions[:count].copy(), directions, strict=True):
+            point = self.goal + self.CONTACT_OFFSET * tolerance * d / max(np.linalg.norm(d),
+                                                                           1e-12)
+            ik = self._ik(x, point)
+            error = float(np.linalg.norm(robot.ee_position(ik.x) - self.goal))
+            angle = ik.angle_error_rad if self.orientation is not None else 0.0
+            if not self._reached(error, angle) or not self.world.is_free(ik.x, validate=False):
+                continue
+            if found and min(float(np.linalg.norm(ik.x - y)) for y in found) <= 0.1:
+                continue
+            found.append(ik.x)
+            self._make_target(ik.x)
+            if len(self.targets) >= self.options.goal_set_size:
+                break
+
+    def _ik(self, seed: np.ndarray, point: np.ndarray | None = None) -> IkResult:
+        """The inverse kinematics from ``seed`` to the goal (or to ``point`` instead)."""
+        point = self.goal if point is None else point
         if self.orientation is not None:
-            return solve_oriented_ik(self.world.robot, self.goal, self.orientation, seed,
+            return solve_oriented_ik(self.world.robot, point, self.orientation, seed,
                                      tolerance_m=0.25 * self.options.tolerance_m,
                                      angle_tolerance_rad=self._angle_tolerance,
                                      max_iterations=self.IK_ITERATIONS, data=self._data,
                                      chain=self.world.chain)
-        return solve_position_ik(self.world.robot, self.goal, seed,
+        return solve_position_ik(self.world.robot, point, seed,
                                  tolerance_m=0.25 * self.options.tolerance_m,
                                  max_iterations=self.IK_ITERATIONS, data=self._data,
                                  chain=self.world.chain)
@@ -262,6 +299,11 @@ class GoalSet:
             if self.colliding is None:
                 self.colliding = x
             return
+        self._make_target(x)
+
+    def _make_target(self, x: np.ndarray) -> None:
+        """Goal configuration ``x`` (free) as a target: its first retreat that is free, with
+        the others kept for when its approach turns out blocked."""
         lines = (_retreat_lines(self.world, x, self.goal, self.options, self._data,
                                 RETREATS if self.orientation is None else ORIENTED_RETREATS)
                  if self.options.approach_m > 0 else iter(()))

@@ -240,6 +240,26 @@ def test_a_plan_that_grazes_between_checks_is_planned_clear_of_the_obstacles() -
     assert np.linalg.norm(hand - problem.goal_point) <= 0.01
 
 
+def test_a_goal_on_an_object_is_reached_just_off_it_within_the_tolerance() -> None:
+    """Fetch table_under_pick #10 with the tool's x axis pointing down (5 degrees): the goal
+    point is on the can, so the 1700-odd goal configurations the seeds find all touch it, and
+    the plan was answered ``no_path``. A free one keeps the tool a few millimetres off the
+    point, inside the 1 cm tolerance: the goal set aims the inverse kinematics half the
+    tolerance off the point from each of them, and the plan reaches the goal."""
+    from core.model.orientation import Orientation
+
+    world, problem = fetch_problem("table_under_pick", 9)
+    assert problem.index == 10
+    down = Orientation.axis([1.0, 0.0, 0.0], [0.0, 0.0, -1.0], math.radians(5.0))
+    motion = plan_motion(world, problem.goal_point, problem.start, orientation=down)
+    assert motion.solved, motion.message
+    assert motion.verification is not None and motion.verification.collision_free
+    hand = world.robot.ee_position(motion.timed.q[-1])
+    assert np.linalg.norm(hand - problem.goal_point) <= 0.01
+    assert motion.plan.ee_angle_error_rad is not None
+    assert motion.plan.ee_angle_error_rad <= math.radians(5.0)
+
+
 def test_the_fetch_plans_deterministically() -> None:
     world, problem = fetch_problem("table_pick", 0)
     first, again = (plan_motion(world, problem.goal_point, problem.start) for _ in range(2))
