@@ -157,13 +157,15 @@ class GoalSet:
         """Make targets until there are ``n`` (at most ``goal_set_size``) or the seeds run
         out; returns how many there are."""
         n = min(n, self.options.goal_set_size)
-        # Without any target the search has nothing to aim at: keep looking, four times longer.
-        limit = self.options.goal_set_seeds * (1 if self.targets else 4)
-        while len(self.targets) < n and self._seeds_used < limit:
+        seeds = self.options.goal_set_seeds
+        # Without any target the search has nothing to aim at: keep looking, four times longer,
+        # but first (once the usual seeds are spent) move the colliding ones off contact.
+        while len(self.targets) < n and self._seeds_used < seeds * (1 if self.targets else 4):
             self._from_seed(self._seeds_used)
             self._seeds_used += 1
-            if not self.targets:
-                limit = self.options.goal_set_seeds * 4
+            if (self._seeds_used >= seeds and not self.targets and self._n_solutions
+                    and not self._offset_tried):
+                self._offset_from_contact()
         if not self.targets and self._n_solutions and not self._offset_tried:
             self._offset_from_contact()
         return len(self.targets)
