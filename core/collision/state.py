@@ -144,14 +144,16 @@ class StateQueries:
     def with_robot(self, robot: Robot) -> Self:
         """A world of the same kind, obstacles and settings for ``robot`` (the same robot with
         other limits, say): its own data and counters."""
-        return type(self)(robot, self.obstacles, margin_m=self.margin_m,
-                          n_threads=self.n_threads, sphere_bounds=self.sphere_bounds)
+        return self._like(robot, self.margin_m)
 
     def with_margin(self, margin_m: float) -> Self:
         """A world of the same kind, robot, obstacles and settings with another safety margin
         (``margin_m``): its own data and counters."""
-        return type(self)(self.robot, self.obstacles, margin_m=margin_m,
-                          n_threads=self.n_threads, sphere_bounds=self.sphere_bounds)
+        return self._like(self.robot, margin_m)
+
+    def _like(self, robot: Robot, margin_m: float) -> Self:
+        return type(self)(robot, self.obstacles, margin_m=margin_m, n_threads=self.n_threads,
+                          sphere_bounds=self.sphere_bounds)
 
     def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
                          floor: float = -math.inf) -> np.ndarray:

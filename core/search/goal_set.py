@@ -166,8 +166,6 @@ class GoalSet:
             if (self._seeds_used >= seeds and not self.targets and self._n_solutions
                     and not self._offset_tried):
                 self._offset_from_contact()
-        if not self.targets and self._n_solutions and not self._offset_tried:
-            self._offset_from_contact()
         return len(self.targets)
 
     #: Iterations of the goal set's inverse kinematics per seed.
