@@ -43,6 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
+from scipy.linalg import null_space
+from scipy.optimize import minimize, nnls
 
 from core.errors import InvalidInputError
 
@@ -203,8 +205,6 @@ def least_squares_within(E: np.ndarray, f: np.ndarray, G: np.ndarray,
     programme is solved on the ones the last answer breaks, adding those the new answer
     breaks until it keeps them all: each answer is the optimum of fewer constraints, so one
     that keeps every constraint is the optimum of all of them."""
-    from scipy.optimize import nnls
-
     m = E.shape[1]
     if E.shape[0] < m:
         return None
@@ -242,8 +242,6 @@ def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarra
     :func:`least_squares_within`; by SLSQP from the fit itself where that does not apply). The range
     is then taken exactly; where it still leaves the limits between samples, the constraints
     move inwards by what is missing (twice at most). None where no such fit is found."""
-    from scipy.linalg import null_space
-
     x = np.asarray(x, dtype=float)
     n, degree = len(x), piece.degree
     zero = np.zeros((0, x.shape[1]))
@@ -292,8 +290,6 @@ def _slsqp(BN: np.ndarray, base: np.ndarray, target: np.ndarray, G: np.ndarray, 
            start: np.ndarray) -> np.ndarray:
     """:func:`least_squares_within` by SLSQP from ``start``, where the exact way does not apply
     (a rank-deficient fit)."""
-    from scipy.optimize import minimize
-
     result = minimize(
         lambda z: float(np.sum((base + BN @ z - target) ** 2)), start,
         jac=lambda z: 2.0 * BN.T @ (base + BN @ z - target),
