@@ -1,5 +1,5 @@
-"""Convex hulls of the robot's triangle meshes, for distances that bound the meshes' own from
-below.
+"""Convex hulls of the robot's triangle meshes, whole or in pieces: distances that bound the
+meshes' own from below, and a cheaper first word on a state check.
 
 A triangle mesh's convex hull holds the mesh, so a pair's distance with the hull in the mesh's
 place is never more than the mesh's: wherever it certifies a stretch of motion (the cover of
@@ -9,30 +9,63 @@ against a box, measured) and to a convex shape by GJK on its support points (6-7
 hulls the cover may ask for distances on those robots too, where it had to make margin checks
 (xArm7) or paid for slow distances (UR). The verdicts stay the meshes': a stretch a hull's
 distance cannot certify is covered finer, down to plain checks of the meshes.
+
+One hull fills a link's concave parts, and where two links bend around each other their hulls
+overlap while the meshes keep apart: then a mesh is split into pieces (:func:`mesh_pieces`),
+the hulls of groups of its triangles. Every triangle lies in the hull of its own three
+vertices, so the pieces together still hold the mesh, and where no piece touches anything the
+mesh touches nothing. A robot gets pieces where its hulls are loose (:func:`robot_pieces`):
+the UR10's base and upper arm, for one, overlapped as hulls at 19% of random configurations
+and never as meshes. Its worlds then check states on the pieces first and ask the meshes only
+where a piece touches, and measure distances on the pieces
+(:class:`core.collision.state.StateQueries`).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import threading
+import warnings
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["distance_model"]
+if TYPE_CHECKING:
+    from core.model.robot import Robot
+
+__all__ = ["PiecesModel", "distance_model", "mesh_pieces", "pieces_model", "robot_pieces"]
+
+#: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
+#: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
+PIECES_PER_MESH = 3
+#: A robot's hulls are loose when some self pair's hulls touch while its meshes keep apart at
+#: more than this share of :data:`SAMPLES` seeded configurations within the limits.
+LOOSE_SHARE = 0.05
+SAMPLES = 200
+#: Rounds of k-means on the triangles' centroids.
+_ROUNDS = 12
+#: Collision models whose pieces are kept, most recently used last.
+_KEPT = 32
+
+
+def _solid(points: np.ndarray) -> bool:
+    """Do ``points`` span a volume (qhull fails on flat or thinner sets)?"""
+    if len(points) < 4:
+        return False
+    singular = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    return bool(singular[2] > 1e-9 * max(singular[0], 1e-300))
 
 
 def _solid_hull(shape: Any) -> Any | None:
     """The convex hull of a triangle mesh as a Coal convex shape, its bounding box computed;
-    None for other shapes and for meshes with no volume (flat or thinner, on which Coal's qhull
-    fails)."""
+    None for other shapes and for meshes with no volume."""
     if not isinstance(shape, coal.BVHModelBase):
         return None
-    vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
-    if len(vertices) < 4:
-        return None
-    singular = np.linalg.svd(vertices - vertices.mean(axis=0), compute_uv=False)
-    if singular[2] <= 1e-9 * max(singular[0], 1e-300):
+    if not _solid(np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)):
         return None
     shape.buildConvexHull(True, "Qt")
     convex = shape.convex
@@ -51,3 +84,155 @@ def distance_model(geom: pin.GeometryModel, n_robot: int) -> pin.GeometryModel:
     for g, hull in hulls.items():
         copy.geometryObjects[g].geometry = hull
     return copy
+
+
+def _hull_of(points: np.ndarray) -> Any:
+    vec = coal.StdVec_Vec3s()
+    vec.extend([np.array(p) for p in points])
+    hull = coal.Convex.convexHull(vec, False, "Qt")
+    hull.computeLocalAABB()
+    return hull
+
+
+def _groups(centroids: np.ndarray, k: int) -> np.ndarray:
+    """A group index per centroid: k-means from farthest-point seeds (the first centroid,
+    then each time the one farthest from the seeds so far), so that a mesh always gives the
+    same groups."""
+    seeds = [centroids[0]]
+    nearest = np.linalg.norm(centroids - seeds[0], axis=1)
+    for _ in range(1, k):
+        seeds.append(centroids[int(np.argmax(nearest))])
+        nearest = np.minimum(nearest, np.linalg.norm(centroids - seeds[-1], axis=1))
+    centres = np.array(seeds)
+    label = np.zeros(len(centroids), dtype=np.int64)
+    for _ in range(_ROUNDS):
+        label = np.argmin(((centroids[:, None, :] - centres[None]) ** 2).sum(axis=2), axis=1)
+        centres = np.array([centroids[label == j].mean(axis=0) if np.any(label == j)
+                            else centres[j] for j in range(k)])
+    return label
+
+
+def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
+    """Up to ``k`` convex pieces whose union holds the triangle mesh ``shape``; None for other
+    shapes and for meshes with no volume. Where a group of triangles is flat, the mesh is
+    split into fewer groups, down to the one hull of the whole mesh."""
+    if not isinstance(shape, coal.BVHModelBase) or shape.num_tris == 0:
+        return None
+    vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
+    triangles = np.array([[t[0], t[1], t[2]] for t in
+                          (shape.tri_indices(i) for i in range(shape.num_tris))],
+                         dtype=np.int64)
+    if not _solid(vertices[np.unique(triangles)]):
+        return None
+    centroids = vertices[triangles].mean(axis=1)
+    for count in range(min(k, len(triangles)), 1, -1):
+        label = _groups(centroids, count)
+        groups = [vertices[np.unique(triangles[label == j])]
+                  for j in range(count) if np.any(label == j)]
+        if all(_solid(points) for points in groups):
+            return [_hull_of(points) for points in groups]
+    return [_hull_of(vertices[np.unique(triangles)])]
+
+
+def _plain_data(geom: pin.GeometryModel) -> pin.GeometryData:
+    """Geometry data without Coal's cached GJK guess (see
+    :meth:`core.collision.state.StateQueries._configure`)."""
+    data = pin.GeometryData(geom)
+    with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for request in data.collisionRequests:
+            request.enable_cached_gjk_guess = False
+    return data
+
+
+def hulls_loose(robot: Robot) -> bool:
+    """Do some self pair's hulls touch where its meshes keep apart, at more than
+    :data:`LOOSE_SHARE` of :data:`SAMPLES` configurations drawn (seeded) within the limits?"""
+    geom = robot.collision_model
+    hulls = distance_model(geom, geom.ngeoms)
+    if hulls is geom or not len(geom.collisionPairs):
+        return False
+    model, data = robot.model, robot.model.createData()
+    mesh_data, hull_data = _plain_data(geom), _plain_data(hulls)
+    lower, upper = robot.limits_around(robot.reference)
+    false = np.zeros(len(geom.collisionPairs))
+    for x in np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof)):
+        pin.computeCollisions(model, data, geom, mesh_data, robot.to_q(x), False)
+        pin.updateGeometryPlacements(model, data, hulls, hull_data)
+        pin.computeCollisions(hulls, hull_data, False)
+        false += [h.isCollision() and not m.isCollision() for m, h in
+                  zip(mesh_data.collisionResults, hull_data.collisionResults, strict=True)]
+    return bool(np.max(false) > LOOSE_SHARE * SAMPLES)
+
+
+_cache: OrderedDict[int, tuple[pin.GeometryModel, tuple[tuple[Any, ...] | None, ...] | None]] \
+    = OrderedDict()
+_lock = threading.Lock()
+
+
+def robot_pieces(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
+    """Per geometry of the robot's collision model, its pieces (:func:`mesh_pieces`, None
+    where it has none) where the robot's hulls are loose (:func:`hulls_loose`); else None.
+    Found once per collision model (the last few are kept)."""
+    geom = robot.collision_model
+    key = id(geom)
+    with _lock:
+        entry = _cache.get(key)
+        if entry is not None and entry[0] is geom:
+            _cache.move_to_end(key)
+            return entry[1]
+    out = (tuple(None if (p := mesh_pieces(geom.geometryObjects[g].geometry)) is None
+                 else tuple(p) for g in range(geom.ngeoms))
+           if hulls_loose(robot) else None)
+    with _lock:
+        # The model is held with its pieces, so its id cannot pass to another one meanwhile.
+        _cache[key] = (geom, out)
+        _cache.move_to_end(key)
+        while len(_cache) > _KEPT:
+            _cache.popitem(last=False)
+    return out
+
+
+@dataclass(frozen=True)
+class PiecesModel:
+    """A world's geometry with the robot's meshes as their pieces.
+
+    ``model``: the robot's geometries, each mesh as its pieces (the others as they are), then
+    the obstacles, as in the world's own model. ``n_robot``: how many of its geometries are the
+    robot's. ``pairs``: per pair of the world's model (the same order), the indices of its
+    pairs here, every piece of one side with every piece of the other. ``owner``: per pair
+    here, the world's pair it stands for.
+    """
+
+    model: pin.GeometryModel
+    n_robot: int
+    pairs: tuple[tuple[int, ...], ...]
+    owner: tuple[int, ...]
+
+
+def pieces_model(geom: pin.GeometryModel, n_robot: int,
+                 pieces: Sequence[tuple[Any, ...] | None] | None) -> PiecesModel | None:
+    """The world's model ``geom`` (its first ``n_robot`` geometries the robot's) with the
+    robot's meshes as ``pieces`` (:func:`robot_pieces`); None where there are none."""
+    if pieces is None or not any(p is not None for p in pieces[:n_robot]):
+        return None
+    out = pin.GeometryModel()
+    members: list[list[int]] = []
+    for g in range(geom.ngeoms):
+        obj = geom.geometryObjects[g]
+        own = pieces[g] if g < n_robot else None
+        shapes = own if own is not None else (obj.geometry,)
+        members.append([out.addGeometryObject(pin.GeometryObject(
+            obj.name if len(shapes) == 1 else f"{obj.name}#{j}", obj.parentJoint,
+            obj.parentFrame, obj.placement, shape)) for j, shape in enumerate(shapes)])
+    groups, owner = [], []
+    for k, pair in enumerate(geom.collisionPairs):
+        group = []
+        for a in members[pair.first]:
+            for b in members[pair.second]:
+                out.addCollisionPair(pin.CollisionPair(a, b))
+                group.append(len(out.collisionPairs) - 1)
+                owner.append(k)
+        groups.append(tuple(group))
+    return PiecesModel(model=out, n_robot=sum(len(members[g]) for g in range(n_robot)),
+                       pairs=tuple(groups), owner=tuple(owner))

@@ -31,7 +31,7 @@ from core.collision._kernels import (
     chain_close_pairs,
     chain_single_joint_radii,
 )
-from core.collision.hulls import distance_model
+from core.collision.hulls import distance_model, pieces_model, robot_pieces
 from core.collision.layout import sphere_layout
 from core.collision.pairs import ContactPair, contact, margin_map, obstacle_name, static_contacts
 from core.errors import InvalidInputError
@@ -111,9 +111,21 @@ class StateQueries:
         # (:mod:`core.collision.layout`); kept as attributes, read on every check.
         # Distances are measured with the robot's meshes as their hulls: never more than the
         # meshes' own, so what they certify holds, at a fraction of the cost.
-        self._distance_model = distance_model(geom, n_robot)
-        self._distance_data = (self.geometry_data if self._distance_model is geom
-                               else self._make_geometry_data(self._distance_model))
+        # Where the robot's meshes are split into convex pieces that hold them (robots whose
+        # hulls are loose, :mod:`core.collision.hulls`), a state check asks the pieces first
+        # and the meshes only where a piece touches, and distances are measured on the pieces.
+        self._pieces = pieces_model(geom, n_robot, robot_pieces(robot))
+        if self._pieces is not None:
+            self._distance_model = self._pieces.model
+            self._distance_data = self._make_geometry_data(self._pieces.model,
+                                                           self._pieces.n_robot)
+            self._pieces_broadphase = self._manager(self._distance_data, self._pieces.model)
+            self._pieces_callback = pin.CollisionCallBackDefault(
+                self._pieces.model, self._distance_data, True)
+        else:
+            self._distance_model = distance_model(geom, n_robot)
+            self._distance_data = (self.geometry_data if self._distance_model is geom
+                                   else self._make_geometry_data(self._distance_model))
         layout = sphere_layout(robot, geom, moving, self._n_self, obstacle_ids,
                                sphere_bounds=sphere_bounds, distance_geom=self._distance_model)
         self.layout = layout
@@ -211,10 +223,14 @@ class StateQueries:
         slack = self.DISTANCE_SLACK_M
         # Nearest by the spheres first; once a pair's bound reaches the smallest distance
         # found, no later pair can go below it.
+        groups = None if self._pieces is None else self._pieces.pairs
         for k, bound in zip(pairs.tolist(), bounds.tolist(), strict=True):
             if bound >= best:
                 break
-            d = pin.computeDistance(gm, gdata, k).min_distance
+            if groups is None:
+                d = pin.computeDistance(gm, gdata, k).min_distance
+            else:  # the pieces' smallest distance, never more than the meshes'
+                d = min(pin.computeDistance(gm, gdata, p).min_distance for p in groups[k])
             value = (d - margin if k >= n_self else scale * d) - slack
             if value < best:
                 best = value
@@ -234,15 +250,17 @@ class StateQueries:
     ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES = 80
 
     # ----------------------------------------------------------------- construction helpers
-    def _manager(self, gdata: pin.GeometryData) -> Any:
-        """A broad-phase manager over this world's geometries, reading ``gdata``."""
+    def _manager(self, gdata: pin.GeometryData, geom: pin.GeometryModel | None = None) -> Any:
+        """A broad-phase manager over this world's geometries (or those of ``geom``), reading
+        ``gdata``."""
+        geom = self.geometry_model if geom is None else geom
         kind = (pin.BroadPhaseManager_NaiveCollisionManager
-                if self.geometry_model.ngeoms <= self.ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES
+                if geom.ngeoms <= self.ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES
                 else pin.BroadPhaseManager_DynamicAABBTreeCollisionManager)
-        return kind(self.model, self.geometry_model, gdata)
+        return kind(self.model, geom, gdata)
 
-    def _configure(self, gdata: pin.GeometryData, geom: pin.GeometryModel | None = None
-                   ) -> None:
+    def _configure(self, gdata: pin.GeometryData, geom: pin.GeometryModel | None = None,
+                   n_robot: int | None = None) -> None:
         """Request settings every geometry data of this world gets.
 
         Pinocchio turns on Coal's cached GJK guess for every pair. With it, a box-box pair that
@@ -256,20 +274,27 @@ class StateQueries:
             for request in gdata.distanceRequests:
                 request.enable_cached_gjk_guess = False
         if self.margin_m > 0.0:
-            gdata.setSecurityMargins(self.geometry_model if geom is None else geom,
-                                     self._margin_map(0.0, 0.0), True, True)
+            geom = self.geometry_model if geom is None else geom
+            gdata.setSecurityMargins(geom, self._margin_map(0.0, 0.0, geom, n_robot),
+                                     True, True)
 
 
-    def _margin_map(self, extra_env: float, extra_self: float) -> np.ndarray:
-        """Security margins by geometry pair: robot-obstacle pairs ``margin_m + extra_env``,
-        self pairs ``extra_self``."""
-        return margin_map(self.geometry_model.ngeoms, self.robot.collision_model.ngeoms,
+    def _margin_map(self, extra_env: float, extra_self: float,
+                    geom: pin.GeometryModel | None = None, n_robot: int | None = None
+                    ) -> np.ndarray:
+        """Security margins by geometry pair of this world's model (or of ``geom``, whose
+        first ``n_robot`` geometries are the robot's): robot-obstacle pairs
+        ``margin_m + extra_env``, self pairs ``extra_self``."""
+        geom = self.geometry_model if geom is None else geom
+        return margin_map(geom.ngeoms,
+                          self.robot.collision_model.ngeoms if n_robot is None else n_robot,
                           self.margin_m + extra_env, extra_self)
 
-    def _make_geometry_data(self, geom: pin.GeometryModel | None = None) -> pin.GeometryData:
+    def _make_geometry_data(self, geom: pin.GeometryModel | None = None,
+                            n_robot: int | None = None) -> pin.GeometryData:
         geom = self.geometry_model if geom is None else geom
         gdata = pin.GeometryData(geom)
-        self._configure(gdata, geom)
+        self._configure(gdata, geom, n_robot)
         return gdata
 
 
@@ -322,6 +347,17 @@ class StateQueries:
             return False
         q = self.robot.to_q(self._check_dof(x) if validate else x)
         self.checks += 1
+        if self._pieces is not None:
+            if not pin.computeCollisions(self.model, self.data, self._pieces_broadphase,
+                                         self._pieces_callback, q):
+                return True  # the pieces hold the meshes
+            # The meshes of the pair whose pieces touched first, then (if they keep apart,
+            # which is rare) all of them.
+            k = self._pieces.owner[self._pieces_callback.collisionPairIndex]
+            pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
+                                         self.geometry_data)
+            if pin.computeCollision(self.geometry_model, self.geometry_data, k):
+                return False
         return not pin.computeCollisions(self.model, self.data, self._broadphase,
                                          self._callback, q)
 
