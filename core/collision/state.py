@@ -31,6 +31,7 @@ from core.collision._kernels import (
     chain_close_pairs,
     chain_single_joint_radii,
 )
+from core.collision.apart import apart_pairs
 from core.collision.hulls import distance_model, pieces_model, robot_pieces
 from core.collision.layout import sphere_layout
 from core.collision.pairs import ContactPair, contact, margin_map, obstacle_name, static_contacts
@@ -74,6 +75,10 @@ class StateQueries:
         self.sphere_bounds = bool(sphere_bounds)
         self.model = robot.model
         geom = robot.collision_model.copy()
+        # Self pairs proved to keep apart everywhere within the limits are not checked
+        # (:mod:`core.collision.apart`): no configuration or motion can bring them together.
+        for first, second in apart_pairs(robot):
+            geom.removeCollisionPair(pin.CollisionPair(first, second))
         n_robot = geom.ngeoms
         self._links = list(robot.geometry_links) or [""] * n_robot
         names: set[str] = {geom.geometryObjects[i].name for i in range(n_robot)}

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from core.collision import CollisionWorld
 from core.collision._kernels import curvature_bound
+from core.collision.apart import apart_pairs
 from core.model._kernels import chain_hands
 from core.model.kinematics import cartesian_line
 from core.model.robot import Robot
@@ -142,7 +143,8 @@ def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -
     moving = world._moving
     movers = [(moving[i] if i < len(moving) else None, moving[j])
               for i, j in world._self_cols]
-    assert len(movers) == len(robot.self_pairs)
+    # Every self pair the world checks (those proved apart it does not).
+    assert len(movers) == len(robot.self_pairs) - len(apart_pairs(robot))
 
     def relative(k: int) -> list[np.ndarray]:
         points, placements = samples[k]

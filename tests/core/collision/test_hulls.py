@@ -1,7 +1,10 @@
-"""The convex pieces of the robots' meshes: they hold every triangle, and the worlds built on
-them give the meshes' verdicts."""
+"""The convex pieces of the robots' meshes and the self pairs proved to keep apart: the pieces
+hold every triangle, the worlds built on them give the meshes' verdicts, and a dropped pair
+never touches."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import coal
 import numpy as np
@@ -9,6 +12,7 @@ import pinocchio as pin
 import pytest
 from scipy.spatial import ConvexHull
 
+import core.collision.apart as apart
 from core.collision import CollisionWorld
 from core.collision.hulls import hulls_loose, mesh_pieces, robot_pieces
 from core.model.scene import Box, Cylinder, Pose
@@ -80,3 +84,57 @@ def test_state_checks_on_the_pieces_give_the_meshes_verdicts() -> None:
         assert world.is_free(x) == (not hit)
         verdicts.append(hit)
     assert 10 < sum(verdicts) < 290
+
+
+@pytest.mark.parametrize("name", ["ur5", "ur10"])
+def test_pairs_proved_apart_never_touch(name: str) -> None:
+    """The UR arms' flange geometry and second wrist are proved apart (their bounding spheres
+    overlap); at random configurations their meshes never come within the proof's gap, and a
+    world of the robot does not check them."""
+    robot = load_builtin(name)
+    geom = robot.collision_model
+    names = {(geom.geometryObjects[i].name, geom.geometryObjects[k].name)
+             for i, k in apart.apart_pairs(robot)}
+    assert ("wrist_2_link_0", "ee_link_0") in names
+    data, gdata = robot.model.createData(), pin.GeometryData(geom)
+    index = {(p.first, p.second): n for n, p in enumerate(geom.collisionPairs)}
+    rng = np.random.default_rng(4)
+    lower, upper = robot.limits_around(robot.reference)
+    for x in rng.uniform(lower, upper, size=(500, robot.dof)):
+        pin.updateGeometryPlacements(robot.model, data, geom, gdata, robot.to_q(x))
+        for pair in apart.apart_pairs(robot):
+            assert pin.computeDistance(geom, gdata, index[pair]).min_distance > apart.MIN_GAP_M
+    assert CollisionWorld(robot).n_pairs == len(geom.collisionPairs) - len(names)
+
+
+def test_a_pair_that_can_touch_is_kept() -> None:
+    """The UR10's forearm and second wrist collide at some configurations: never dropped."""
+    robot = load_builtin("ur10")
+    geom = robot.collision_model
+    k = next(n for n, p in enumerate(geom.collisionPairs)
+             if {geom.geometryObjects[p.first].name, geom.geometryObjects[p.second].name}
+             == {"forearm_link_0", "wrist_2_link_0"})
+    pair = geom.collisionPairs[k]
+    data, gdata = robot.model.createData(), pin.GeometryData(geom)
+    rng = np.random.default_rng(0)
+    lower, upper = robot.limits_around(robot.reference)
+    touching = 0
+    for x in rng.uniform(lower, upper, size=(600, robot.dof)):
+        pin.updateGeometryPlacements(robot.model, data, geom, gdata, robot.to_q(x))
+        touching += pin.computeCollision(geom, gdata, k)
+    assert touching > 0
+    assert (pair.first, pair.second) not in apart.apart_pairs(robot)
+
+
+def test_narrower_limits_are_not_reused_for_wider_ones() -> None:
+    """What was proved within narrower limits is not taken for a robot with wider ones."""
+    robot = load_builtin("ur5")
+    apart._cache.clear()
+    fresh = apart.apart_pairs(robot)
+    apart._cache.clear()
+    narrow = dataclasses.replace(robot, lower=robot.reference - 0.05,
+                                 upper=robot.reference + 0.05)
+    proved_narrow = apart.apart_pairs(narrow)
+    assert proved_narrow >= fresh  # a small box keeps more pairs apart
+    assert len(proved_narrow) > len(fresh)
+    assert apart.apart_pairs(robot) == fresh
