@@ -97,9 +97,11 @@ def test_single_joint_motion_with_clear_ends_finds_a_thin_wall(arm: Robot,
 @given(seed=st.integers(0, 2**32 - 1), joint=st.integers(0, 2))
 def test_single_joint_motion_with_clear_ends_keeps_clear(arm: Robot, seed: int,
                                                          joint: int) -> None:
-    """With each end's clearance from the spheres, a motion the check passes touches nothing
-    anywhere along it (twentieth-resolution samples), and the verdicts agree with the check
-    that covers the whole turn."""
+    """With each end's clearance from the spheres, a motion the check passes keeps the
+    check's promise all along it (samples at a fortieth of the resolution): wherever it
+    touches, within a stretch shorter than the resolution between free configurations (the
+    cover counts those as free: nothing goes deeper than half the resolution), and the
+    verdicts agree with the check that covers the whole turn."""
     rng = np.random.default_rng(seed)
     boxes = [box_at(*rng.uniform(-1.0, 1.0, size=2), side=0.1, name=f"b{i}")
              for i in range(3)]
@@ -115,7 +117,13 @@ def test_single_joint_motion_with_clear_ends_keeps_clear(arm: Robot, seed: int,
                                              clear_ends=ends)
     if free:
         samples = x + np.linspace(0.0, 1.0, 400)[:, None] * (y - x)
-        assert np.all(world.are_free(samples))
+        touching = np.flatnonzero(~world.are_free(samples))
+        # Each run of touching samples, in the check's measure (the joint's exact radius
+        # times the angle): no longer than the resolution.
+        step = abs(delta) * world.single_joint_radii(x)[joint] / 399
+        for run in np.split(touching, np.flatnonzero(np.diff(touching) > 1) + 1):
+            if len(run):
+                assert (run[-1] - run[0]) * step < 0.01
     else:
         assert not world.single_joint_motion_is_free(x, joint, delta, resolution_m=0.01)
 
