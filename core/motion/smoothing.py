@@ -169,23 +169,39 @@ def fit_piece(x: np.ndarray, degree: int, *, u0: float = 0.0,
         raise InvalidInputError(f"degree must be at least {n_cond - 1}", field="degree")
     if degree - n_cond + 1 > max(0, n - 2):
         raise InvalidInputError("degree too high for the number of nodes", field="degree")
-    u1 = u0 + n - 1
-    scale = 2.0 / (u1 - u0)  # dt/du
+    matrix, project = _system(n, degree, len(starts), len(ends))
+    rhs = [x[0], x[-1], *starts, *ends]
+    if project is not None:
+        rhs.extend(project @ x[1:n - 1])
+    coef = np.linalg.solve(matrix, np.array(rhs))
+    return Piece(u0, u0 + n - 1, coef)
+
+
+@functools.lru_cache(maxsize=1024)
+def _system(n: int, degree: int, n_starts: int, n_ends: int
+            ) -> tuple[np.ndarray, np.ndarray | None]:
+    """System (9) for ``n`` nodes at ``degree`` with ``n_starts`` and ``n_ends`` derivative
+    conditions at the ends: its matrix, and the map ``Q^T`` (None without orthogonality
+    conditions) that takes the inner nodes to their part of the right side. It depends on
+    these counts alone, and a plan fits the same few many times over (read-only, kept)."""
+    scale = 2.0 / (n - 1)  # dt/du
     s = np.arange(n) / (n - 1)
     t = 2.0 * s - 1.0
-    rows = list(_conditions(n, degree, scale, starts, ends))
-    rhs = [x[0], x[-1], *starts, *ends]
-    n_orth = degree + 1 - n_cond
-    if n_orth > 0:
+    rows = list(_conditions(n, degree, scale, np.zeros((n_starts, 0)), np.zeros((n_ends, 0))))
+    project = None
+    n_cond = 2 + n_starts + n_ends
+    if degree + 1 - n_cond > 0:
         inner = slice(1, n - 1)
         B = _basis(t[inner], degree)
         # Orthonormal basis of span{s^c, ..., s^m} on the inner nodes.
         powers = np.column_stack([s[inner] ** p for p in range(n_cond, degree + 1)])
         Q, _ = np.linalg.qr(powers)
         rows.extend(Q.T @ B)
-        rhs.extend(Q.T @ x[inner])
-    coef = np.linalg.solve(np.array(rows), np.array(rhs))
-    return Piece(u0, u1, coef)
+        project = Q.T
+        project.flags.writeable = False
+    matrix = np.array(rows)
+    matrix.flags.writeable = False
+    return matrix, project
 
 
 #: Samples per node interval at which a fit held within position limits is constrained.
