@@ -10,7 +10,9 @@ differ by ``delta`` with ``sum_j rho_j |delta_j| < d``, where ``rho_j`` bounds h
 of the geometry that joint j carries is from j's axis (the joint offsets down the chain to
 the geometry, then the geometry's bounding sphere; 1 for a sliding joint). Boxes are halved,
 the longest first, until every one is certified; a pair that comes within
-:data:`MIN_GAP_M` somewhere, or that needs more than :data:`MAX_EVALUATIONS` distances, is kept.
+:data:`MIN_GAP_M` somewhere, or that needs more than :data:`MAX_EVALUATIONS` distances, is kept;
+so is every pair after a robot's first :data:`ROBOT_EVALUATIONS` (a robot of many close pairs
+costs its first world a bounded time, about 0.6 s).
 
 MoveIt's setup assistant marks such pairs "Never" from random samples, which may miss a rare
 contact; here a pair is dropped only with the cover that proves it. On the UR arms the flange's
@@ -38,6 +40,8 @@ __all__ = ["apart_pairs"]
 MIN_GAP_M = 1e-3
 #: Distances measured per pair before it is kept unproved.
 MAX_EVALUATIONS = 3000
+#: Distances measured per robot, all its pairs together.
+ROBOT_EVALUATIONS = 20000
 #: Taken off Coal's distances before they certify (m), as in the world's cover.
 _SLACK_M = 1e-5
 
@@ -77,14 +81,17 @@ def _reach(obj: Any) -> float:
     return float(np.linalg.norm(centre)) + float(shape.aabb_radius)
 
 
-def _pair_model(geom: pin.GeometryModel, i: int, k: int) -> pin.GeometryModel:
-    """Geometries ``i`` and ``k`` alone, meshes as their convex pieces, every piece of one
-    paired with every piece of the other."""
+def _pair_model(geom: pin.GeometryModel, i: int, k: int,
+                pieces: dict[int, list[Any]]) -> pin.GeometryModel:
+    """Geometries ``i`` and ``k`` alone, meshes as their convex pieces (kept in ``pieces``
+    by geometry), every piece of one paired with every piece of the other."""
     out = pin.GeometryModel()
     sides = []
     for g in (i, k):
         obj = geom.geometryObjects[g]
-        shapes = mesh_pieces(obj.geometry) or [obj.geometry]
+        if g not in pieces:
+            pieces[g] = mesh_pieces(obj.geometry) or [obj.geometry]
+        shapes = pieces[g]
         sides.append([out.addGeometryObject(pin.GeometryObject(
             f"{obj.name}#{n}", obj.parentJoint, obj.parentFrame, obj.placement, shape))
             for n, shape in enumerate(shapes)])
@@ -94,8 +101,11 @@ def _pair_model(geom: pin.GeometryModel, i: int, k: int) -> pin.GeometryModel:
     return out
 
 
-def _proved_apart(robot: Robot, i: int, k: int, lower: np.ndarray, upper: np.ndarray) -> bool:
-    """Does the self pair of geometries ``i``, ``k`` keep apart everywhere in the box?"""
+def _proved_apart(robot: Robot, i: int, k: int, lower: np.ndarray, upper: np.ndarray,
+                  budget: list[int], pieces: dict[int, list[Any]]) -> bool:
+    """Does the self pair of geometries ``i``, ``k`` keep apart everywhere in the box?
+    ``budget``: the robot's distances left (one item, counted down); ``pieces``: the
+    geometries' convex pieces so far."""
     model, geom = robot.model, robot.collision_model
     up_i = _ancestors(model, geom.geometryObjects[i].parentJoint)
     up_k = _ancestors(model, geom.geometryObjects[k].parentJoint)
@@ -112,7 +122,7 @@ def _proved_apart(robot: Robot, i: int, k: int, lower: np.ndarray, upper: np.nda
             rho.append(_radius(robot, j, chain[:n], reach))
     columns = [j - 1 for j in joints]
     rho_arr = np.array(rho)
-    pair = _pair_model(geom, i, k)
+    pair = _pair_model(geom, i, k, pieces)
     data, gdata = model.createData(), pin.GeometryData(pair)
     x = np.array(robot.reference, dtype=float)
 
@@ -128,7 +138,8 @@ def _proved_apart(robot: Robot, i: int, k: int, lower: np.ndarray, upper: np.nda
     while boxes:
         centre, half = boxes.pop()
         evaluations += 1
-        if evaluations > MAX_EVALUATIONS:
+        budget[0] -= 1
+        if evaluations > MAX_EVALUATIONS or budget[0] < 0:
             return False
         d = distance(centre)
         if d <= MIN_GAP_M:
@@ -156,9 +167,10 @@ def apart_pairs(robot: Robot) -> frozenset[tuple[int, int]]:
         for held, lo, hi, found in _cache.get(id(geom), []):
             if held is geom and np.all(lower >= lo) and np.all(upper <= hi):
                 return found
+    budget, pieces = [ROBOT_EVALUATIONS], dict[int, list[Any]]()
     found = frozenset(
         (p.first, p.second) for p in geom.collisionPairs
-        if _proved_apart(robot, p.first, p.second, lower, upper))
+        if _proved_apart(robot, p.first, p.second, lower, upper, budget, pieces))
     with _lock:
         # The model is held with its entries, so its id cannot pass to another meanwhile.
         _cache.setdefault(id(geom), []).append((geom, lower, upper, found))

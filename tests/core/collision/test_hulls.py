@@ -138,3 +138,15 @@ def test_narrower_limits_are_not_reused_for_wider_ones() -> None:
     assert proved_narrow >= fresh  # a small box keeps more pairs apart
     assert len(proved_narrow) > len(fresh)
     assert apart.apart_pairs(robot) == fresh
+
+
+def test_a_robot_s_proofs_stop_at_its_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Past the robot's budget of distances every remaining pair is kept: with room for a
+    few distances only, the UR5 proves none of the pairs it proves with the full budget."""
+    robot = load_builtin("ur5")
+    apart._cache.clear()
+    assert apart.apart_pairs(robot)
+    apart._cache.clear()
+    monkeypatch.setattr(apart, "ROBOT_EVALUATIONS", 3)
+    assert apart.apart_pairs(robot) == frozenset()
+    apart._cache.clear()
