@@ -26,7 +26,7 @@ from __future__ import annotations
 import threading
 import warnings
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -37,7 +37,8 @@ import pinocchio as pin
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["PiecesModel", "distance_model", "mesh_pieces", "pieces_model", "robot_pieces"]
+__all__ = ["PiecesModel", "distance_model", "mesh_pieces", "pieces_model", "robot_hulls",
+           "robot_pieces"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -48,8 +49,8 @@ LOOSE_SHARE = 0.05
 SAMPLES = 200
 #: Rounds of k-means on the triangles' centroids.
 _ROUNDS = 12
-#: Collision models whose pieces are kept, most recently used last.
-_KEPT = 32
+#: What is kept per collision model (hulls, pieces), most recently used last.
+_KEPT = 64
 
 
 def _solid(points: np.ndarray) -> bool:
@@ -73,11 +74,19 @@ def _solid_hull(shape: Any) -> Any | None:
     return convex
 
 
-def distance_model(geom: pin.GeometryModel, n_robot: int) -> pin.GeometryModel:
-    """``geom`` itself, or where some of its first ``n_robot`` geometries (the robot's) are
-    triangle meshes, a copy (the same objects and pairs) with those as their hulls."""
-    hulls = {g: h for g in range(n_robot)
-             if (h := _solid_hull(geom.geometryObjects[g].geometry)) is not None}
+def robot_hulls(robot: Robot) -> dict[int, Any]:
+    """The hulls of the robot's triangle meshes, by geometry index (none for other shapes):
+    built once per collision model (a few tens of milliseconds on the xArm7, which every
+    world paid before)."""
+    geom = robot.collision_model
+    return _per_model(geom, "hulls", lambda: {
+        g: h for g in range(geom.ngeoms)
+        if (h := _solid_hull(geom.geometryObjects[g].geometry)) is not None})
+
+
+def distance_model(geom: pin.GeometryModel, hulls: dict[int, Any]) -> pin.GeometryModel:
+    """``geom`` itself, or where ``hulls`` (:func:`robot_hulls`) has some of its geometries,
+    a copy (the same objects and pairs) with those as their hulls."""
     if not hulls:
         return geom
     copy = geom.copy()
@@ -149,7 +158,7 @@ def hulls_loose(robot: Robot) -> bool:
     """Do some self pair's hulls touch where its meshes keep apart, at more than
     :data:`LOOSE_SHARE` of :data:`SAMPLES` configurations drawn (seeded) within the limits?"""
     geom = robot.collision_model
-    hulls = distance_model(geom, geom.ngeoms)
+    hulls = distance_model(geom, robot_hulls(robot))
     if hulls is geom or not len(geom.collisionPairs):
         return False
     model, data = robot.model, robot.model.createData()
@@ -165,9 +174,28 @@ def hulls_loose(robot: Robot) -> bool:
     return bool(np.max(false) > LOOSE_SHARE * SAMPLES)
 
 
-_cache: OrderedDict[int, tuple[pin.GeometryModel, tuple[tuple[Any, ...] | None, ...] | None]] \
-    = OrderedDict()
-_lock = threading.Lock()
+_cache: OrderedDict[tuple[int, str], tuple[pin.GeometryModel, Any]] = OrderedDict()
+# Re-entrant: the pieces are made after the hulls, from within the same lock. Held while a
+# value is made, so that two requests' first worlds do not build the same hulls at once
+# (building one sets the mesh's own convex shape).
+_lock = threading.RLock()
+
+
+def _per_model(geom: pin.GeometryModel, kind: str, make: Callable[[], Any]) -> Any:
+    """What ``make`` gives for the collision model ``geom``, made once per model and kind
+    (the last few models' are kept)."""
+    key = (id(geom), kind)
+    with _lock:
+        entry = _cache.get(key)
+        if entry is not None and entry[0] is geom:
+            _cache.move_to_end(key)
+            return entry[1]
+        value = make()
+        # The model is held with its value, so its id cannot pass to another one meanwhile.
+        _cache[key] = (geom, value)
+        while len(_cache) > _KEPT:
+            _cache.popitem(last=False)
+        return value
 
 
 def robot_pieces(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
@@ -175,22 +203,10 @@ def robot_pieces(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
     where it has none) where the robot's hulls are loose (:func:`hulls_loose`); else None.
     Found once per collision model (the last few are kept)."""
     geom = robot.collision_model
-    key = id(geom)
-    with _lock:
-        entry = _cache.get(key)
-        if entry is not None and entry[0] is geom:
-            _cache.move_to_end(key)
-            return entry[1]
-    out = (tuple(None if (p := mesh_pieces(geom.geometryObjects[g].geometry)) is None
-                 else tuple(p) for g in range(geom.ngeoms))
-           if hulls_loose(robot) else None)
-    with _lock:
-        # The model is held with its pieces, so its id cannot pass to another one meanwhile.
-        _cache[key] = (geom, out)
-        _cache.move_to_end(key)
-        while len(_cache) > _KEPT:
-            _cache.popitem(last=False)
-    return out
+    return _per_model(geom, "pieces", lambda: (
+        tuple(None if (p := mesh_pieces(geom.geometryObjects[g].geometry)) is None
+              else tuple(p) for g in range(geom.ngeoms))
+        if hulls_loose(robot) else None))
 
 
 @dataclass(frozen=True)

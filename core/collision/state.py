@@ -32,7 +32,7 @@ from core.collision._kernels import (
     chain_single_joint_radii,
 )
 from core.collision.apart import apart_pairs
-from core.collision.hulls import distance_model, pieces_model, robot_pieces
+from core.collision.hulls import distance_model, pieces_model, robot_hulls, robot_pieces
 from core.collision.layout import sphere_layout
 from core.collision.pairs import ContactPair, contact, margin_map, obstacle_name, static_contacts
 from core.errors import InvalidInputError
@@ -128,7 +128,7 @@ class StateQueries:
             self._pieces_callback = pin.CollisionCallBackDefault(
                 self._pieces.model, self._distance_data, True)
         else:
-            self._distance_model = distance_model(geom, n_robot)
+            self._distance_model = distance_model(geom, robot_hulls(robot))
             self._distance_data = (self.geometry_data if self._distance_model is geom
                                    else self._make_geometry_data(self._distance_model))
         layout = sphere_layout(robot, geom, moving, self._n_self, obstacle_ids,
