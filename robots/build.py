@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
+from core.collision.hulls import spans_volume
 from core.collision.pointsweep import mesh_triangles
 from core.errors import InvalidRobotError
 from core.model.robot import JointKind, Robot
@@ -150,9 +151,7 @@ def _is_convex(vertices: np.ndarray, triangles: np.ndarray) -> bool:
         return False
     if len(np.unique(triangles)) != len(vertices):
         return False  # a vertex no triangle uses would widen the hull
-    centred = vertices - vertices.mean(axis=0)
-    singular = np.linalg.svd(centred, compute_uv=False)
-    if singular[2] <= 1e-9 * max(singular[0], 1e-300):
+    if not spans_volume(vertices):
         return False  # flat or thinner: no solid to stand for it (and Coal's qhull would crash)
     try:
         hull = ConvexHull(vertices)

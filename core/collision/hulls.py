@@ -37,8 +37,8 @@ import pinocchio as pin
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["PiecesModel", "distance_model", "mesh_pieces", "pieces_model", "robot_hulls",
-           "robot_pieces"]
+__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_pieces", "pieces_model",
+           "robot_hulls", "robot_pieces", "spans_volume"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -53,12 +53,20 @@ _ROUNDS = 12
 _KEPT = 64
 
 
-def _solid(points: np.ndarray) -> bool:
-    """Do ``points`` span a volume (qhull fails on flat or thinner sets)?"""
+#: A point set thinner than this share of its extent counts as flat. Coal's qhull fails on
+#: flat sets and crashed the process (a segmentation fault) on random points a hundred
+#: millionth as thick as they are wide; at a ten millionth it held. Flat meshes keep their
+#: triangles.
+FLAT_SHARE = 1e-6
+
+
+def spans_volume(points: np.ndarray) -> bool:
+    """Do ``points`` ``(n, 3)`` span a volume that Coal's qhull can take (see
+    :data:`FLAT_SHARE`)? Ask before every hull Coal builds."""
     if len(points) < 4:
         return False
     singular = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
-    return bool(singular[2] > 1e-9 * max(singular[0], 1e-300))
+    return bool(singular[2] > FLAT_SHARE * max(singular[0], 1e-300))
 
 
 def _solid_hull(shape: Any) -> Any | None:
@@ -66,7 +74,7 @@ def _solid_hull(shape: Any) -> Any | None:
     None for other shapes and for meshes with no volume."""
     if not isinstance(shape, coal.BVHModelBase):
         return None
-    if not _solid(np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)):
+    if not spans_volume(np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)):
         return None
     shape.buildConvexHull(True, "Qt")
     convex = shape.convex
@@ -131,14 +139,14 @@ def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
     triangles = np.array([[t[0], t[1], t[2]] for t in
                           (shape.tri_indices(i) for i in range(shape.num_tris))],
                          dtype=np.int64)
-    if not _solid(vertices[np.unique(triangles)]):
+    if not spans_volume(vertices[np.unique(triangles)]):
         return None
     centroids = vertices[triangles].mean(axis=1)
     for count in range(min(k, len(triangles)), 1, -1):
         label = _groups(centroids, count)
         groups = [vertices[np.unique(triangles[label == j])]
                   for j in range(count) if np.any(label == j)]
-        if all(_solid(points) for points in groups):
+        if all(spans_volume(points) for points in groups):
             return [_hull_of(points) for points in groups]
     return [_hull_of(vertices[np.unique(triangles)])]
 

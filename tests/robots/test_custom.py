@@ -332,6 +332,10 @@ class TestConvexMeshes:
         assert not _is_convex(flat, t)  # no volume (Coal's qhull would crash on it)
         assert not _is_convex(np.vstack([v, [1.0, 0.0, 0.0]]), t)  # an unused far vertex
         assert not _is_convex(v, t[:3])
+        # A plate a hundred millionth as thick as it is wide: Coal's qhull crashed the
+        # process on it (a segmentation fault) when it became a convex shape.
+        plate = v * np.array([3.0, 2.0, 6e-8])
+        assert not _is_convex(plate, t)
 
     def test_builtin_meshes_become_convex_only_where_they_are(self) -> None:
         registry = RobotRegistry()

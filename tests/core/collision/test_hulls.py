@@ -14,7 +14,7 @@ from scipy.spatial import ConvexHull
 
 import core.collision.apart as apart
 from core.collision import CollisionWorld
-from core.collision.hulls import hulls_loose, mesh_pieces, robot_pieces
+from core.collision.hulls import _solid_hull, hulls_loose, mesh_pieces, robot_pieces
 from core.model.scene import Box, Cylinder, Pose
 from robots.builtin import load_builtin
 
@@ -150,3 +150,18 @@ def test_a_robot_s_proofs_stop_at_its_budget(monkeypatch: pytest.MonkeyPatch) ->
     monkeypatch.setattr(apart, "ROBOT_EVALUATIONS", 3)
     assert apart.apart_pairs(robot) == frozenset()
     apart._cache.clear()
+
+
+def test_a_nearly_flat_mesh_keeps_its_triangles() -> None:
+    """A mesh a hundred millionth as thick as it is wide (Coal's qhull crashed the process on
+    such points) gets neither a hull nor pieces: it is checked as it is."""
+    rng = np.random.default_rng(0)
+    points = rng.uniform(size=(40, 3)) * np.array([0.3, 0.2, 3e-9])
+    mesh = coal.BVHModelOBBRSS()
+    mesh.beginModel(38, 40)
+    for i in range(1, 39):
+        mesh.addTriangle(points[0], points[i], points[i + 1])
+    mesh.endModel()
+    assert mesh.num_tris == 38
+    assert mesh_pieces(mesh) is None
+    assert _solid_hull(mesh) is None
