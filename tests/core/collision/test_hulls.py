@@ -86,6 +86,22 @@ def test_state_checks_on_the_pieces_give_the_meshes_verdicts() -> None:
     assert 10 < sum(verdicts) < 290
 
 
+def test_the_pieces_keep_the_safety_margin() -> None:
+    """With a safety margin the pieces carry it too: the verdicts of a UR10 world asking the
+    pieces first are those of the same world asking the meshes only."""
+    robot = load_builtin("ur10")
+    world = CollisionWorld(robot, _scene(), margin_m=0.03)
+    pieces = world._pieces
+    assert pieces is not None
+    X = np.random.default_rng(3).uniform(*robot.limits_around(robot.reference),
+                                         size=(300, robot.dof))
+    first = [world.is_free(x) for x in X]
+    world._pieces = None
+    meshes = [world.is_free(x) for x in X]
+    assert first == meshes
+    assert 10 < meshes.count(False) < 290
+
+
 @pytest.mark.parametrize("name", ["ur5", "ur10"])
 def test_pairs_proved_apart_never_touch(name: str) -> None:
     """The UR arms' flange geometry and second wrist are proved apart (their bounding spheres
