@@ -17,8 +17,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
-from core.collision.hulls import spans_volume
-from core.collision.pointsweep import mesh_triangles
+from core.collision.hulls import mesh_hull, mesh_triangles, spans_volume
 from core.errors import InvalidRobotError
 from core.model.robot import JointKind, Robot
 from robots.limits import parse_joint_limits
@@ -187,10 +186,9 @@ def _convex_shapes(geom: pin.GeometryModel) -> None:
         vertices, triangles = mesh_triangles(shape)
         if not _is_convex(vertices, triangles):
             continue
-        shape.buildConvexHull(True, "Qt")
-        convex = shape.convex
-        convex.computeLocalAABB()
-        obj.geometry = convex
+        convex = mesh_hull(shape)
+        if convex is not None:  # always, for a convex mesh (it spans a volume)
+            obj.geometry = convex
 
 
 def _group(srdf: SrdfInfo | None, group: str, info: UrdfInfo, ee_frame: str | None

@@ -9,7 +9,7 @@ import math
 import coal
 import numpy as np
 
-from core.collision.pointsweep import mesh_triangles
+from core.collision.hulls import mesh_triangles
 from core.model.scene import Box, Capsule, Cylinder, Mesh, Obstacle, PointCloud, Sphere
 
 __all__ = ["MAX_DRAWN_CELLS", "box_mesh", "coal_mesh", "obstacle_mesh"]

@@ -37,8 +37,8 @@ import pinocchio as pin
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_pieces", "pieces_model",
-           "robot_hulls", "robot_pieces", "spans_volume"]
+__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_pieces",
+           "mesh_triangles", "pieces_model", "robot_hulls", "robot_pieces", "spans_volume"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -69,7 +69,21 @@ def spans_volume(points: np.ndarray) -> bool:
     return bool(singular[2] > FLAT_SHARE * max(singular[0], 1e-300))
 
 
-def _solid_hull(shape: Any) -> Any | None:
+def mesh_triangles(geometry: coal.BVHModelBase | coal.ConvexBase
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """A Coal mesh's (or triangulated convex shape's) vertices ``(V, 3)`` (its own frame, m)
+    and triangles ``(T, 3)``."""
+    if isinstance(geometry, coal.ConvexBase):
+        vertices = np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
+        faces = (geometry.polygons(i) for i in range(geometry.num_polygons))
+    else:
+        vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
+        faces = (geometry.tri_indices(i) for i in range(geometry.num_tris))
+    triangles = np.array([[t[0], t[1], t[2]] for t in faces], dtype=np.int64).reshape(-1, 3)
+    return vertices, triangles
+
+
+def mesh_hull(shape: Any) -> Any | None:
     """The convex hull of a triangle mesh as a Coal convex shape, its bounding box computed;
     None for other shapes and for meshes with no volume."""
     if not isinstance(shape, coal.BVHModelBase):
@@ -89,7 +103,7 @@ def robot_hulls(robot: Robot) -> dict[int, Any]:
     geom = robot.collision_model
     return _per_model(geom, "hulls", lambda: {
         g: h for g in range(geom.ngeoms)
-        if (h := _solid_hull(geom.geometryObjects[g].geometry)) is not None})
+        if (h := mesh_hull(geom.geometryObjects[g].geometry)) is not None})
 
 
 def distance_model(geom: pin.GeometryModel, hulls: dict[int, Any]) -> pin.GeometryModel:
@@ -135,10 +149,7 @@ def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
     split into fewer groups, down to the one hull of the whole mesh."""
     if not isinstance(shape, coal.BVHModelBase) or shape.num_tris == 0:
         return None
-    vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
-    triangles = np.array([[t[0], t[1], t[2]] for t in
-                          (shape.tri_indices(i) for i in range(shape.num_tris))],
-                         dtype=np.int64)
+    vertices, triangles = mesh_triangles(shape)
     if not spans_volume(vertices[np.unique(triangles)]):
         return None
     centroids = vertices[triangles].mean(axis=1)

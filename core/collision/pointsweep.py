@@ -35,11 +35,12 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision.cover import CollisionWorld
+from core.collision.hulls import mesh_triangles
 from core.errors import InvalidInputError, ResourceLimitError
 from core.model.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Sphere
 
 __all__ = ["MAX_COMPONENT_POINTS", "Component", "PointSweepChecker", "SweepStats",
-           "mesh_triangles", "surface_points"]
+           "surface_points"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,20 +158,6 @@ def _surface(vertices: np.ndarray, triangles: np.ndarray, spacing: float,
     # A marked cell reaches up to one cell diagonal beyond the surface.
     radius = float(np.max(np.linalg.norm(vertices, axis=1))) + math.sqrt(3.0) * spacing
     return Component(name, points, cells.contains, radius)
-
-
-def mesh_triangles(geometry: coal.BVHModelBase | coal.ConvexBase
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """A Coal mesh's (or triangulated convex shape's) vertices ``(V, 3)`` (its own frame, m)
-    and triangles ``(T, 3)``."""
-    if isinstance(geometry, coal.ConvexBase):
-        vertices = np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
-        faces = (geometry.polygons(i) for i in range(geometry.num_polygons))
-    else:
-        vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
-        faces = (geometry.tri_indices(i) for i in range(geometry.num_tris))
-    triangles = np.array([[t[0], t[1], t[2]] for t in faces], dtype=np.int64).reshape(-1, 3)
-    return vertices, triangles
 
 
 def _from_coal(geometry: coal.CollisionGeometry, spacing: float, name: str) -> Component:

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision import CollisionWorld
-from core.collision.pointsweep import mesh_triangles
+from core.collision.hulls import mesh_triangles
 from core.model.scene import Box, Pose
 
 

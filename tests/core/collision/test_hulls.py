@@ -14,16 +14,15 @@ from scipy.spatial import ConvexHull
 
 import core.collision.apart as apart
 from core.collision import CollisionWorld
-from core.collision.hulls import _solid_hull, hulls_loose, mesh_pieces, robot_pieces
+from core.collision.hulls import (
+    hulls_loose,
+    mesh_hull,
+    mesh_pieces,
+    mesh_triangles,
+    robot_pieces,
+)
 from core.model.scene import Box, Cylinder, Pose
 from robots.builtin import load_builtin
-
-
-def _triangles(shape) -> tuple[np.ndarray, np.ndarray]:
-    vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
-    triangles = np.array([[t[0], t[1], t[2]] for t in
-                          (shape.tri_indices(i) for i in range(shape.num_tris))])
-    return vertices, triangles
 
 
 def _points(convex) -> np.ndarray:
@@ -48,7 +47,7 @@ def test_every_triangle_lies_in_one_piece(name: str) -> None:
         shape = geom.geometryObjects[g].geometry
         pieces = mesh_pieces(shape)
         assert pieces is not None and 1 < len(pieces) <= 3
-        vertices, triangles = _triangles(shape)
+        vertices, triangles = mesh_triangles(shape)
         # Inside a piece: no facet's plane has the point outside (qhull's outward normals).
         planes = [ConvexHull(_points(p)).equations for p in pieces]
         inside = np.stack([np.all(e[:, :3] @ vertices.T + e[:, 3:] <= 1e-9, axis=0)
@@ -180,4 +179,4 @@ def test_a_nearly_flat_mesh_keeps_its_triangles() -> None:
     mesh.endModel()
     assert mesh.num_tris == 38
     assert mesh_pieces(mesh) is None
-    assert _solid_hull(mesh) is None
+    assert mesh_hull(mesh) is None
