@@ -24,7 +24,6 @@ where a piece touches, and measure distances on the pieces
 from __future__ import annotations
 
 import threading
-import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -33,6 +32,8 @@ from typing import TYPE_CHECKING, Any
 import coal
 import numpy as np
 import pinocchio as pin
+
+from core.collision.pairs import plain_geometry_data
 
 if TYPE_CHECKING:
     from core.model.robot import Robot
@@ -162,17 +163,6 @@ def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
     return [_hull_of(vertices[np.unique(triangles)])]
 
 
-def _plain_data(geom: pin.GeometryModel) -> pin.GeometryData:
-    """Geometry data without Coal's cached GJK guess (see
-    :meth:`core.collision.state.StateQueries._configure`)."""
-    data = pin.GeometryData(geom)
-    with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
-        warnings.simplefilter("ignore", DeprecationWarning)
-        for request in data.collisionRequests:
-            request.enable_cached_gjk_guess = False
-    return data
-
-
 def hulls_loose(robot: Robot) -> bool:
     """Do some self pair's hulls touch where its meshes keep apart, at more than
     :data:`LOOSE_SHARE` of :data:`SAMPLES` configurations drawn (seeded) within the limits?"""
@@ -181,7 +171,7 @@ def hulls_loose(robot: Robot) -> bool:
     if hulls is geom or not len(geom.collisionPairs):
         return False
     model, data = robot.model, robot.model.createData()
-    mesh_data, hull_data = _plain_data(geom), _plain_data(hulls)
+    mesh_data, hull_data = plain_geometry_data(geom), plain_geometry_data(hulls)
     lower, upper = robot.limits_around(robot.reference)
     false = np.zeros(len(geom.collisionPairs))
     for x in np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof)):

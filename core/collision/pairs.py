@@ -10,6 +10,7 @@ obstacles are checked once, by :func:`static_contacts`.
 from __future__ import annotations
 
 import enum
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ import pinocchio as pin
 from core.model.scene import Obstacle
 
 __all__ = ["ContactPair", "PairKind", "contact", "margin_map", "obstacle_name",
-           "static_contacts"]
+           "plain_geometry_data", "static_contacts"]
 
 
 class PairKind(enum.Enum):
@@ -49,6 +50,23 @@ def contact(geom: pin.GeometryModel, links: list[str], n_robot: int, i: int,
     kind = PairKind.ENVIRONMENT if j >= n_robot else PairKind.SELF
     return ContactPair(geom.geometryObjects[i].name, geom.geometryObjects[j].name, kind,
                        links[i], links[j])
+
+
+def plain_geometry_data(geom: pin.GeometryModel) -> pin.GeometryData:
+    """Geometry data for ``geom`` with Coal's cached GJK guess off for every pair.
+
+    Pinocchio turns the guess on. With it, a box-box pair that collides was reported free
+    right after a query at a free configuration (a silent wrong answer, reproduced in the
+    tests); the default guess costs a few percent, no more.
+    """
+    data = pin.GeometryData(geom)
+    with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for request in data.collisionRequests:
+            request.enable_cached_gjk_guess = False
+        for request in data.distanceRequests:
+            request.enable_cached_gjk_guess = False
+    return data
 
 
 def margin_map(n_geoms: int, n_robot: int, env: float, self_: float) -> np.ndarray:

@@ -18,7 +18,6 @@ The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Sequence
 from typing import Any, Self
 
@@ -34,7 +33,14 @@ from core.collision._kernels import (
 from core.collision.apart import apart_pairs
 from core.collision.hulls import distance_model, pieces_model, robot_hulls, robot_pieces
 from core.collision.layout import sphere_layout
-from core.collision.pairs import ContactPair, contact, margin_map, obstacle_name, static_contacts
+from core.collision.pairs import (
+    ContactPair,
+    contact,
+    margin_map,
+    obstacle_name,
+    plain_geometry_data,
+    static_contacts,
+)
 from core.errors import InvalidInputError
 from core.model.kinematics import Chain, cross
 from core.model.robot import Robot
@@ -264,24 +270,6 @@ class StateQueries:
                 else pin.BroadPhaseManager_DynamicAABBTreeCollisionManager)
         return kind(self.model, geom, gdata)
 
-    def _configure(self, gdata: pin.GeometryData, geom: pin.GeometryModel | None = None,
-                   n_robot: int | None = None) -> None:
-        """Request settings every geometry data of this world gets.
-
-        Pinocchio turns on Coal's cached GJK guess for every pair. With it, a box-box pair that
-        collides was reported free right after a query at a free configuration (a silent wrong
-        answer, reproduced in the tests); the default guess costs a few percent, no more.
-        """
-        with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
-            warnings.simplefilter("ignore", DeprecationWarning)
-            for request in gdata.collisionRequests:
-                request.enable_cached_gjk_guess = False
-            for request in gdata.distanceRequests:
-                request.enable_cached_gjk_guess = False
-        if self.margin_m > 0.0:
-            geom = self.geometry_model if geom is None else geom
-            gdata.setSecurityMargins(geom, self._margin_map(0.0, 0.0, geom, n_robot),
-                                     True, True)
 
 
     def _margin_map(self, extra_env: float, extra_self: float,
@@ -297,9 +285,15 @@ class StateQueries:
 
     def _make_geometry_data(self, geom: pin.GeometryModel | None = None,
                             n_robot: int | None = None) -> pin.GeometryData:
+        """Geometry data for this world's model (or ``geom``, whose first ``n_robot``
+        geometries are the robot's) with the settings every one of this world's gets: no
+        cached GJK guess (:func:`core.collision.pairs.plain_geometry_data`), and the safety
+        margin on the robot-obstacle pairs."""
         geom = self.geometry_model if geom is None else geom
-        gdata = pin.GeometryData(geom)
-        self._configure(gdata, geom, n_robot)
+        gdata = plain_geometry_data(geom)
+        if self.margin_m > 0.0:
+            gdata.setSecurityMargins(geom, self._margin_map(0.0, 0.0, geom, n_robot),
+                                     True, True)
         return gdata
 
 
