@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from core.collision.hulls import mesh_pieces
+from core.collision.hulls import mesh_pieces, per_collision_model
 
 if TYPE_CHECKING:
     from core.model.robot import Robot
@@ -45,9 +45,8 @@ ROBOT_EVALUATIONS = 20000
 #: Taken off Coal's distances before they certify (m), as in the world's cover.
 _SLACK_M = 1e-5
 
-_cache: dict[int, list[tuple[Any, np.ndarray, np.ndarray, frozenset[tuple[int, int]]]]] = {}
+#: Guards the lists of proofs kept per collision model.
 _lock = threading.Lock()
-_KEPT = 32
 
 
 def _ancestors(model: pin.Model, joint: int) -> list[int]:
@@ -163,17 +162,22 @@ def apart_pairs(robot: Robot) -> frozenset[tuple[int, int]]:
     them)."""
     geom = robot.collision_model
     lower, upper = robot.limits_around(robot.reference)
+    proofs = _proofs(geom)
     with _lock:
-        for held, lo, hi, found in _cache.get(id(geom), []):
-            if held is geom and np.all(lower >= lo) and np.all(upper <= hi):
+        for lo, hi, found in proofs:
+            if np.all(lower >= lo) and np.all(upper <= hi):
                 return found
     budget, pieces = [ROBOT_EVALUATIONS], dict[int, list[Any]]()
     found = frozenset(
         (p.first, p.second) for p in geom.collisionPairs
         if _proved_apart(robot, p.first, p.second, lower, upper, budget, pieces))
     with _lock:
-        # The model is held with its entries, so its id cannot pass to another meanwhile.
-        _cache.setdefault(id(geom), []).append((geom, lower, upper, found))
-        while len(_cache) > _KEPT:
-            _cache.pop(next(iter(_cache)))
+        proofs.append((lower, upper, found))
     return found
+
+
+def _proofs(geom: pin.GeometryModel
+            ) -> list[tuple[np.ndarray, np.ndarray, frozenset[tuple[int, int]]]]:
+    """The proofs kept for the collision model ``geom``: the limits each was made within and
+    the pairs it found apart (kept as the model's hulls and pieces are)."""
+    return per_collision_model(geom, "apart", list)

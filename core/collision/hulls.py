@@ -39,7 +39,8 @@ if TYPE_CHECKING:
     from core.model.robot import Robot
 
 __all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_pieces",
-           "mesh_triangles", "pieces_model", "robot_hulls", "robot_pieces", "spans_volume"]
+           "mesh_triangles", "per_collision_model", "pieces_model", "robot_hulls",
+           "robot_pieces", "spans_volume"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -50,8 +51,9 @@ LOOSE_SHARE = 0.05
 SAMPLES = 200
 #: Rounds of k-means on the triangles' centroids.
 _ROUNDS = 12
-#: What is kept per collision model (hulls, pieces), most recently used last.
-_KEPT = 64
+#: What is kept per collision model and kind (hulls, pieces, proofs of pairs apart: three
+#: each for the last 32 models), most recently used last.
+_KEPT = 96
 
 
 #: A point set thinner than this share of its extent counts as flat. Coal's qhull fails on
@@ -102,7 +104,7 @@ def robot_hulls(robot: Robot) -> dict[int, Any]:
     built once per collision model (a few tens of milliseconds on the xArm7, which every
     world paid before)."""
     geom = robot.collision_model
-    return _per_model(geom, "hulls", lambda: {
+    return per_collision_model(geom, "hulls", lambda: {
         g: h for g in range(geom.ngeoms)
         if (h := mesh_hull(geom.geometryObjects[g].geometry)) is not None})
 
@@ -190,9 +192,10 @@ _cache: OrderedDict[tuple[int, str], tuple[pin.GeometryModel, Any]] = OrderedDic
 _lock = threading.RLock()
 
 
-def _per_model(geom: pin.GeometryModel, kind: str, make: Callable[[], Any]) -> Any:
+def per_collision_model(geom: pin.GeometryModel, kind: str, make: Callable[[], Any]) -> Any:
     """What ``make`` gives for the collision model ``geom``, made once per model and kind
-    (the last few models' are kept)."""
+    (hulls, pieces, the proofs of :mod:`core.collision.apart`; the last few models' are
+    kept)."""
     key = (id(geom), kind)
     with _lock:
         entry = _cache.get(key)
@@ -212,7 +215,7 @@ def robot_pieces(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
     where it has none) where the robot's hulls are loose (:func:`hulls_loose`); else None.
     Found once per collision model (the last few are kept)."""
     geom = robot.collision_model
-    return _per_model(geom, "pieces", lambda: (
+    return per_collision_model(geom, "pieces", lambda: (
         tuple(None if (p := mesh_pieces(geom.geometryObjects[g].geometry)) is None
               else tuple(p) for g in range(geom.ngeoms))
         if hulls_loose(robot) else None))

@@ -144,9 +144,9 @@ def test_a_pair_that_can_touch_is_kept() -> None:
 def test_narrower_limits_are_not_reused_for_wider_ones() -> None:
     """What was proved within narrower limits is not taken for a robot with wider ones."""
     robot = load_builtin("ur5")
-    apart._cache.clear()
+    apart._proofs(robot.collision_model).clear()
     fresh = apart.apart_pairs(robot)
-    apart._cache.clear()
+    apart._proofs(robot.collision_model).clear()
     narrow = dataclasses.replace(robot, lower=robot.reference - 0.05,
                                  upper=robot.reference + 0.05)
     proved_narrow = apart.apart_pairs(narrow)
@@ -159,12 +159,12 @@ def test_a_robot_s_proofs_stop_at_its_budget(monkeypatch: pytest.MonkeyPatch) ->
     """Past the robot's budget of distances every remaining pair is kept: with room for a
     few distances only, the UR5 proves none of the pairs it proves with the full budget."""
     robot = load_builtin("ur5")
-    apart._cache.clear()
+    apart._proofs(robot.collision_model).clear()
     assert apart.apart_pairs(robot)
-    apart._cache.clear()
+    apart._proofs(robot.collision_model).clear()
     monkeypatch.setattr(apart, "ROBOT_EVALUATIONS", 3)
     assert apart.apart_pairs(robot) == frozenset()
-    apart._cache.clear()
+    apart._proofs(robot.collision_model).clear()
 
 
 def test_a_nearly_flat_mesh_keeps_its_triangles() -> None:
