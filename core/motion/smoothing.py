@@ -139,13 +139,12 @@ def _basis(t: np.ndarray | float, degree: int, derivative: int = 0,
     return out if np.ndim(t) else out[0]
 
 
-def _conditions(n: int, degree: int, scale: float, starts: np.ndarray,
-                ends: np.ndarray) -> np.ndarray:
+def _conditions(degree: int, scale: float, n_starts: int, n_ends: int) -> np.ndarray:
     """The rows of the end conditions in the Chebyshev coefficients: the value at each end,
-    then the given derivatives at the first and at the last node."""
+    then the first ``n_starts`` derivatives at the first node and ``n_ends`` at the last."""
     rows = [_basis(-1.0, degree), _basis(1.0, degree)]
-    rows.extend(_basis(-1.0, degree, derivative=j + 1, scale=scale) for j in range(len(starts)))
-    rows.extend(_basis(1.0, degree, derivative=j + 1, scale=scale) for j in range(len(ends)))
+    rows.extend(_basis(-1.0, degree, derivative=j + 1, scale=scale) for j in range(n_starts))
+    rows.extend(_basis(1.0, degree, derivative=j + 1, scale=scale) for j in range(n_ends))
     return np.array(rows)
 
 
@@ -187,7 +186,7 @@ def _system(n: int, degree: int, n_starts: int, n_ends: int
     scale = 2.0 / (n - 1)  # dt/du
     s = np.arange(n) / (n - 1)
     t = 2.0 * s - 1.0
-    rows = list(_conditions(n, degree, scale, np.zeros((n_starts, 0)), np.zeros((n_ends, 0))))
+    rows = list(_conditions(degree, scale, n_starts, n_ends))
     project = None
     n_cond = 2 + n_starts + n_ends
     if degree + 1 - n_cond > 0:
@@ -263,7 +262,7 @@ def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarra
     zero = np.zeros((0, x.shape[1]))
     starts = zero if start_derivatives is None else np.asarray(start_derivatives, dtype=float)
     ends = zero if end_derivatives is None else np.asarray(end_derivatives, dtype=float)
-    A = _conditions(n, degree, 2.0 / (piece.u1 - piece.u0), starts, ends)
+    A = _conditions(degree, 2.0 / (piece.u1 - piece.u0), len(starts), len(ends))
     N = null_space(A)
     if N.shape[1] == 0:
         return None
