@@ -98,7 +98,7 @@ def test_single_joint_motion_with_clear_ends_finds_a_thin_wall(arm: Robot,
 def test_single_joint_motion_with_clear_ends_keeps_clear(arm: Robot, seed: int,
                                                          joint: int) -> None:
     """With each end's clearance from the spheres, a motion the check passes keeps the
-    check's promise all along it (samples at a fortieth of the resolution): wherever it
+    check's promise all along it (400 samples): wherever it
     touches, within a stretch shorter than the resolution between free configurations (the
     cover counts those as free: nothing goes deeper than half the resolution), and the
     verdicts agree with the check that covers the whole turn."""
