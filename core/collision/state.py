@@ -17,6 +17,7 @@ The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Sequence
 from typing import Any, Self
@@ -133,10 +134,16 @@ class StateQueries:
             self._pieces_broadphase = self._manager(self._distance_data, self._pieces.model)
             self._pieces_callback = pin.CollisionCallBackDefault(
                 self._pieces.model, self._distance_data, True)
+            # The whole meshes' hulls too: one cheap query that bounds a pair's pieces from
+            # below (the hull holds them), so a pair it holds apart skips their nine.
+            self._hull_model: pin.GeometryModel | None = distance_model(geom,
+                                                                        robot_hulls(robot))
+            self._hull_data = self._make_geometry_data(self._hull_model)
         else:
             self._distance_model = distance_model(geom, robot_hulls(robot))
             self._distance_data = (self.geometry_data if self._distance_model is geom
                                    else self._make_geometry_data(self._distance_model))
+            self._hull_model = None
         layout = sphere_layout(robot, geom, moving, self._n_self, obstacle_ids,
                                sphere_bounds=sphere_bounds, distance_geom=self._distance_model)
         self.layout = layout
@@ -235,12 +242,21 @@ class StateQueries:
         # Nearest by the spheres first; once a pair's bound reaches the smallest distance
         # found, no later pair can go below it.
         groups = None if self._pieces is None else self._pieces.pairs
+        hulls, placed = self._hull_model, False
         for k, bound in zip(pairs.tolist(), bounds.tolist(), strict=True):
             if bound >= best:
                 break
             if groups is None:
                 d = pin.computeDistance(gm, gdata, k).min_distance
             else:  # the pieces' smallest distance, never more than the meshes'
+                if hulls is not None:  # unless the hulls already keep the pair far enough
+                    if not placed:
+                        pin.updateGeometryPlacements(self.model, self.data, hulls,
+                                                     self._hull_data)
+                        placed = True
+                    h = pin.computeDistance(hulls, self._hull_data, k).min_distance
+                    if (h - margin if k >= n_self else scale * h) - slack >= best:
+                        continue
                 d = min(pin.computeDistance(gm, gdata, p).min_distance for p in groups[k])
             value = (d - margin if k >= n_self else scale * d) - slack
             if value < best:
@@ -380,21 +396,41 @@ class StateQueries:
         q = self.robot.to_q(self._check_dof(x))
         pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
                                      self.geometry_data, q)
-        # Bounding spheres give each pair a lower bound on its distance; pairs are measured
-        # nearest bound first, until the bound reaches the smallest distance found (a scene
-        # of a thousand obstacles then costs a few distance queries, not thousands).
+        # Each pair's distance is bounded from below by its bounding spheres (free), then by
+        # its hulls or pieces where the robot has them (:mod:`core.collision.hulls`: a GJK
+        # query, where a mesh's own distance goes triangle by triangle and costs a hundred
+        # times more). The pair of least bound is refined next, its bound by the hulls, then
+        # by the meshes' own distance, until the least bound is a measured distance: the
+        # smallest. A scene of a thousand obstacles costs a few queries, and a mesh robot
+        # mostly one mesh distance.
         centres = self._world_sphere_centres()
         obstacles = self._obstacles
         gap = (np.linalg.norm(centres[self._env_robot] - obstacles.centre[self._env_obstacle],
                               axis=1)
                - self._sphere_radii[self._env_robot] - obstacles.radius[self._env_obstacle])
-        best = math.inf
-        for k in np.argsort(gap, kind="stable"):
-            if gap[k] >= best:
-                break
-            best = min(best, pin.computeDistance(self.geometry_model, self.geometry_data,
-                                                 self._n_self + int(k)).min_distance)
-        return best
+        hulls = self._distance_model is not self.geometry_model
+        if hulls:
+            pin.updateGeometryPlacements(self.model, self.data, self._distance_model,
+                                         self._distance_data)
+        groups = None if self._pieces is None else self._pieces.pairs
+        # (bound, stage, pair): stage 0 the spheres', 1 the hulls', 2 the distance itself.
+        queue = [(float(g), 0, k) for k, g in enumerate(gap.tolist())]
+        heapq.heapify(queue)
+        while True:
+            bound, stage, k = heapq.heappop(queue)
+            if stage == 2:
+                return bound
+            pair = self._n_self + k
+            if stage == 0 and hulls:
+                d = (pin.computeDistance(self._distance_model, self._distance_data,
+                                         pair).min_distance if groups is None
+                     else min(pin.computeDistance(self._distance_model, self._distance_data,
+                                                  p).min_distance for p in groups[pair]))
+                heapq.heappush(queue, (max(bound, d), 1, k))
+            else:
+                d = pin.computeDistance(self.geometry_model, self.geometry_data,
+                                        pair).min_distance
+                heapq.heappush(queue, (d, 2, k))
 
     def are_free(self, X: np.ndarray) -> np.ndarray:
         """Flags ``(N,)`` for a batch of configurations ``(N, dof)``.

@@ -187,18 +187,23 @@ def test_compiled_single_joint_radii_match_pinocchios(name: str) -> None:
         assert np.all(expected > 0)
 
 
-def test_clearance_is_the_smallest_pair_distance(panda: Robot, mbm) -> None:
-    """The bounding-sphere pruning never skips the nearest pair: the same figure as measuring
-    every robot-obstacle pair, in clutter and in collision alike."""
+@pytest.mark.parametrize("name", ["panda", "xarm7", "ur10"])
+def test_clearance_is_the_smallest_pair_distance(name: str, panda: Robot, mbm) -> None:
+    """Neither the bounding spheres nor the hulls (xArm7) or pieces (UR10) that bound a pair
+    from below ever skip the nearest pair: the same figure as measuring every robot-obstacle
+    pair's meshes, in clutter and in collision alike."""
+    robot = panda if name == "panda" else load_builtin(name)
     rng = np.random.default_rng(5)
     for scene in ("table_pick", "box"):
-        world = CollisionWorld(panda, mbm[scene][0].obstacles)
+        world = CollisionWorld(robot, mbm[scene][0].obstacles)
+        assert (world._distance_model is world.geometry_model) == (name == "panda")
         gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
         env = [k for k, p in enumerate(gm.collisionPairs)
-               if p.second >= panda.collision_model.ngeoms]
+               if p.second >= robot.collision_model.ngeoms]
+        lower, upper = robot.limits_around(robot.reference)
         for _ in range(15):
-            x = rng.uniform(panda.lower, panda.upper)
-            pin.updateGeometryPlacements(panda.model, panda.model.createData(), gm, gd,
-                                         panda.to_q(x))
+            x = rng.uniform(lower, upper)
+            pin.updateGeometryPlacements(robot.model, robot.model.createData(), gm, gd,
+                                         robot.to_q(x))
             brute = min(pin.computeDistance(gm, gd, k).min_distance for k in env)
             assert world.clearance(x) == pytest.approx(brute, abs=1e-12)
