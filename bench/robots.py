@@ -103,6 +103,17 @@ def table(robot: str, rows: dict[str, Row]) -> list[str]:
     return lines
 
 
+def side_by_side(timeout_s: float) -> MotionOptions:
+    """Ready for a run beside RRTConnect: OMPL quiet and seeded, the compiled kernels warm;
+    reachplan's default options with ``timeout_s`` per plan."""
+    import ompl.util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(1)
+    warm_up()
+    return MotionOptions(planner=PlannerOptions(timeout_s=timeout_s))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--robots", nargs="*", default=["panda", "fetch"])
@@ -111,13 +122,7 @@ def main() -> None:
     parser.add_argument("--scenes", nargs="*", default=None, help="only these classes")
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
     args = parser.parse_args()
-
-    import ompl.util as ou
-
-    ou.setLogLevel(ou.LOG_NONE)
-    ou.RNG.setSeed(1)
-    warm_up()
-    options = MotionOptions(planner=PlannerOptions(timeout_s=args.timeout))
+    options = side_by_side(args.timeout)
     lines = ["# The planner on the Panda and the Fetch against RRTConnect", "",
              f"Python {platform.python_version()}, {platform.machine()}; {args.timeout:g} s "
              f"per plan; the first {args.problems} known-feasible problems of each class. "
