@@ -115,9 +115,7 @@ class Robot:
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 < value <= 1.0):
                 raise InvalidInputError("must lie in (0, 1]", field=name)
-        if not self.model.existFrame(self.ee_frame):
-            raise InvalidInputError(f"no frame named {self.ee_frame!r}", field="ee_frame")
-        object.__setattr__(self, "ee_frame_id", self.model.getFrameId(self.ee_frame))
+        object.__setattr__(self, "ee_frame_id", _frame_id(self.model, self.ee_frame))
         object.__setattr__(self, "locked_joints", MappingProxyType(dict(self.locked_joints)))
         q_index = np.array([self.model.joints[j + 1].idx_q for j in range(dof)], dtype=int)
         continuous = np.array([k is JointKind.CONTINUOUS for k in self.joint_kinds], dtype=bool)
@@ -218,3 +216,20 @@ class Robot:
             pin.forwardKinematics(self.model, data, q)
             out[i] = pin.updateFramePlacement(self.model, data, self.ee_frame_id).translation
         return out
+
+
+#: Which frame a name means where several share it, most wanted first: a link (URDF names
+#: a joint and a link alike as often as not, "gripper" for both), then a frame of its own.
+_FRAME_PREFERENCE = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT,
+                     pin.FrameType.JOINT, pin.FrameType.SENSOR)
+
+
+def _frame_id(model: pin.Model, name: str) -> int:
+    """The id of the frame ``name`` names, a link's before a joint's of the same name
+    (Pinocchio's own lookup refuses a name that several frames share)."""
+    found = [i for i, frame in enumerate(model.frames) if frame.name == name]
+    if not found:
+        raise InvalidInputError(f"no frame named {name!r}", field="ee_frame")
+    rank = {kind: k for k, kind in enumerate(_FRAME_PREFERENCE)}
+    return min(found, key=lambda i: (rank.get(model.frames[i].type, len(rank)), i))
+
