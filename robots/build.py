@@ -8,6 +8,7 @@ set the self-collision pairs and check the reference posture.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -285,7 +286,19 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
                                 f"{full_geom.ngeoms} geometries", field="urdf")
 
     q_full, lock_ids, used = _full_configuration(full_model, info, locked, planning)
-    model, geom = pin.buildReducedModel(full_model, full_geom, lock_ids, q_full)
+    try:
+        model, geom = pin.buildReducedModel(full_model, full_geom, lock_ids, q_full)
+    except ValueError:
+        # Pinocchio's reduction finds frames by name alone and refuses a name that a joint and
+        # a link share (URDFs often call both "gripper"). With nothing to lock the full model
+        # is the reduced one; else the answer names the clash.
+        if lock_ids:
+            shared = sorted(set(info.links) & set(info.joints))
+            raise InvalidRobotError(
+                "the model could not be reduced to its planning joints"
+                + (f": a joint and a link share the name {shared[0]!r}; rename one"
+                   if shared else ""), field="urdf") from None
+        model, geom = full_model, full_geom
     # buildReducedModel keeps joints in tree order; the robot's order must be the caller's.
     order = [model.names[j] for j in range(1, model.njoints)]
     if order != planning:
@@ -330,7 +343,13 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
                       (g, tuple(j for j in joints if info.joints[j].type in PLANNABLE_TYPES))
                       for g, joints in srdf_info.groups.items() if joints),
                   velocity_scaling=scaling[0], acceleration_scaling=scaling[1])
-    _check_reference_free(robot)
+    if reference is None:
+        robot = _free_default_reference(robot, srdf_info)
+    contact = _self_contact(robot, robot.reference)
+    if contact is not None:
+        raise InvalidRobotError(f"the reference posture is in self-collision ({contact[0]} with "
+                                f"{contact[1]}); give another reference or disable the pair in "
+                                "the SRDF", field="reference")
     return robot
 
 
@@ -362,16 +381,58 @@ def _reference(reference: Sequence[float] | Mapping[str, float] | str | None,
     return ref
 
 
-def _check_reference_free(robot: Robot) -> None:
+def _self_contact(robot: Robot, x: np.ndarray) -> tuple[str, str] | None:
+    """The first self pair in contact at ``x`` (their geometry names), or None."""
     data = robot.model.createData()
     gdata = pin.GeometryData(robot.collision_model)
-    pin.computeCollisions(robot.model, data, robot.collision_model, gdata,
-                          robot.to_q(robot.reference), True)
+    pin.computeCollisions(robot.model, data, robot.collision_model, gdata, robot.to_q(x), True)
     for k, result in enumerate(gdata.collisionResults):
         if result.isCollision():
             pair = robot.collision_model.collisionPairs[k]
-            a = robot.collision_model.geometryObjects[pair.first].name
-            b = robot.collision_model.geometryObjects[pair.second].name
-            raise InvalidRobotError(f"the reference posture is in self-collision ({a} with {b}); "
-                                    "give another reference or disable the pair in the SRDF",
-                                    field="reference")
+            return (robot.collision_model.geometryObjects[pair.first].name,
+                    robot.collision_model.geometryObjects[pair.second].name)
+    return None
+
+
+#: Where the zero posture of a robot registered without a reference is in self-collision, the
+#: free posture nearest it is sought among this many seeded draws per spread, the spreads
+#: (rad or m about zero, within the limits) widening until one holds a free draw.
+REFERENCE_DRAWS = 200
+REFERENCE_SPREADS = (0.1, 0.2, 0.4, 0.8, 1.6, 3.2)
+
+
+def _free_default_reference(robot: Robot, srdf: SrdfInfo | None) -> Robot:
+    """``robot`` with a collision-free default reference: the zero posture (clipped to the
+    limits) where it is free; else the first free SRDF ``group_state`` (its other joints at
+    zero), else the free seeded draw nearest the zero posture; the robot's warnings say which.
+    Many arms fold onto themselves at zero (a Kinova Jaco's, a Unitree Z1's), and a user who
+    gave no reference should get a robot, not a refusal. Unchanged where nothing free is found
+    (the caller then refuses it, naming the pair)."""
+    contact = _self_contact(robot, robot.reference)
+    if contact is None:
+        return robot
+    lower, upper = robot.limits_around(robot.reference)
+    chosen, how = None, ""
+    for name, state in (srdf.group_states.items() if srdf is not None else ()):
+        x = np.array([state.get(j, 0.0) for j in robot.joint_names])
+        if (np.all(x >= lower) and np.all(x <= upper)
+                and _self_contact(robot, x) is None):
+            chosen, how = x, f"the SRDF group_state {name!r}"
+            break
+    rng = np.random.default_rng(0)
+    for spread in REFERENCE_SPREADS if chosen is None else ():
+        draws = np.clip(robot.reference + rng.uniform(-spread, spread,
+                                                      size=(REFERENCE_DRAWS, robot.dof)),
+                        lower, upper)
+        free = [x for x in draws if _self_contact(robot, x) is None]
+        if free:
+            chosen = min(free, key=lambda x: float(np.linalg.norm(x - robot.reference)))
+            how = "the nearest free posture found"
+            break
+    if chosen is None:
+        return robot
+    message = (f"the zero posture is in self-collision ({contact[0]} with {contact[1]}); the "
+               f"reference (the default start) is {how}: "
+               + ", ".join(f"{v:.3f}" for v in chosen))
+    return dataclasses.replace(robot, reference=chosen,
+                               warnings=(*robot.warnings, ("reference", message)))

@@ -195,6 +195,61 @@ class TestBuilt:
         err = refused(planar_urdf(), reference=[0.0, 2.0, 2.0])
         assert err.field == "reference" and "link1" in err.message
 
+    def test_zero_posture_in_self_collision_gets_a_free_default_reference(self) -> None:
+        """Given no reference, a robot folded onto itself at zero (here clipped to [0, 2.8, 0],
+        link3 back over link1) is not refused: it gets the first free SRDF group_state, else
+        the free draw nearest zero, and a warning that says which; a colliding reference
+        given is refused."""
+        urdf = planar_urdf().replace('lower="-3.1" upper="3.1" velocity="2.0" effort="15"',
+                                     'lower="2.8" upper="3.1" velocity="2.0" effort="15"')
+        assert refused(urdf, reference=[0.0, 2.8, 0.0]).field == "reference"
+        drawn = build_robot(urdf, name="folded", ee_frame="tip")
+        assert CollisionWorld(drawn).is_free(drawn.reference)
+        assert np.all(drawn.reference >= drawn.lower) and np.all(drawn.reference <= drawn.upper)
+        (field, message), = drawn.warnings
+        assert field == "reference" and "nearest free posture" in message
+        srdf = ('<robot name="planar"><group name="arm"><chain base_link="base" '
+                'tip_link="tip"/></group><group_state name="bent" group="arm">'
+                '<joint name="j1" value="0"/><joint name="j2" value="2.9"/>'
+                '<joint name="j3" value="0"/></group_state>'
+                '<group_state name="open" group="arm"><joint name="j1" value="0.3"/>'
+                '<joint name="j2" value="2.8"/><joint name="j3" value="-1.2"/></group_state>'
+                '</robot>')
+        named = build_robot(urdf, name="folded", ee_frame="tip", srdf=srdf)
+        assert not CollisionWorld(named).is_free(np.array([0.0, 2.9, 0.0]))  # "bent" collides
+        assert named.reference.tolist() == [0.3, 2.8, -1.2]
+        assert "group_state 'open'" in named.warnings[-1][1]
+
+    def test_real_arm_folded_at_zero(self) -> None:
+        """Unitree's Z1 (example-robot-data) folds onto itself at zero, its SRDF's "home":
+        registered without a reference it starts from the SRDF's "arm_up"."""
+        base = os.path.join(_share_dir(), "example-robot-data", "robots", "z1_description")
+        with open(os.path.join(base, "urdf", "z1.urdf"), encoding="utf-8") as f:
+            urdf = f.read()
+        with open(os.path.join(base, "srdf", "z1.srdf"), encoding="utf-8") as f:
+            srdf = f.read()
+        robot = build_robot(urdf, name="z1", ee_frame="link06", srdf=srdf,
+                            mesh_resolver=lambda n: os.path.join(_share_dir(), n))
+        assert CollisionWorld(robot).is_free(robot.reference)
+        assert any(f == "reference" and "'arm_up'" in m for f, m in robot.warnings)
+
+    def test_joint_and_link_of_one_name(self) -> None:
+        """SO-100 (example-robot-data) calls a joint and a link "gripper". Planned, the end
+        effector named so is the link; locked, Pinocchio cannot reduce the model, and the
+        answer names the clash instead of failing inside it."""
+        base = os.path.join(_share_dir(), "example-robot-data", "robots", "so_arm_description")
+        with open(os.path.join(base, "urdf", "so100.urdf"), encoding="utf-8") as f:
+            urdf = f.read()
+        resolver = lambda n: os.path.join(_share_dir(), n)  # noqa: E731
+        joints = ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll",
+                  "gripper"]
+        robot = build_robot(urdf, name="so100", ee_frame="gripper", planning_joints=joints,
+                            mesh_resolver=resolver)
+        frame = robot.model.frames[robot.ee_frame_id]
+        assert frame.name == "gripper" and frame.type == pin.FrameType.BODY
+        err = refused(urdf, ee_frame="gripper", mesh_resolver=resolver)
+        assert err.field == "urdf" and "'gripper'" in err.message
+
     def test_srdf_entries_for_a_fuller_robot_are_skipped_with_warnings(self) -> None:
         """As MoveIt reads an SRDF: entries naming links or joints this URDF lacks are
         skipped, each with a warning that names it; the rest still apply."""
