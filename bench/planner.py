@@ -58,9 +58,12 @@ def rrtconnect_setup(world: CollisionWorld, problem: MbmProblem,
     dof = robot.dof
     space = ob.RealVectorStateSpace(dof)
     bounds = ob.RealVectorBounds(dof)
+    # Continuous joints have no limits: a turn either way around the start (OMPL samples a
+    # bounded box).
+    lower, upper = robot.limits_around(problem.start)
     for i in range(dof):
-        bounds.setLow(i, float(robot.lower[i]))
-        bounds.setHigh(i, float(robot.upper[i]))
+        bounds.setLow(i, float(lower[i]))
+        bounds.setHigh(i, float(upper[i]))
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
     setup.setStateValidityChecker(
