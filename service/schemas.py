@@ -437,7 +437,8 @@ class RobotUpload(_Request):
     reference: Joints | Annotated[str, Field(min_length=1, max_length=200)] | None = Field(
         None, description="a collision-free posture of the planning joints, the default start "
         "of plans, as values or as the name of an SRDF group_state; default all zeros clipped "
-        "to the limits")
+        "to the limits, or where that self-collides the first free group_state, else the free "
+        "posture found nearest it (a warning says which)")
     joint_limits: str | dict[str, Any] | None = Field(
         None, description="MoveIt's joint_limits.yaml, as its YAML text or the same structure "
         "as JSON: {joint_limits: {<joint>: {has_velocity_limits, max_velocity, "
