@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.errors import InvalidInputError
+from core.model.statics import GRAVITY_SHARE, gravity_ratio, may_overload
 
 __all__ = ["JointKind", "Robot"]
 
@@ -94,6 +95,7 @@ class Robot:
     _continuous: np.ndarray = field(init=False, repr=False)
     _q_is_x: bool = field(init=False, repr=False)
     _finite_limits: bool = field(init=False, repr=False)
+    _overloadable: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         dof = len(self.joint_names)
@@ -129,6 +131,10 @@ class Robot:
         object.__setattr__(self, "_continuous", continuous)
         object.__setattr__(self, "_finite_limits", bool(
             np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))))
+        # Whether some posture within the limits may need more than its share of an effort
+        # limit against gravity (core.model.statics): only then are postures checked.
+        object.__setattr__(self, "_overloadable", may_overload(self.model, self.lower,
+                                                               self.upper, self.effort_limit))
 
     @property
     def bounded(self) -> bool:
@@ -195,6 +201,28 @@ class Robot:
         lower = np.where(finite, np.minimum(self.lower + margin, x), self.lower)
         upper = np.where(finite, np.maximum(self.upper - margin, x), self.upper)
         return dataclasses.replace(self, lower=lower, upper=upper)
+
+    @property
+    def may_overload(self) -> bool:
+        """Can some posture within the limits ask more than
+        :data:`~core.model.statics.GRAVITY_SHARE` of an effort limit against gravity (by the
+        bound of :func:`core.model.statics.may_overload`)?"""
+        return self._overloadable
+
+    def gravity_ratio(self, x: np.ndarray, data: pin.Data | None = None) -> float:
+        """The largest share of a joint's effort limit that gravity asks at the posture ``x``
+        (:func:`core.model.statics.gravity_ratio`); 0 at once on robots whose every posture
+        asks less than :data:`~core.model.statics.GRAVITY_SHARE` (most: the bound of
+        :func:`core.model.statics.may_overload`)."""
+        if not self._overloadable:
+            return 0.0
+        return gravity_ratio(self.model, data if data is not None else self.model.createData(),
+                             self.to_q(x), self.effort_limit)
+
+    def holds_still(self, x: np.ndarray, data: pin.Data | None = None) -> bool:
+        """Can the drives hold the posture ``x`` against gravity with room to move (gravity
+        asking at most :data:`~core.model.statics.GRAVITY_SHARE` of every effort limit)?"""
+        return self.gravity_ratio(x, data) <= GRAVITY_SHARE
 
     def within_limits(self, x: np.ndarray, *, tol: float = 1e-9) -> np.ndarray:
         """Per-joint flags: is each coordinate inside its position limits (``tol`` in rad/m)?"""
