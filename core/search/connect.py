@@ -9,7 +9,8 @@ this only after a lattice attempt has spent its share without a plan
 (:func:`core.search.planner.plan_path`), so the problems the lattice solves keep its plans.
 
 Every edge is a straight joint-space motion certified by the collision world's cover at the
-plan's motion resolution, and every node is free. The path found is shortened (each node joined
+plan's motion resolution, and every node is free and a posture the drives hold against gravity
+(:meth:`core.model.robot.Robot.holds_still`). The path found is shortened (each node joined
 to the farthest later one that a free straight motion reaches) and cut into lattice steps, so
 the smoothing sees the same node spacing as a lattice plan. The random draws come from the
 plan's seed: the same problem gives the same path.
@@ -17,14 +18,28 @@ plan's seed: the same problem gives the same path.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from core.collision import CollisionWorld
+from core.model.robot import Robot
 
-__all__ = ["ConnectOutcome", "connect", "shortcut"]
+__all__ = ["ConnectOutcome", "connect", "held_along", "shortcut"]
+
+
+def held_along(robot: Robot, a: np.ndarray, b: np.ndarray, step: float,
+               data: pin.Data | None = None) -> bool:
+    """Does every posture of the straight motion from ``a`` to ``b``, ``step`` apart in every
+    joint and ``b`` included, hold still against gravity (:meth:`Robot.holds_still`)? True at
+    once on robots whose every posture does (:attr:`Robot.may_overload`)."""
+    if not robot.may_overload:
+        return True
+    n = max(1, math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9))
+    return all(robot.holds_still(a + (b - a) * (k / n), data) for k in range(1, n + 1))
 
 
 @dataclass(frozen=True)
@@ -69,7 +84,8 @@ class _Tree:
 def connect(world: CollisionWorld, start: np.ndarray, roots: np.ndarray, *,
             lower: np.ndarray, upper: np.ndarray, range_rad: float, resolution_m: float,
             rng: np.random.Generator, deadline: float,
-            clock: Callable[[], float], max_nodes: int = 100_000) -> ConnectOutcome:
+            clock: Callable[[], float], max_nodes: int = 100_000,
+            hold_step: float = 0.1) -> ConnectOutcome:
     """Grow a tree from ``start`` and one from ``roots`` ``(m, dof)`` (free configurations)
     until they meet, ``deadline`` passes or ``max_nodes`` are added.
 
@@ -78,19 +94,23 @@ def connect(world: CollisionWorld, start: np.ndarray, roots: np.ndarray, *,
     tree edge by edge towards the new node; the trees swap roles every round. Distances weigh
     each joint by its motion radius (the most any robot point moves per unit of it,
     :attr:`CollisionWorld.motion_radii`, scaled to 1 for the largest), so a joint that moves
-    the arm far counts for more than a wrist joint.
+    the arm far counts for more than a wrist joint. Along every edge the postures
+    ``hold_step`` apart must hold still against gravity (:func:`held_along`).
     """
     scale = np.maximum(world.motion_radii, 1e-3)
     scale = scale / float(np.max(scale))
     trees = [_Tree(start[None, :]), _Tree(roots)]
+    data = world.robot.model.createData()
     first = 1 + len(roots)
 
     def added() -> int:
         return trees[0].n + trees[1].n - first
 
     def edge_free(a: np.ndarray, b: np.ndarray) -> bool:
-        return world.is_free(b, validate=False) and world.path_is_free(
-            np.array([a, b]), resolution_m=resolution_m, ends_free=True)
+        return (world.is_free(b, validate=False)
+                and held_along(world.robot, a, b, hold_step, data)
+                and world.path_is_free(np.array([a, b]), resolution_m=resolution_m,
+                                       ends_free=True))
 
     def toward(tree: _Tree, near: int, q: np.ndarray) -> tuple[np.ndarray, bool]:
         a = tree.x[near]
@@ -138,16 +158,19 @@ def connect(world: CollisionWorld, start: np.ndarray, roots: np.ndarray, *,
 
 def shortcut(world: CollisionWorld, path: np.ndarray, *, resolution_m: float,
              rng: np.random.Generator, tries: int, deadline: float,
-             clock: Callable[[], float]) -> np.ndarray:
+             clock: Callable[[], float], hold_step: float = 0.1) -> np.ndarray:
     """The path made shorter, its ends kept: each node joined straight to the farthest later
     node that a certified free motion reaches (from the far end down, so a clear path becomes
     one segment), then ``tries`` seeded draws of two points along the path, joined straight
     where that motion is free (the points between them dropped). Stops, keeping what it has,
-    when ``deadline`` passes."""
+    when ``deadline`` passes. A straight motion replaces nodes only where its postures hold
+    still against gravity too (:func:`held_along`, ``hold_step`` apart)."""
+    data = world.robot.model.createData()
 
     def free(a: np.ndarray, b: np.ndarray) -> bool:
-        return clock() < deadline and world.path_is_free(
-            np.array([a, b]), resolution_m=resolution_m, ends_free=True)
+        return (clock() < deadline and held_along(world.robot, a, b, hold_step, data)
+                and world.path_is_free(np.array([a, b]), resolution_m=resolution_m,
+                                       ends_free=True))
 
     kept = [path[0]]
     i, last = 0, len(path) - 1

@@ -77,8 +77,10 @@ class GoalSet:
     point and one tool axis) and the variations keep it (the null space of that task); the
     retreats hold the hand's orientation, so every target's approach ends at a goal
     configuration that meets it. ``solutions`` counts the goal configurations found, free or
-    not, and ``colliding`` keeps the first one in collision: where no target can be made,
-    they tell a goal no configuration reaches from one reached only in collision.
+    not, and ``colliding`` keeps the first one in collision, ``overloaded`` the first free one
+    whose posture the drives cannot hold against gravity (not a target either,
+    :meth:`core.model.robot.Robot.holds_still`): where no target can be made, they tell a goal
+    no configuration reaches from one reached only in collision or only overloaded.
     """
 
     def __init__(self, world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
@@ -92,6 +94,7 @@ class GoalSet:
         self._angle_tolerance = (0.25 * orientation.tolerance_rad if orientation is not None
                                  else 0.0)
         self.colliding: np.ndarray | None = None
+        self.overloaded: np.ndarray | None = None  # the first free one gravity overloads
         self.closest = (np.inf, np.inf)  # the IK's smallest miss (m, rad) where none reached
         robot = world.robot
         # Pinocchio's workspace (a plan's searches share one: making one costs ~35 us).
@@ -194,7 +197,8 @@ class GoalSet:
             ik = self._ik(x, point)
             error = float(np.linalg.norm(robot.ee_position(ik.x) - self.goal))
             angle = ik.angle_error_rad if self.orientation is not None else 0.0
-            if not self._reached(error, angle) or not self.world.is_free(ik.x, validate=False):
+            if (not self._reached(error, angle) or not self.world.is_free(ik.x, validate=False)
+                    or not robot.holds_still(ik.x, self._data)):
                 continue
             if found and min(float(np.linalg.norm(ik.x - y)) for y in found) <= 0.1:
                 continue
@@ -298,6 +302,10 @@ class GoalSet:
         if not self.world.is_free(x, validate=False):
             if self.colliding is None:
                 self.colliding = x
+            return
+        if not self.world.robot.holds_still(x, self._data):
+            if self.overloaded is None:
+                self.overloaded = x
             return
         self._make_target(x)
 

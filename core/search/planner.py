@@ -27,6 +27,8 @@ make it finish in clutter:
 
 Every transition of the plan, lattice steps and the final snap alike, is checked as a motion:
 no robot point moves more than ``motion_resolution_m`` between two checked configurations.
+A posture the drives cannot hold against gravity (:mod:`core.model.statics`) is forbidden as
+a collision is, and a start beyond the effort limits is refused.
 """
 
 from __future__ import annotations
@@ -51,8 +53,9 @@ from core.model.kinematics import (
     tool_rotation,
 )
 from core.model.orientation import Orientation, OrientationKind
+from core.model.statics import GRAVITY_SHARE
 from core.search.best_first import Queue, SearchBudget, SearchOutcome, SearchStatus, best_first
-from core.search.connect import connect, shortcut
+from core.search.connect import connect, held_along, shortcut
 from core.search.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.search.goal_set import GoalSet
 from core.search.heuristics import ObstacleAwareDistance, StraightLine
@@ -98,6 +101,12 @@ def _start_problems(world: CollisionWorld, x: np.ndarray) -> tuple[str, tuple[Co
         pairs = tuple(world.colliding_pairs(x))
         names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
         return f"the start configuration is in collision: {names}", pairs
+    if robot.gravity_ratio(x) > 1.0:
+        tau = np.abs(pin.computeGeneralizedGravity(robot.model, robot.model.createData(),
+                                                   robot.to_q(x))) / robot.effort_limit
+        k = int(np.argmax(tau))
+        return (f"holding the start against gravity takes {tau[k]:.3f} times the effort limit "
+                f"of joint {robot.joint_names[k]}: no motion from it keeps the limits"), ()
     return "", ()
 
 
@@ -141,6 +150,10 @@ class _StepSearch:
         self._costs_version = goal_set.version
         self._geo: dict[Vertex, float] = {}
         self._hands: dict[Vertex, np.ndarray] = {}
+        # The share of the effort limits gravity may ask at a vertex: GRAVITY_SHARE, or as
+        # much as at the start where that asks more (the robot is there, and its
+        # neighbours ask about as much).
+        self._hold = max(GRAVITY_SHARE, self.robot.gravity_ratio(start, self.data))
 
     def _ee(self, v: Vertex) -> np.ndarray:
         hand = self._hands.get(v)
@@ -294,9 +307,12 @@ class _StepSearch:
     def accept_vertex(self, v: Vertex) -> bool:
         # The spheres' bound first: positive, the vertex is free, and every move into it
         # that no robot point makes longer than the bound is free too (accept_edge).
+        # And a posture the drives cannot hold against gravity is forbidden as a collision is
+        # (robots that hold every posture skip the check: core.model.statics).
         x = self.lattice.config(v)
         bound = self._bounds[v] = self.world.clearance_bound(x, self._edge_cap, floor=0.0)
-        return bound > 0.0 or self.world.is_free(x, validate=False)
+        return ((bound > 0.0 or self.world.is_free(x, validate=False))
+                and self.robot.gravity_ratio(x, self.data) <= self._hold)
 
     def accept_edge(self, u: Vertex, v: Vertex) -> bool:
         k = next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
@@ -331,9 +347,12 @@ class _StepSearch:
 
     # -- goal snapping
     def _connect(self, x: np.ndarray, target: np.ndarray, *, target_free: bool) -> bool:
-        """Is the straight motion from the expanded (so free) ``x`` to ``target`` free?
+        """Is the straight motion from the expanded (so free) ``x`` to ``target`` free, and
+        held still against gravity at every lattice step of it (:func:`held_along`)?
         ``target_free``: the target is known free (goal targets are checked when made)."""
         if not target_free and not self.world.is_free(target, validate=False):
+            return False
+        if not held_along(self.robot, x, target, self.step, self.data):
             return False
         return self.world.path_is_free(np.array([x, target]),
                                        resolution_m=self.options.motion_resolution_m,
@@ -400,12 +419,12 @@ def _two_trees(world: CollisionWorld, start: np.ndarray, goal_set: GoalSet,
                     range_rad=options.connect_range_rad,
                     resolution_m=options.motion_resolution_m,
                     rng=np.random.default_rng(options.seed), deadline=deadline, clock=clock,
-                    max_nodes=max_nodes)
+                    max_nodes=max_nodes, hold_step=step)
     if found.path is None:
         return None, found.nodes
     path = shortcut(world, found.path, resolution_m=options.motion_resolution_m,
                     rng=np.random.default_rng(options.seed + 1), tries=SHORTCUT_TRIES,
-                    deadline=finish_by, clock=clock)
+                    deadline=finish_by, clock=clock, hold_step=step)
     path = np.vstack([path, goal_set.approaches[found.root]])
     nodes = np.vstack([path[:1], *(_split(a, b, step) for a, b in itertools.pairwise(path))])
     return nodes, found.nodes
@@ -596,6 +615,12 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
                       f"step {step:g} rad", step_rad=step, lattice_size=lattice_size,
                       goal_set_size=len(goal_set), **totals)
     reason = "timeout" if last_status is SearchStatus.TIMEOUT else "expansion limit"
+    why = ""
+    if not len(goal_set) and goal_set.overloaded is not None:
+        why = (f"; every free goal configuration found asks gravity for more than "
+               f"{GRAVITY_SHARE:g} of an effort limit (the first "
+               f"{robot.gravity_ratio(goal_set.overloaded, data):.3f} times), so none is a "
+               "target")
     return result(PlanStatus.BUDGET_EXHAUSTED, f"budget exhausted ({reason}) before a plan "
-                  "was found", step_rad=step, lattice_size=lattice_size,
+                  "was found" + why, step_rad=step, lattice_size=lattice_size,
                   goal_set_size=len(goal_set), **totals)
