@@ -394,29 +394,35 @@ def _self_contact(robot: Robot, x: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
-#: Where the zero posture of a robot registered without a reference is in self-collision, the
-#: free posture nearest it is sought among this many seeded draws per spread, the spreads
-#: (rad or m about zero, within the limits) widening until one holds a free draw.
+#: Where the zero posture of a robot registered without a reference is in self-collision (or
+#: more than its drives hold against gravity), the usable posture nearest it is sought among
+#: this many seeded draws per spread, the spreads (rad or m about zero, within the limits)
+#: widening until one holds a usable draw.
 REFERENCE_DRAWS = 200
 REFERENCE_SPREADS = (0.1, 0.2, 0.4, 0.8, 1.6, 3.2)
 
 
 def _free_default_reference(robot: Robot, srdf: SrdfInfo | None) -> Robot:
-    """``robot`` with a collision-free default reference: the zero posture (clipped to the
-    limits) where it is free; else the first free SRDF ``group_state`` (its other joints at
-    zero), else the free seeded draw nearest the zero posture; the robot's warnings say which.
-    Many arms fold onto themselves at zero (a Kinova Jaco's, a Unitree Z1's), and a user who
-    gave no reference should get a robot, not a refusal. Unchanged where nothing free is found
-    (the caller then refuses it, naming the pair)."""
-    contact = _self_contact(robot, robot.reference)
-    if contact is None:
+    """``robot`` with a usable default reference: the zero posture (clipped to the limits)
+    where it is free of self-collision and its drives hold it against gravity
+    (:meth:`Robot.holds_still`); else the first such SRDF ``group_state`` (its other joints at
+    zero), else the seeded draw nearest the zero posture; the robot's warnings say which.
+    Many arms fold onto themselves at zero (a Kinova Jaco's, a Unitree Z1's), Baxter's
+    description cannot hold its arm stretched out there, and a user who gave no reference
+    should get a robot whose default start plans, not a refusal. Unchanged where nothing is
+    found (the caller then refuses a self-collision, naming the pair)."""
+
+    def usable(x: np.ndarray) -> bool:
+        return _self_contact(robot, x) is None and robot.holds_still(x)
+
+    if usable(robot.reference):
         return robot
+    contact = _self_contact(robot, robot.reference)
     lower, upper = robot.limits_around(robot.reference)
     chosen, how = None, ""
     for name, state in (srdf.group_states.items() if srdf is not None else ()):
         x = np.array([state.get(j, 0.0) for j in robot.joint_names])
-        if (np.all(x >= lower) and np.all(x <= upper)
-                and _self_contact(robot, x) is None):
+        if np.all(x >= lower) and np.all(x <= upper) and usable(x):
             chosen, how = x, f"the SRDF group_state {name!r}"
             break
     rng = np.random.default_rng(0)
@@ -424,15 +430,17 @@ def _free_default_reference(robot: Robot, srdf: SrdfInfo | None) -> Robot:
         draws = np.clip(robot.reference + rng.uniform(-spread, spread,
                                                       size=(REFERENCE_DRAWS, robot.dof)),
                         lower, upper)
-        free = [x for x in draws if _self_contact(robot, x) is None]
+        free = [x for x in draws if usable(x)]
         if free:
             chosen = min(free, key=lambda x: float(np.linalg.norm(x - robot.reference)))
-            how = "the nearest free posture found"
+            how = "the nearest usable posture found"
             break
     if chosen is None:
         return robot
-    message = (f"the zero posture is in self-collision ({contact[0]} with {contact[1]}); the "
-               f"reference (the default start) is {how}: "
+    problem = (f"is in self-collision ({contact[0]} with {contact[1]})" if contact is not None
+               else f"asks gravity for {robot.gravity_ratio(robot.reference):.3f} times an "
+               "effort limit")
+    message = (f"the zero posture {problem}; the reference (the default start) is {how}: "
                + ", ".join(f"{v:.3f}" for v in chosen))
     return dataclasses.replace(robot, reference=chosen,
                                warnings=(*robot.warnings, ("reference", message)))

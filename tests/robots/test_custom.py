@@ -207,7 +207,7 @@ class TestBuilt:
         assert CollisionWorld(drawn).is_free(drawn.reference)
         assert np.all(drawn.reference >= drawn.lower) and np.all(drawn.reference <= drawn.upper)
         (field, message), = drawn.warnings
-        assert field == "reference" and "nearest free posture" in message
+        assert field == "reference" and "nearest usable posture" in message
         srdf = ('<robot name="planar"><group name="arm"><chain base_link="base" '
                 'tip_link="tip"/></group><group_state name="bent" group="arm">'
                 '<joint name="j1" value="0"/><joint name="j2" value="2.9"/>'
