@@ -144,6 +144,13 @@ def test_random_paths_along_the_limits_are_smoothed_and_timed_within_them(
     dense = _dense(path)
     beyond = float(max(np.max(robot.lower - dense), np.max(dense - robot.upper)))
     if path.limit_excess:
+        # The samples fall a little short of the peak (by the curvature times the squared
+        # spacing): sampled again finely around the worst one.
+        u = np.linspace(0.0, path.length_u, len(dense))
+        worst = int(np.argmax(np.maximum(robot.lower - dense, dense - robot.upper).max(axis=1)))
+        near = path.evaluate(np.linspace(u[max(0, worst - 1)], u[min(len(u) - 1, worst + 1)],
+                                         2001))
+        beyond = max(beyond, float(max(np.max(robot.lower - near), np.max(near - robot.upper))))
         assert beyond >= path.limit_excess - 1e-6
         return
     assert beyond <= LIMIT_TOLERANCE
