@@ -73,11 +73,18 @@ class Piece:
     def evaluate(self, u: np.ndarray, derivative: int = 0) -> np.ndarray:
         """Values ``(N, d)`` (or derivatives with respect to the node index) at ``u``."""
         t = 2.0 * (np.asarray(u, dtype=float) - self.u0) / (self.u1 - self.u0) - 1.0
-        coef = self.coef
-        if derivative:
-            coef = (cheb.chebder(coef, m=derivative, axis=0)
-                    * (2.0 / (self.u1 - self.u0)) ** derivative)
+        coef = self._coefficients(derivative) if derivative else self.coef
         return np.asarray(cheb.chebval(np.atleast_1d(t), coef)).T.reshape(-1, self.coef.shape[1])
+
+    def _coefficients(self, derivative: int) -> np.ndarray:
+        """The coefficients of the ``derivative``-th derivative in u, made once per piece
+        (the timing asks for the first two some twenty times a plan)."""
+        known = self.__dict__.setdefault("_derived", {})
+        coef = known.get(derivative)
+        if coef is None:
+            coef = known[derivative] = (cheb.chebder(self.coef, m=derivative, axis=0)
+                                        * (2.0 / (self.u1 - self.u0)) ** derivative)
+        return coef
 
 
 @dataclass(frozen=True)
