@@ -53,17 +53,22 @@ def contact(geom: pin.GeometryModel, links: list[str], n_robot: int, i: int,
 
 
 def plain_geometry_data(geom: pin.GeometryModel) -> pin.GeometryData:
-    """Geometry data for ``geom`` with Coal's cached GJK guess off for every pair.
+    """Geometry data for ``geom`` with Coal's cached GJK guess off and contacts asked for,
+    on every pair.
 
     Pinocchio turns the guess on. With it, a box-box pair that collides was reported free
     right after a query at a free configuration (a silent wrong answer, reproduced in the
-    tests); the default guess costs a few percent, no more.
+    tests); the default guess costs a few percent, no more. Pinocchio also asks for no
+    contacts, and Coal 3.0.3 then missed overlaps of a box with a box or a convex mesh, as
+    deep as 7 cm, about once in 20000 random pairs (never with contacts, in 60000 pairs);
+    contacts cost 10-16% of a Panda state check among MotionBenchMaker boxes (measured).
     """
     data = pin.GeometryData(geom)
     with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
         warnings.simplefilter("ignore", DeprecationWarning)
         for request in data.collisionRequests:
             request.enable_cached_gjk_guess = False
+            request.enable_contact = True
         for request in data.distanceRequests:
             request.enable_cached_gjk_guess = False
     return data

@@ -4,6 +4,7 @@ paper, then the real Panda."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -12,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from core.collision import CollisionWorld, PairKind
+from core.collision.pairs import plain_geometry_data
 from core.errors import InvalidInputError
 from core.model.robot import Robot
 from core.model.scene import Box, Mesh, PointCloud, Pose, Sphere
@@ -207,3 +209,39 @@ def test_clearance_is_the_smallest_pair_distance(name: str, panda: Robot, mbm) -
                                          robot.to_q(x))
             brute = min(pin.computeDistance(gm, gd, k).min_distance for k in env)
             assert world.clearance(x) == pytest.approx(brute, abs=1e-12)
+
+
+def test_a_deep_box_overlap_coal_missed_is_found() -> None:
+    """Two boxes turned about z, overlapping by 7 cm (met on a planar arm with a cover over
+    its second joint): Coal 3.0.3 reported no collision when asked without contacts, as
+    Pinocchio's default request asks (about one box-box or box-convex pair in 20000 random
+    ones). The worlds' geometry data ask for contacts."""
+    import coal
+
+    model = pin.Model()
+    geom = pin.GeometryModel()
+    placements = [
+        ([[0.9439464123651259, 0.3300987285389142, 0.0],
+          [-0.3300987285389142, 0.9439464123651259, 0.0], [0.0, 0.0, 1.0]],
+         [0.47197320618256294, -0.1650493642694571, 0.0], coal.Box(0.12, 0.12, 0.12)),
+        ([[0.15924231848919468, 0.9872395271676402, 0.0],
+          [-0.9872395271676402, 0.15924231848919468, 0.0], [0.0, 0.0, 1.0]],
+         [0.47993532210702267, -0.21441134062783912, 0.0], coal.Box(0.1, 0.05, 0.05))]
+    for k, (rotation, position, shape) in enumerate(placements):
+        geom.addGeometryObject(pin.GeometryObject(f"box{k}", 0, 0,
+                                                  pin.SE3(np.array(rotation),
+                                                          np.array(position)), shape))
+    geom.addCollisionPair(pin.CollisionPair(0, 1))
+    data = model.createData()
+    default = pin.GeometryData(geom)
+    with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for request in default.collisionRequests:
+            request.enable_cached_gjk_guess = False
+    pin.updateGeometryPlacements(model, data, geom, default)
+    assert pin.computeDistance(geom, default, 0).min_distance < -0.07
+    assert not pin.computeCollision(geom, default, 0)  # Coal's miss, as it was
+    ours = plain_geometry_data(geom)
+    pin.updateGeometryPlacements(model, data, geom, ours)
+    assert pin.computeCollision(geom, ours, 0)
+
