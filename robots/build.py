@@ -19,6 +19,7 @@ import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
 from core.collision.hulls import mesh_hull, mesh_triangles, spans_volume
+from core.collision.pairs import plain_geometry_data
 from core.errors import InvalidRobotError
 from core.model.robot import JointKind, Robot
 from robots.limits import parse_joint_limits
@@ -343,6 +344,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
                       (g, tuple(j for j in joints if info.joints[j].type in PLANNABLE_TYPES))
                       for g, joints in srdf_info.groups.items() if joints),
                   velocity_scaling=scaling[0], acceleration_scaling=scaling[1])
+    if srdf_info is None:
+        robot = _without_always_colliding(robot)
     if reference is None:
         robot = _free_default_reference(robot, srdf_info)
     contact = _self_contact(robot, robot.reference)
@@ -384,7 +387,7 @@ def _reference(reference: Sequence[float] | Mapping[str, float] | str | None,
 def _self_contact(robot: Robot, x: np.ndarray) -> tuple[str, str] | None:
     """The first self pair in contact at ``x`` (their geometry names), or None."""
     data = robot.model.createData()
-    gdata = pin.GeometryData(robot.collision_model)
+    gdata = plain_geometry_data(robot.collision_model)
     pin.computeCollisions(robot.model, data, robot.collision_model, gdata, robot.to_q(x), True)
     for k, result in enumerate(gdata.collisionResults):
         if result.isCollision():
@@ -392,6 +395,47 @@ def _self_contact(robot: Robot, x: np.ndarray) -> tuple[str, str] | None:
             return (robot.collision_model.geometryObjects[pair.first].name,
                     robot.collision_model.geometryObjects[pair.second].name)
     return None
+
+
+#: Without an SRDF, a self pair in contact at this share of :data:`ALWAYS_SAMPLES` seeded
+#: postures within the limits is taken for a part of the design (a lift inside its column, a
+#: cover over a joint) and not checked, as MoveIt's setup assistant disables pairs "always in
+#: collision" (its default share, 95%).
+ALWAYS_SHARE = 1.0
+ALWAYS_SAMPLES = 100
+
+
+def _without_always_colliding(robot: Robot) -> Robot:
+    """``robot`` with the self pairs of links that touch at nearly every posture
+    (:data:`ALWAYS_SHARE`; links, as an SRDF names them: any of their geometries) removed from
+    its collision model, each link pair named in a warning."""
+    geom = robot.collision_model
+    if not len(geom.collisionPairs):
+        return robot
+    names = [robot.geometry_links[p.first] + "\0" + robot.geometry_links[p.second]
+             if robot.geometry_links[p.first] <= robot.geometry_links[p.second]
+             else robot.geometry_links[p.second] + "\0" + robot.geometry_links[p.first]
+             for p in geom.collisionPairs]
+    rng = np.random.default_rng(0)
+    lower, upper = robot.limits_around(robot.reference)
+    data, gdata = robot.model.createData(), plain_geometry_data(geom)
+    hits: dict[str, int] = dict.fromkeys(names, 0)
+    for x in lower + (upper - lower) * rng.random((ALWAYS_SAMPLES, robot.dof)):
+        pin.computeCollisions(robot.model, data, geom, gdata, robot.to_q(x), False)
+        for name in {n for n, r in zip(names, gdata.collisionResults, strict=True)
+                     if r.isCollision()}:
+            hits[name] += 1
+    always = [n for n in hits if hits[n] >= ALWAYS_SHARE * ALWAYS_SAMPLES]
+    if not always:
+        return robot
+    for k in reversed(range(len(names))):  # from the last, so the indices before stay
+        if names[k] in always:
+            geom.removeCollisionPair(geom.collisionPairs[k])
+    warnings = tuple(
+        ("self_pairs", f"links {a} and {b} touch at {hits[n]} of {ALWAYS_SAMPLES} sampled "
+         "postures: taken as always in collision by design and not checked (give an SRDF to "
+         "decide otherwise)") for n in always for a, b in [n.split("\0")])
+    return dataclasses.replace(robot, warnings=(*robot.warnings, *warnings))
 
 
 #: Where the zero posture of a robot registered without a reference is in self-collision (or

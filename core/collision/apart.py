@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision.hulls import mesh_pieces, per_collision_model
+from core.collision.pairs import plain_geometry_data
 
 if TYPE_CHECKING:
     from core.model.robot import Robot
@@ -122,7 +123,7 @@ def _proved_apart(robot: Robot, i: int, k: int, lower: np.ndarray, upper: np.nda
     columns = [j - 1 for j in joints]
     rho_arr = np.array(rho)
     pair = _pair_model(geom, i, k, pieces)
-    data, gdata = model.createData(), pin.GeometryData(pair)
+    data, gdata = model.createData(), plain_geometry_data(pair)
     x = np.array(robot.reference, dtype=float)
 
     def distance(values: np.ndarray) -> float:

@@ -196,13 +196,13 @@ class TestBuilt:
         assert err.field == "reference" and "link1" in err.message
 
     def test_zero_posture_in_self_collision_gets_a_free_default_reference(self) -> None:
-        """Given no reference, a robot folded onto itself at zero (here clipped to [0, 2.8, 0],
+        """Given no reference, a robot folded onto itself at zero (here clipped to [0, 2.7, 0],
         link3 back over link1) is not refused: it gets the first free SRDF group_state, else
         the free draw nearest zero, and a warning that says which; a colliding reference
         given is refused."""
         urdf = planar_urdf().replace('lower="-3.1" upper="3.1" velocity="2.0" effort="15"',
-                                     'lower="2.8" upper="3.1" velocity="2.0" effort="15"')
-        assert refused(urdf, reference=[0.0, 2.8, 0.0]).field == "reference"
+                                     'lower="2.7" upper="3.1" velocity="2.0" effort="15"')
+        assert refused(urdf, reference=[0.0, 2.7, 0.0]).field == "reference"
         drawn = build_robot(urdf, name="folded", ee_frame="tip")
         assert CollisionWorld(drawn).is_free(drawn.reference)
         assert np.all(drawn.reference >= drawn.lower) and np.all(drawn.reference <= drawn.upper)
@@ -219,6 +219,24 @@ class TestBuilt:
         assert not CollisionWorld(named).is_free(np.array([0.0, 2.9, 0.0]))  # "bent" collides
         assert named.reference.tolist() == [0.3, 2.8, -1.2]
         assert "group_state 'open'" in named.warnings[-1][1]
+
+    def test_pairs_always_in_contact_are_not_checked_without_an_srdf(self) -> None:
+        """A cover fixed to link1 around the second joint holds link2's root at every angle:
+        without an SRDF the pair is taken as always in collision by design (as MoveIt's setup
+        assistant counts it) and named in a warning; an SRDF decides otherwise."""
+        cover = ('<link name="cover"><collision><geometry><box size="0.12 0.12 0.12"/>'
+                 '</geometry></collision></link><joint name="cover_joint" type="fixed">'
+                 '<parent link="link1"/><child link="cover"/><origin xyz="0.5 0 0"/></joint>')
+        urdf = planar_urdf(extra=cover)
+        robot = build_robot(urdf, name="covered", ee_frame="tip")
+        (field, message), = robot.warnings
+        assert field == "self_pairs" and "cover" in message and "link2" in message
+        world = CollisionWorld(robot)
+        assert world.is_free(np.zeros(3))
+        # link3 still meets the cover where it folds back (the pair is kept).
+        assert not world.is_free(np.array([0.0, 0.0, 2.6]))
+        srdf = '<robot name="planar"></robot>'
+        assert refused(urdf, srdf=srdf).field == "reference"
 
     def test_real_arm_folded_at_zero(self) -> None:
         """Unitree's Z1 (example-robot-data) folds onto itself at zero, its SRDF's "home":
