@@ -154,6 +154,7 @@ class _StepSearch:
         # much as at the start where that asks more (the robot is there, and its
         # neighbours ask about as much).
         self._hold = max(GRAVITY_SHARE, self.robot.gravity_ratio(start, self.data))
+        self.overloaded = 0  # vertices free of collision but refused for it
 
     def _ee(self, v: Vertex) -> np.ndarray:
         hand = self._hands.get(v)
@@ -311,8 +312,12 @@ class _StepSearch:
         # (robots that hold every posture skip the check: core.model.statics).
         x = self.lattice.config(v)
         bound = self._bounds[v] = self.world.clearance_bound(x, self._edge_cap, floor=0.0)
-        return ((bound > 0.0 or self.world.is_free(x, validate=False))
-                and self.robot.gravity_ratio(x, self.data) <= self._hold)
+        if not (bound > 0.0 or self.world.is_free(x, validate=False)):
+            return False
+        if self.robot.gravity_ratio(x, self.data) > self._hold:
+            self.overloaded += 1
+            return False
+        return True
 
     def accept_edge(self, u: Vertex, v: Vertex) -> bool:
         k = next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
@@ -529,6 +534,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     deadline = t0 + options.timeout_s
     expansions_left = options.max_expansions
     totals = {"expanded": 0, "generated": 0, "forbidden_states": 0, "forbidden_transitions": 0}
+    overloaded = 0
     step = options.step_rad
     lattice_size = Lattice(origin=start, step_rad=step, lower=robot.lower,
                            upper=robot.upper).size
@@ -564,6 +570,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
         budget = SearchBudget(max_expansions=max(1, expansions),
                               timeout_s=max(0.0, (deadline - clock()) / share))
         outcome = search.run(budget, clock)
+        overloaded += search.overloaded
         totals["expanded"] += outcome.expanded
         totals["generated"] += outcome.generated
         totals["forbidden_states"] += outcome.forbidden_vertices
@@ -610,17 +617,22 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             goal_set = GoalSet(world, goal, start, options,
                                np.random.default_rng(options.seed + attempt + 1), data,
                                orientation)
-    if last_status is SearchStatus.EXHAUSTED:
-        return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
-                      f"step {step:g} rad", step_rad=step, lattice_size=lattice_size,
-                      goal_set_size=len(goal_set), **totals)
-    reason = "timeout" if last_status is SearchStatus.TIMEOUT else "expansion limit"
+    # Where postures were refused for gravity, the answer says so: the drives, not the
+    # obstacles, may be what keeps the goal out of reach.
     why = ""
     if not len(goal_set) and goal_set.overloaded is not None:
         why = (f"; every free goal configuration found asks gravity for more than "
                f"{GRAVITY_SHARE:g} of an effort limit (the first "
                f"{robot.gravity_ratio(goal_set.overloaded, data):.3f} times), so none is a "
                "target")
+    if overloaded:
+        why += (f"; {overloaded} free postures were refused as asking gravity for more than "
+                f"{GRAVITY_SHARE:g} of an effort limit")
+    if last_status is SearchStatus.EXHAUSTED:
+        return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
+                      f"step {step:g} rad" + why, step_rad=step, lattice_size=lattice_size,
+                      goal_set_size=len(goal_set), **totals)
+    reason = "timeout" if last_status is SearchStatus.TIMEOUT else "expansion limit"
     return result(PlanStatus.BUDGET_EXHAUSTED, f"budget exhausted ({reason}) before a plan "
                   "was found" + why, step_rad=step, lattice_size=lattice_size,
                   goal_set_size=len(goal_set), **totals)

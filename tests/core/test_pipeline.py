@@ -120,18 +120,32 @@ def test_a_margin_wider_than_half_a_range_is_refused() -> None:
         assert err.value.field == "position_margin_rad"
 
 
-def test_a_motion_no_timing_can_hold_is_limits_unmet() -> None:
-    """A pendulum whose weight alone needs more torque than its drive has: no slower table
-    helps, and the answer says so instead of returning the table as a success."""
+def test_a_start_gravity_holds_beyond_the_limit_is_refused() -> None:
+    """A pendulum whose weight alone needs more torque than its drive has (1.56 times at the
+    start): no table from there can keep the limit, and the answer says so."""
     pendulum = build_robot(pendulum_urdf(mass=10.0), name="pendulum", ee_frame="tip",
                            acceleration_limit=[2.0])
-    start = np.array([0.3])
     goal = pendulum.ee_position(np.array([0.9]))
-    motion = plan_motion(CollisionWorld(pendulum), goal, start,
+    motion = plan_motion(CollisionWorld(pendulum), goal, np.array([0.3]),
                          MotionOptions(planner=PlannerOptions(step_rad=0.05)))
-    assert motion.status is PlanStatus.LIMITS_UNMET and not motion.solved
-    assert "j1" in motion.message and "torque" in motion.message
-    assert motion.verification is not None and not motion.verification.limits_ok
+    assert motion.status is PlanStatus.START_INVALID and not motion.solved
+    assert "j1" in motion.message and "gravity" in motion.message
+
+
+def test_a_goal_gravity_holds_beyond_the_limit_is_not_planned_to() -> None:
+    """The same drive on a lighter pendulum holds it hanging (the start) but not near the
+    horizontal, where the only goal configuration is: the search refuses those postures,
+    and the answer names gravity, not a collision."""
+    pendulum = build_robot(pendulum_urdf(mass=7.0), name="pendulum", ee_frame="tip",
+                           acceleration_limit=[2.0])
+    assert pendulum.may_overload and pendulum.holds_still(np.array([1.4]))
+    assert not pendulum.holds_still(np.array([0.3]))
+    goal = pendulum.ee_position(np.array([0.3]))
+    motion = plan_motion(CollisionWorld(pendulum), goal, np.array([1.4]),
+                         MotionOptions(planner=PlannerOptions(step_rad=0.05, timeout_s=5.0)))
+    assert not motion.solved
+    assert motion.status in (PlanStatus.NO_PATH, PlanStatus.BUDGET_EXHAUSTED)
+    assert "gravity" in motion.message
 
 
 @pytest.mark.parametrize("name", ROBOTS)
