@@ -61,7 +61,8 @@ def plain_geometry_data(geom: pin.GeometryModel) -> pin.GeometryData:
     tests); the default guess costs a few percent, no more. Pinocchio also asks for no
     contacts, and Coal 3.0.3 then missed overlaps of a box with a box or a convex mesh, as
     deep as 7 cm, about once in 20000 random pairs (never with contacts, in 60000 pairs);
-    contacts cost 10-16% of a Panda state check among MotionBenchMaker boxes (measured).
+    contacts cost 10-16% of a Panda state check among MotionBenchMaker boxes, and about a
+    tenth of a plan on the table classes (measured; noisy).
     """
     data = pin.GeometryData(geom)
     with warnings.catch_warnings():  # the flag is deprecated but still read by Coal
