@@ -15,8 +15,12 @@ after the other:
 - RRTConnect: plan only, to the goal configuration the generator drew, OMPL's default
   resolution, states checked by ``CollisionWorld.is_free`` (the same model).
 
-Every problem is known feasible (its goal configuration is free and inside the limits), so a
-``goal_unreachable`` or ``no_path`` from reachplan is a wrong answer and is listed. Ratios are
+Every problem is known feasible (its goal configuration is free, inside the limits and held
+against gravity, as is the start), so a ``goal_unreachable`` or ``no_path`` from reachplan is
+a wrong answer and is listed. Besides the built-in robots and the Fetch, ``--robots`` takes the
+arms of example-robot-data in :data:`UNSEEN` (z1, kinova, ur3, baxter), registered as a
+user would register them (URDF, the package's SRDF where it has one, no reference), with
+acceleration limits of 2 rad/s^2 since their URDFs have none. Ratios are
 per problem solved by both; the median and the 95th percentile (nearest rank) per robot and
 scene kind. Needs ``pip install -e .[bench]`` (OMPL).
 """
@@ -24,6 +28,7 @@ scene kind. Needs ``pip install -e .[bench]`` (OMPL).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import platform
 import sys
@@ -44,7 +49,8 @@ from bench.work import KINDS, ROBOTS, scenes  # noqa: E402
 from core.collision import CollisionWorld  # noqa: E402
 from core.model.robot import Robot  # noqa: E402
 from core.pipeline import plan_motion  # noqa: E402
-from robots.builtin import load_builtin  # noqa: E402
+from robots.build import build_robot  # noqa: E402
+from robots.builtin import _resolver, _share_dir, load_builtin  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -56,16 +62,53 @@ class Problem:
     start: np.ndarray
 
 
-def problems(robot: Robot, count: int, seed: int) -> list[Problem]:
-    """``count`` problems: the generated scenes, each with a free start drawn for it."""
+#: Arms of example-robot-data that are not built in, registered as a user would: (URDF, SRDF
+#: or None, end-effector link), paths in the package.
+UNSEEN = {
+    "z1": ("z1_description/urdf/z1.urdf", "z1_description/srdf/z1.srdf", "link06"),
+    "kinova": ("kinova_description/robots/kinova.urdf", "kinova_description/srdf/kinova.srdf",
+               "j2s6s200_end_effector"),
+    "ur3": ("ur_description/urdf/ur3_robot.urdf", None, "tool0"),
+    "baxter": ("baxter_description/urdf/baxter.urdf",
+               "baxter_description/srdf/baxter_manipulation.srdf", "left_gripper"),
+}
+#: Their URDFs have no acceleration limits: this for every joint (rad/s^2, m/s^2).
+UNSEEN_ACCELERATION = 2.0
+
+
+def robot_named(name: str) -> Robot:
+    """A built-in robot, the Fetch (``bench/fetch``) or an arm of :data:`UNSEEN`: its files
+    from the package, meshes resolved there, no reference given."""
+    if name == "fetch":
+        return fetch_robot()
+    if name not in UNSEEN:
+        return load_builtin(name)
+    urdf, srdf, ee = UNSEEN[name]
+    share = _share_dir()
+    base = Path(share) / "example-robot-data" / "robots"
+    robot = build_robot((base / urdf).read_text(), name=name, ee_frame=ee,
+                        srdf=None if srdf is None else (base / srdf).read_text(),
+                        mesh_resolver=_resolver(share))
+    return dataclasses.replace(robot,
+                               acceleration_limit=np.full(robot.dof, UNSEEN_ACCELERATION))
+
+
+def problems(robot: Robot, count: int, seed: int, *, held: bool = True) -> list[Problem]:
+    """``count`` problems: the generated scenes whose goal configuration the drives hold
+    against gravity (all of them on most robots: :attr:`Robot.may_overload`), each with a
+    free start drawn for it that they hold too; ``held=False``: whether they hold or not."""
     rng = np.random.default_rng(seed + 7)
     lower, upper = robot.limits_around(robot.reference)
     out = []
-    for kind, obstacles, point, goal in scenes(robot, count, seed):
+    for kind, obstacles, point, goal in scenes(robot, 3 * count, seed):
+        if len(out) == count:
+            break
+        if held and not robot.holds_still(goal):
+            continue
         world = CollisionWorld(robot, obstacles)
         while True:
             start = rng.uniform(lower, upper)
-            if world.is_free(start):
+            if world.is_free(start) and (not held or robot.holds_still(start)):
                 break
         out.append(Problem(kind, world, point, goal, start))
     return out
@@ -104,7 +147,7 @@ def main() -> None:
     rows: dict[tuple[str, str], Row] = {}
     failures: list[str] = []
     for name in args.robots:
-        robot = fetch_robot() if name == "fetch" else load_builtin(name)
+        robot = robot_named(name)
         for kind in KINDS:
             rows[(name, kind)] = Row()
         for i, problem in enumerate(problems(robot, args.scenes, args.seed)):

@@ -35,7 +35,7 @@ def test_a_start_gravity_overloads_is_refused(arm) -> None:
 def test_plans_keep_to_postures_the_drives_hold(arm, index: int) -> None:
     """Generated problems whose plans passed postures gravity overloads (up to 1.003 times
     left_s1's limit) and ended ``limits_unmet``: now solved, every node held."""
-    problem = problems(arm, 7, 0)[index]
+    problem = problems(arm, 7, 0, held=False)[index]
     assert arm.holds_still(problem.start)
     motion = plan_motion(problem.world, problem.goal_point, problem.start,
                          MotionOptions(planner=PlannerOptions(timeout_s=30.0)))
