@@ -18,7 +18,6 @@ plan's seed: the same problem gives the same path.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -27,6 +26,7 @@ import pinocchio as pin
 
 from core.collision import CollisionWorld
 from core.model.robot import Robot
+from core.search.lattice import split
 
 __all__ = ["ConnectOutcome", "connect", "held_along", "shortcut"]
 
@@ -38,8 +38,7 @@ def held_along(robot: Robot, a: np.ndarray, b: np.ndarray, step: float,
     once on robots whose every posture does (:attr:`Robot.may_overload`)."""
     if not robot.may_overload:
         return True
-    n = max(1, math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9))
-    return all(robot.holds_still(a + (b - a) * (k / n), data) for k in range(1, n + 1))
+    return all(robot.holds_still(x, data) for x in split(a, b, step))
 
 
 @dataclass(frozen=True)

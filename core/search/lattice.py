@@ -16,9 +16,17 @@ import numpy as np
 
 from core.errors import InvalidInputError
 
-__all__ = ["Lattice", "Vertex"]
+__all__ = ["Lattice", "Vertex", "split"]
 
 Vertex = tuple[int, ...]
+
+
+def split(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
+    """Points from a (excluded) to b (included), no joint moving more than ``step`` apart:
+    a straight motion as lattice steps."""
+    n = max(1, math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9))
+    s = np.arange(1, n + 1)[:, None] / n
+    return a + s * (b - a)
 
 
 @dataclass(frozen=True, eq=False)

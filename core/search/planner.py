@@ -59,7 +59,7 @@ from core.search.connect import connect, held_along, shortcut
 from core.search.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.search.goal_set import GoalSet
 from core.search.heuristics import ObstacleAwareDistance, StraightLine
-from core.search.lattice import Lattice, Vertex
+from core.search.lattice import Lattice, Vertex, split
 from core.search.lattice_search import (
     ENERGY,
     FIELD,
@@ -108,13 +108,6 @@ def _start_problems(world: CollisionWorld, x: np.ndarray) -> tuple[str, tuple[Co
         return (f"holding the start against gravity takes {tau[k]:.3f} times the effort limit "
                 f"of joint {robot.joint_names[k]}: no motion from it keeps the limits"), ()
     return "", ()
-
-
-def _split(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
-    """Points from a (excluded) to b (included), no joint moving more than ``step`` apart."""
-    n = max(1, math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9))
-    s = np.arange(1, n + 1)[:, None] / n
-    return a + s * (b - a)
 
 
 class _StepSearch:
@@ -377,7 +370,7 @@ class _StepSearch:
                     target = self.goal_set.targets[i]
                     if self._connect(x, target, target_free=True):
                         if self.goal_set.approach_ok(i):
-                            return np.vstack([_split(x, target, self.step),
+                            return np.vstack([split(x, target, self.step),
                                               self.goal_set.approaches[i]])
                         self._best_set_snap.pop(i)  # the target moved: try it afresh
         d = self.distance(v)
@@ -396,7 +389,7 @@ class _StepSearch:
             if (ik.error_m <= self.options.tolerance_m
                     and (o is None or ik.angle_error_rad <= o.tolerance_rad)
                     and self._connect(x, ik.x, target_free=False)):
-                return _split(x, ik.x, self.step)
+                return split(x, ik.x, self.step)
         return None
 
 
@@ -431,7 +424,7 @@ def _two_trees(world: CollisionWorld, start: np.ndarray, goal_set: GoalSet,
                     rng=np.random.default_rng(options.seed + 1), tries=SHORTCUT_TRIES,
                     deadline=finish_by, clock=clock, hold_step=step)
     path = np.vstack([path, goal_set.approaches[found.root]])
-    nodes = np.vstack([path[:1], *(_split(a, b, step) for a, b in itertools.pairwise(path))])
+    nodes = np.vstack([path[:1], *(split(a, b, step) for a, b in itertools.pairwise(path))])
     return nodes, found.nodes
 
 
@@ -581,7 +574,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
             configs = search.lattice.configs(outcome.path)
             # Long moves are split into lattice steps too: the smoothing bounds its
             # deviation at the nodes, so they keep one step apart along the whole plan.
-            nodes = np.vstack([configs[:1], *(_split(a, b, step)
+            nodes = np.vstack([configs[:1], *(split(a, b, step)
                                               for a, b in itertools.pairwise(configs))])
             cost = outcome.cost
             if outcome.finish is not None:
