@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.errors import InvalidInputError
-from core.model.statics import GRAVITY_SHARE, gravity_ratio, may_overload
+from core.model.statics import GRAVITY_SHARE, gravity_shares, may_overload
 
 __all__ = ["JointKind", "Robot"]
 
@@ -209,15 +209,22 @@ class Robot:
         bound of :func:`core.model.statics.may_overload`)?"""
         return self._overloadable
 
+    def gravity_shares(self, x: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
+        """Per joint, the share of its effort limit that gravity asks at the posture ``x``
+        (:func:`core.model.statics.gravity_shares`), ``(dof,)``; zeros at once on robots whose
+        every posture asks less than :data:`~core.model.statics.GRAVITY_SHARE` (most: the
+        bound of :func:`core.model.statics.may_overload`)."""
+        if not self._overloadable:
+            return np.zeros(self.dof)
+        return gravity_shares(self.model, data if data is not None else self.model.createData(),
+                              self.to_q(x), self.effort_limit)
+
     def gravity_ratio(self, x: np.ndarray, data: pin.Data | None = None) -> float:
-        """The largest share of a joint's effort limit that gravity asks at the posture ``x``
-        (:func:`core.model.statics.gravity_ratio`); 0 at once on robots whose every posture
-        asks less than :data:`~core.model.statics.GRAVITY_SHARE` (most: the bound of
-        :func:`core.model.statics.may_overload`)."""
+        """The largest of :meth:`gravity_shares` (0 at once on robots that hold every
+        posture)."""
         if not self._overloadable:
             return 0.0
-        return gravity_ratio(self.model, data if data is not None else self.model.createData(),
-                             self.to_q(x), self.effort_limit)
+        return float(np.max(self.gravity_shares(x, data)))
 
     def holds_still(self, x: np.ndarray, data: pin.Data | None = None) -> bool:
         """Can the drives hold the posture ``x`` against gravity with room to move (gravity

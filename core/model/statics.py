@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["GRAVITY_SHARE", "gravity_bound", "gravity_ratio", "may_overload"]
+__all__ = ["GRAVITY_SHARE", "gravity_bound", "gravity_shares", "may_overload"]
 
 #: The share of an effort limit a posture of the plan may ask against gravity alone: the
 #: motion through it needs some torque on top to accelerate.
@@ -88,8 +88,8 @@ def may_overload(model: pin.Model, lower: np.ndarray, upper: np.ndarray,
     return bool(np.any(gravity_bound(model, lower, upper) > GRAVITY_SHARE * effort))
 
 
-def gravity_ratio(model: pin.Model, data: pin.Data, q: np.ndarray, effort: np.ndarray) -> float:
-    """The largest share of a joint's effort limit that gravity asks at the posture ``q``
-    (Pinocchio's coordinates) when it holds still."""
-    tau = pin.computeGeneralizedGravity(model, data, q)
-    return float(np.max(np.abs(tau) / effort))
+def gravity_shares(model: pin.Model, data: pin.Data, q: np.ndarray,
+                   effort: np.ndarray) -> np.ndarray:
+    """Per joint, the share of its effort limit that gravity asks at the posture ``q``
+    (Pinocchio's coordinates) when it holds still, ``(nv,)``."""
+    return np.abs(pin.computeGeneralizedGravity(model, data, q)) / effort

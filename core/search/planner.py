@@ -101,12 +101,11 @@ def _start_problems(world: CollisionWorld, x: np.ndarray) -> tuple[str, tuple[Co
         pairs = tuple(world.colliding_pairs(x))
         names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
         return f"the start configuration is in collision: {names}", pairs
-    if robot.gravity_ratio(x) > 1.0:
-        tau = np.abs(pin.computeGeneralizedGravity(robot.model, robot.model.createData(),
-                                                   robot.to_q(x))) / robot.effort_limit
-        k = int(np.argmax(tau))
-        return (f"holding the start against gravity takes {tau[k]:.3f} times the effort limit "
-                f"of joint {robot.joint_names[k]}: no motion from it keeps the limits"), ()
+    shares = robot.gravity_shares(x)
+    k = int(np.argmax(shares))
+    if shares[k] > 1.0:
+        return (f"holding the start against gravity takes {shares[k]:.3f} times the effort "
+                f"limit of joint {robot.joint_names[k]}: no motion from it keeps the limits"), ()
     return "", ()
 
 
