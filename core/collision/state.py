@@ -241,29 +241,35 @@ class StateQueries:
         slack = self.DISTANCE_SLACK_M
         # Nearest by the spheres first; once a pair's bound reaches the smallest distance
         # found, no later pair can go below it.
-        groups = None if self._pieces is None else self._pieces.pairs
         hulls, placed = self._hull_model, False
         for k, bound in zip(pairs.tolist(), bounds.tolist(), strict=True):
             if bound >= best:
                 break
-            if groups is None:
-                d = pin.computeDistance(gm, gdata, k).min_distance
-            else:  # the pieces' smallest distance, never more than the meshes'
-                if hulls is not None:  # unless the hulls already keep the pair far enough
-                    if not placed:
-                        pin.updateGeometryPlacements(self.model, self.data, hulls,
-                                                     self._hull_data)
-                        placed = True
-                    h = pin.computeDistance(hulls, self._hull_data, k).min_distance
-                    if (h - margin if k >= n_self else scale * h) - slack >= best:
-                        continue
-                d = min(pin.computeDistance(gm, gdata, p).min_distance for p in groups[k])
+            if hulls is not None:  # the whole hulls first, unless they keep the pair apart
+                if not placed:
+                    pin.updateGeometryPlacements(self.model, self.data, hulls,
+                                                 self._hull_data)
+                    placed = True
+                h = pin.computeDistance(hulls, self._hull_data, k).min_distance
+                if (h - margin if k >= n_self else scale * h) - slack >= best:
+                    continue
+            d = self._bounding_distance(k)
             value = (d - margin if k >= n_self else scale * d) - slack
             if value < best:
                 best = value
                 if best <= 0.0:
                     return best
         return best
+
+    def _bounding_distance(self, pair: int) -> float:
+        """Pair ``pair``'s distance as the distance model measures it (placements updated):
+        with the robot's meshes as their hulls, or the least over their pieces' pairs; never
+        more than the meshes' own."""
+        gm, gdata = self._distance_model, self._distance_data
+        if self._pieces is None:
+            return pin.computeDistance(gm, gdata, pair).min_distance
+        return min(pin.computeDistance(gm, gdata, p).min_distance
+                   for p in self._pieces.pairs[pair])
 
     #: Taken off Coal's distances before they certify anything (m): GJK stops within a
     #: relative 1e-6 of the distance, far below this.
@@ -285,8 +291,6 @@ class StateQueries:
                 if geom.ngeoms <= self.ALL_PAIRS_BROADPHASE_MAX_GEOMETRIES
                 else pin.BroadPhaseManager_DynamicAABBTreeCollisionManager)
         return kind(self.model, geom, gdata)
-
-
 
     def _margin_map(self, extra_env: float, extra_self: float,
                     geom: pin.GeometryModel | None = None, n_robot: int | None = None
@@ -412,7 +416,6 @@ class StateQueries:
         if hulls:
             pin.updateGeometryPlacements(self.model, self.data, self._distance_model,
                                          self._distance_data)
-        groups = None if self._pieces is None else self._pieces.pairs
         # (bound, stage, pair): stage 0 the spheres', 1 the hulls', 2 the distance itself.
         queue = [(float(g), 0, k) for k, g in enumerate(gap.tolist())]
         heapq.heapify(queue)
@@ -422,11 +425,7 @@ class StateQueries:
                 return bound
             pair = self._n_self + k
             if stage == 0 and hulls:
-                d = (pin.computeDistance(self._distance_model, self._distance_data,
-                                         pair).min_distance if groups is None
-                     else min(pin.computeDistance(self._distance_model, self._distance_data,
-                                                  p).min_distance for p in groups[pair]))
-                heapq.heappush(queue, (max(bound, d), 1, k))
+                heapq.heappush(queue, (max(bound, self._bounding_distance(pair)), 1, k))
             else:
                 d = pin.computeDistance(self.geometry_model, self.geometry_data,
                                         pair).min_distance
