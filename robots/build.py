@@ -348,7 +348,7 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
         robot = _without_always_colliding(robot)
     if reference is None:
         robot = _free_default_reference(robot, srdf_info)
-    contact = _self_contact(robot, robot.reference)
+    contact = _SelfContacts(robot).first(robot.reference)
     if contact is not None:
         raise InvalidRobotError(f"the reference posture is in self-collision ({contact[0]} with "
                                 f"{contact[1]}); give another reference or disable the pair in "
@@ -384,23 +384,40 @@ def _reference(reference: Sequence[float] | Mapping[str, float] | str | None,
     return ref
 
 
-def _self_contact(robot: Robot, x: np.ndarray) -> tuple[str, str] | None:
-    """The first self pair in contact at ``x`` (their geometry names), or None."""
-    data = robot.model.createData()
-    gdata = plain_geometry_data(robot.collision_model)
-    pin.computeCollisions(robot.model, data, robot.collision_model, gdata, robot.to_q(x), True)
-    for k, result in enumerate(gdata.collisionResults):
-        if result.isCollision():
-            pair = robot.collision_model.collisionPairs[k]
-            return (robot.collision_model.geometryObjects[pair.first].name,
-                    robot.collision_model.geometryObjects[pair.second].name)
-    return None
+class _SelfContacts:
+    """The robot's self pairs in contact at a posture, with one Pinocchio workspace for all
+    the postures asked (the reference search asks hundreds; a geometry data of a thousand
+    pairs costs milliseconds to make)."""
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.data = robot.model.createData()
+        self.gdata = plain_geometry_data(robot.collision_model)
+
+    def touching(self, x: np.ndarray, *, first: bool = False) -> list[int]:
+        """Indices of the collision model's pairs in contact at ``x`` (only the first one
+        found with ``first``)."""
+        geom = self.robot.collision_model
+        pin.computeCollisions(self.robot.model, self.data, geom, self.gdata,
+                              self.robot.to_q(x), first)
+        hits = [k for k, r in enumerate(self.gdata.collisionResults) if r.isCollision()]
+        return hits[:1] if first else hits
+
+    def first(self, x: np.ndarray) -> tuple[str, str] | None:
+        """The first self pair in contact at ``x`` (their geometry names), or None."""
+        hits = self.touching(x, first=True)
+        if not hits:
+            return None
+        geom = self.robot.collision_model
+        pair = geom.collisionPairs[hits[0]]
+        return (geom.geometryObjects[pair.first].name, geom.geometryObjects[pair.second].name)
 
 
 #: Without an SRDF, a self pair in contact at this share of :data:`ALWAYS_SAMPLES` seeded
 #: postures within the limits is taken for a part of the design (a lift inside its column, a
 #: cover over a joint) and not checked, as MoveIt's setup assistant disables pairs "always in
-#: collision" (its default share, 95%).
+#: collision" (there at 95% of its samples; here at every one, since a pair that keeps apart
+#: anywhere within the limits is a real constraint).
 ALWAYS_SHARE = 1.0
 ALWAYS_SAMPLES = 100
 
@@ -412,18 +429,14 @@ def _without_always_colliding(robot: Robot) -> Robot:
     geom = robot.collision_model
     if not len(geom.collisionPairs):
         return robot
-    names = [robot.geometry_links[p.first] + "\0" + robot.geometry_links[p.second]
-             if robot.geometry_links[p.first] <= robot.geometry_links[p.second]
-             else robot.geometry_links[p.second] + "\0" + robot.geometry_links[p.first]
-             for p in geom.collisionPairs]
+    links = robot.geometry_links
+    names = [tuple(sorted((links[p.first], links[p.second]))) for p in geom.collisionPairs]
     rng = np.random.default_rng(0)
     lower, upper = robot.limits_around(robot.reference)
-    data, gdata = robot.model.createData(), plain_geometry_data(geom)
-    hits: dict[str, int] = dict.fromkeys(names, 0)
+    contacts = _SelfContacts(robot)
+    hits: dict[tuple[str, ...], int] = dict.fromkeys(names, 0)
     for x in lower + (upper - lower) * rng.random((ALWAYS_SAMPLES, robot.dof)):
-        pin.computeCollisions(robot.model, data, geom, gdata, robot.to_q(x), False)
-        for name in {n for n, r in zip(names, gdata.collisionResults, strict=True)
-                     if r.isCollision()}:
+        for name in {names[k] for k in contacts.touching(x)}:
             hits[name] += 1
     always = [n for n in hits if hits[n] >= ALWAYS_SHARE * ALWAYS_SAMPLES]
     if not always:
@@ -432,9 +445,9 @@ def _without_always_colliding(robot: Robot) -> Robot:
         if names[k] in always:
             geom.removeCollisionPair(geom.collisionPairs[k])
     warnings = tuple(
-        ("self_pairs", f"links {a} and {b} touch at {hits[n]} of {ALWAYS_SAMPLES} sampled "
-         "postures: taken as always in collision by design and not checked (give an SRDF to "
-         "decide otherwise)") for n in always for a, b in [n.split("\0")])
+        ("self_pairs", f"links {a} and {b} touch at {hits[(a, b)]} of {ALWAYS_SAMPLES} "
+         "sampled postures: taken as always in collision by design and not checked (give an "
+         "SRDF to decide otherwise)") for a, b in always)
     return dataclasses.replace(robot, warnings=(*robot.warnings, *warnings))
 
 
@@ -456,12 +469,14 @@ def _free_default_reference(robot: Robot, srdf: SrdfInfo | None) -> Robot:
     should get a robot whose default start plans, not a refusal. Unchanged where nothing is
     found (the caller then refuses a self-collision, naming the pair)."""
 
-    def usable(x: np.ndarray) -> bool:
-        return _self_contact(robot, x) is None and robot.holds_still(x)
+    contacts = _SelfContacts(robot)
 
-    if usable(robot.reference):
+    def usable(x: np.ndarray) -> bool:
+        return contacts.first(x) is None and robot.holds_still(x)
+
+    contact = contacts.first(robot.reference)
+    if contact is None and robot.holds_still(robot.reference):
         return robot
-    contact = _self_contact(robot, robot.reference)
     lower, upper = robot.limits_around(robot.reference)
     chosen, how = None, ""
     for name, state in (srdf.group_states.items() if srdf is not None else ()):
