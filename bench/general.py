@@ -41,8 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.planner import rrtconnect_setup  # noqa: E402
-from bench.pose import fetch_robot, median, ratios  # noqa: E402
+from bench.pose import fetch_robot, median, ratios, rrtconnect  # noqa: E402
 from bench.report import emit, nearest_rank  # noqa: E402
 from bench.robots import WRONG, Row, side_by_side  # noqa: E402
 from bench.work import KINDS, ROBOTS, scenes  # noqa: E402
@@ -114,14 +113,6 @@ def problems(robot: Robot, count: int, seed: int, *, held: bool = True) -> list[
     return out
 
 
-def rrtconnect(problem: Problem, timeout_s: float) -> float:
-    """RRTConnect's plan-only seconds to the goal configuration; NaN if no exact path."""
-    setup = rrtconnect_setup(problem.world, problem)
-    t0 = time.perf_counter()
-    solved = bool(setup.solve(timeout_s)) and setup.haveExactSolutionPath()
-    return time.perf_counter() - t0 if solved else math.nan
-
-
 def table(rows: dict[tuple[str, str], Row]) -> list[str]:
     lines = ["| robot | scene | problems | reachplan solved | RRTConnect solved "
              "| reachplan median ms | p95 ms | RRTConnect median ms | ratio (median) "
@@ -159,7 +150,7 @@ def main() -> None:
             row.expansions.append(motion.plan.expanded)
             if not motion.solved:
                 failures.append(f"{name} {problem.kind} #{i} {motion.status.value}")
-            row.rrt.append(rrtconnect(problem, args.timeout))
+            row.rrt.append(rrtconnect(problem.world, problem, args.timeout))
             print(f"{name} {problem.kind} #{i}: {motion.status.value} {seconds:.3f} s "
                   f"({motion.plan.expanded} expansions), RRTConnect {row.rrt[-1]:.3f} s",
                   flush=True)
