@@ -306,13 +306,15 @@ def _primitive_distance(lx: float, ly: float, lz: float, kind: int, s0: float, s
 
 @compiled
 def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray,
-                     views: Any, margin: float, self_scale: float, cap: float,
+                     views: Any, margin: float, self_scale: np.ndarray, cap: float,
                      floor: float) -> float:
     """A lower bound on the clearance at ``x``, as
-    ``min(cap, env - margin, self_scale * self)``: ``env`` the smallest distance from a
-    ``moving`` robot geometry to an obstacle, ``self`` the smallest distance within a pair of
+    ``min(cap, env - margin, self_scale[q] * self[q])``: ``env`` the smallest distance from a
+    ``moving`` robot geometry to an obstacle, ``self[q]`` the distance within pair ``q`` of
     ``self_pairs`` (geometry numbers), both bounded by spheres that hold the geometries
-    (:mod:`core.collision.spheres`). Returns as soon as the bound is below ``floor``. The
+    (:mod:`core.collision.spheres`); a pair whose weight ``self_scale[q]`` is infinite is left
+    out (a motion that cannot move it relative to itself). Returns as soon as the bound is
+    below ``floor``. The
     arrays come as :func:`_unpack_clearance`'s ``views`` (a chain's arrays, then the rest in the
     order named here); ``R``, ``o`` and ``gc`` ``(G, 3)``: room for the placements and the
     geometries' centres (:func:`_clearance_workspace`)."""
@@ -322,7 +324,7 @@ def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray
 
 @compiled
 def _pair_bounds(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray, views: Any,
-                 margin: float, self_scale: float, cap: float, floor: float,
+                 margin: float, self_scale: np.ndarray, cap: float, floor: float,
                  pair: np.ndarray, bound: np.ndarray) -> tuple[float, int]:
     """The spheres' bounds at ``x``, per pair of geometries: with ``pair`` empty, their
     smallest, at most ``cap`` (:func:`_clearance_bound`), stopping once below ``floor``; else
@@ -379,19 +381,22 @@ def _pair_bounds(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray, vi
                 n += 1
             best = min(best, limit)
     for q in range(n_self):
+        scale = self_scale[q]
+        if scale == math.inf:
+            continue
         limit = cap if listing else best
         a, b = self_pairs[q, 0], self_pairs[q, 1]
         dx, dy, dz = gc[a, 0] - gc[b, 0], gc[a, 1] - gc[b, 1], gc[a, 2] - gc[b, 2]
-        if self_scale * (math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[a]
-                         - geom_radius[b]) >= limit:
+        if scale * (math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[a]
+                    - geom_radius[b]) >= limit:
             continue
         ja, jb = geom_joint[a], geom_joint[b]
         for s in range(geom_first[a], geom_first[a + 1]):
             a0, a1, a2 = fk_placed(R, o, ja, sphere_local, s)
             for t in range(geom_first[b], geom_first[b + 1]):
                 b0, b1, b2 = fk_placed(R, o, jb, sphere_local, t)
-                d = self_scale * (math.sqrt((a0 - b0) ** 2 + (a1 - b1) ** 2 + (a2 - b2) ** 2)
-                                  - sphere_radius[s] - sphere_radius[t])
+                d = scale * (math.sqrt((a0 - b0) ** 2 + (a1 - b1) ** 2 + (a2 - b2) ** 2)
+                             - sphere_radius[s] - sphere_radius[t])
                 if d < limit:
                     limit = d
                     if not listing and d < floor:
@@ -405,11 +410,12 @@ def _pair_bounds(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray, vi
 
 @compiled
 def chain_close_pairs(x: np.ndarray, cap: float, ints: np.ndarray, floats: np.ndarray,
-                      margin: float, self_scale: float) -> tuple[np.ndarray, np.ndarray]:
+                      margin: float, self_scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The pairs the spheres cannot keep ``cap`` apart at ``x`` (numbered as in
     :func:`_pair_bounds`, which is also how :class:`core.collision.CollisionWorld` orders its
     collision pairs) and their bounds, smallest first: every pair left out is at least
-    ``cap`` apart (less ``margin``; self pairs times ``self_scale``)."""
+    ``cap`` apart (less ``margin``; self pairs times their ``self_scale``, those of
+    infinite weight never listed)."""
     views = _unpack_clearance(ints, floats)
     R, o, gc = _clearance_workspace(views, x.shape[0])
     size = views[7].shape[0] + views[5].shape[0] * views[6].shape[0]
@@ -429,7 +435,8 @@ def _clearance_workspace(views: Any, dof: int) -> tuple[np.ndarray, np.ndarray, 
 
 @compiled
 def chain_clearance_bounds(X: np.ndarray, caps: np.ndarray, floor: float, ints: np.ndarray,
-                           floats: np.ndarray, margin: float, self_scale: float) -> np.ndarray:
+                           floats: np.ndarray, margin: float, self_scale: np.ndarray
+                           ) -> np.ndarray:
     """:func:`_clearance_bound` at each configuration of ``X`` ``(N, dof)``, at most
     ``caps[i]``: one call for many. The chain and the spheres come packed in two flat arrays
     (:func:`pack_clearance`): a call from Python pays for every argument it passes, and two
@@ -444,7 +451,7 @@ def chain_clearance_bounds(X: np.ndarray, caps: np.ndarray, floor: float, ints: 
 
 @compiled
 def chain_clearance_bound(x: np.ndarray, cap: float, floor: float, ints: np.ndarray,
-                          floats: np.ndarray, margin: float, self_scale: float) -> float:
+                          floats: np.ndarray, margin: float, self_scale: np.ndarray) -> float:
     """:func:`chain_clearance_bounds` at the one configuration ``x``, without the arrays
     around it (a call of one costs about half)."""
     views = _unpack_clearance(ints, floats)
@@ -541,6 +548,7 @@ def warm_up() -> None:
                                   np.ones(1), np.array([0], dtype=np.int64), no,
                                   np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
                                   np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)))
-    chain_clearance_bounds(np.array([[0.1]]), np.ones(1), 0.0, ints, floats, 0.0, 1.0)
-    chain_clearance_bound(np.array([0.1]), 1.0, 0.0, ints, floats, 0.0, 1.0)
-    chain_close_pairs(np.array([0.1]), 1.0, ints, floats, 0.0, 1.0)
+    scales = np.ones(0)  # a weight per self pair (none here)
+    chain_clearance_bounds(np.array([[0.1]]), np.ones(1), 0.0, ints, floats, 0.0, scales)
+    chain_clearance_bound(np.array([0.1]), 1.0, 0.0, ints, floats, 0.0, scales)
+    chain_close_pairs(np.array([0.1]), 1.0, ints, floats, 0.0, scales)

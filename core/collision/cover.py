@@ -66,8 +66,35 @@ class CollisionWorld(StateQueries):
         y = a.copy()
         y[joint] += delta
         d = y - a
+        scales = None
+        if self._inverse_pair_radii is not None and self._n_self and radius > 0.0:
+            # The self pairs this joint does not move apart from each other keep their
+            # distance (infinite weight); the others move at most their own radius about it.
+            scales = self._self_scales * np.maximum(1.0, float(radius)
+                                                    * self._inverse_pair_radii[joint])
         return self._segment_cover(a, d, abs(float(d[joint])) * float(radius), resolution_m,
-                                   self.MAX_MARGIN_M, clear_ends) is None
+                                   self.MAX_MARGIN_M, clear_ends, scales) is None
+
+    def _pair_scales(self, steps: np.ndarray, measure: np.ndarray) -> np.ndarray | None:
+        """The self pairs' weights for the cover of a polyline whose segments move the joints
+        by ``steps`` ``(K - 1, dof)`` and are measured ``measure`` ``(K - 1,)`` (each a bound
+        on every robot point's displacement, uniform along its segment): a pair moves
+        relative to itself by at most ``sum_k pair_radii[k] |step_k|`` on a segment
+        (:func:`core.collision.layout.self_pair_radii`), so its distance counts the least
+        ratio of the measure to that, if more than 1 (infinite where no segment moves it).
+        None where every weight stays the plain one, or the robot is not a serial chain."""
+        radii = self._pair_radii
+        if radii is None or not self._n_self:
+            return None
+        moved = np.abs(steps) @ radii
+        # (Divided only where the pair moves: no floating-point state to set, which would
+        # cost more than the rest of this.)
+        ratio = np.divide(measure[:, None], moved, out=np.full(moved.shape, np.inf),
+                          where=moved > 0.0)
+        least = ratio.min(axis=0) if len(ratio) > 1 else ratio[0]
+        if not least.max() > 1.0:
+            return None
+        return self._self_scales * np.maximum(least, 1.0)
 
     # ------------------------------------------------------------ certified motion checks
     def _speed_bounds(self, Y: np.ndarray, at: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -135,20 +162,24 @@ class CollisionWorld(StateQueries):
             i = np.minimum(at.astype(int), len(X) - 2)
             probes = zip(at.tolist(), X[i] + (at - i)[:, None] * (X[i + 1] - X[i]),
                          strict=True)
-        # Those the spheres certify free need no check (a tiny cap: only the sign matters;
-        # the kernel straight, as these configurations are made here). One at a time: most
-        # refused paths are found by the first or second probe, and the bound of one
-        # configuration costs about a fifth of the batch of seven.
+        # Those the spheres hold clear of the obstacles need no check (a tiny cap: only the
+        # sign matters; the kernel straight, as these configurations are made here). The
+        # probes look for obstacles, which refuse most paths; the self pairs are left to the
+        # cover that follows, which certifies every pair (on arms whose near self pairs the
+        # spheres never hold apart, the UR10's, each probe would otherwise be a full check).
+        # One at a time: most refused paths are found by the first or second probe, and the
+        # bound of one configuration costs about a fifth of the batch of seven.
         arrays = self._bound_arrays
         for row, x in probes:
             if arrays is not None:
                 self.bounds += 1
                 if chain_clearance_bound(x, 1e-6, 1e-6, *arrays, self.margin_m,
-                                         self._self_scale) >= 1e-6:
+                                         self._probe_scales) >= 1e-6:
                     continue
             if not self.is_free(x, validate=False):
                 return row
         return None
+
     def path_is_free(self, X: np.ndarray, *, resolution_m: float,
                      weights: np.ndarray | None = None, ends_free: bool = False,
                      max_margin_m: float = MAX_MARGIN_M) -> bool:
@@ -201,8 +232,9 @@ class CollisionWorld(StateQueries):
             return None
         if weights is not None and len(X) == 2:
             d = X[1] - X[0]
-            return self._segment_cover(X[0], d, float(np.abs(d) @ np.asarray(weights, dtype=float)),
-                                       resolution_m, max_margin_m)
+            total = float(np.abs(d) @ np.asarray(weights, dtype=float))
+            return self._segment_cover(X[0], d, total, resolution_m, max_margin_m,
+                                       scales=self._pair_scales(d[None, :], np.array([total])))
         w = self._motion_radii if weights is None else np.asarray(weights, dtype=float)
         # (Row differences as np.diff makes them, without its call's overhead: a refused
         # connection costs little more than its bookkeeping.)
@@ -236,15 +268,17 @@ class CollisionWorld(StateQueries):
             f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (u - marks[i]) / span))
             return places[i] + f * (places[i + 1] - places[i]), X[i] + f * steps[i]
 
-        return self._cover(float(s[-1]), at, resolution_m, max_margin_m)
+        return self._cover(float(s[-1]), at, resolution_m, max_margin_m,
+                           scales=self._pair_scales(steps, np.diff(s)))
 
     def _segment_cover(self, a: np.ndarray, d: np.ndarray, total: float, resolution_m: float,
-                       max_margin_m: float, clear_ends: tuple[float, float] = (0.0, 0.0)
-                       ) -> float | None:
+                       max_margin_m: float, clear_ends: tuple[float, float] = (0.0, 0.0),
+                       scales: np.ndarray | None = None) -> float | None:
         """:meth:`path_collision` of one weighted segment from ``a`` along ``d``, measured
         ``total``, with free ends (the lattice's edges): the same checks in the same order,
         without the polyline's bookkeeping, which costs as much as a check on a segment this
-        short. ``clear_ends``: the measure that each end's known clearance covers."""
+        short. ``clear_ends``: the measure that each end's known clearance covers;
+        ``scales``: the self pairs' weights (:meth:`_pair_scales`)."""
         lo, hi = max(0.0, clear_ends[0]), total - max(0.0, clear_ends[1])
         if total <= resolution_m or hi <= lo:
             return None
@@ -253,14 +287,17 @@ class CollisionWorld(StateQueries):
             f = min(1.0, max(0.0, u / total))
             return f, a + f * d
 
-        return self._cover(total, at, resolution_m, max_margin_m, lo, hi)
+        return self._cover(total, at, resolution_m, max_margin_m, lo, hi, scales)
 
     def _cover(self, length: float, at: Callable[[float], tuple[float, np.ndarray]],
                resolution_m: float, max_margin_m: float, lo: float = 0.0,
-               hi: float | None = None) -> float | None:
+               hi: float | None = None, scales: np.ndarray | None = None) -> float | None:
         """The covering of :meth:`path_collision`: ``at(u)`` gives the fractional row index
         and the configuration at measure ``u`` in ``[0, length]``; only ``[lo, hi]`` needs
-        covering (the rest is known clear; by default the whole path).
+        covering (the rest is known clear; by default the whole path). ``scales``: the self
+        pairs' weights for this path (:meth:`_pair_scales`): a pair the path moves less than
+        its measure says certifies more of it, and one it cannot move (its relative pose the
+        same as at the free ends) needs no certifying.
 
         Level by level (breadth first: the whole path coarse to fine, so a hit comes early),
         each level's midpoints first get the spheres' clearance bound
@@ -283,11 +320,11 @@ class CollisionWorld(StateQueries):
             points = [at(0.5 * (a + b)) for a, b in level]
             if len(level) == 1:  # a call of one costs half as much without the arrays
                 bounds = [self.clearance_bound(points[0][1], 0.5 * (level[0][1] - level[0][0]),
-                                               floor=0.0)]
+                                               floor=0.0, self_scales=scales)]
             else:
                 bounds = self.clearance_bounds(np.array([x for _, x in points]),
                                                np.array([0.5 * (b - a) for a, b in level]),
-                                               floor=0.0).tolist()
+                                               floor=0.0, self_scales=scales).tolist()
             following: list[tuple[float, float]] = []
             for (a, b), (row, x), bound in zip(level, points, bounds, strict=True):
                 c = 0.5 * (a + b)
@@ -297,7 +334,8 @@ class CollisionWorld(StateQueries):
                     if self.exact:
                         # Coal's distances where the spheres fell short: they cover as far as
                         # the robot really keeps clear, up to the whole interval.
-                        cover = max(cover, self.exact_clearance(x, need))
+                        cover = max(cover, self.exact_clearance(x, need,
+                                                                self_scales=scales))
                     else:
                         # The smallest margin that covers the interval, else the largest
                         # there is.

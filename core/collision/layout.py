@@ -21,7 +21,7 @@ from core.model.kinematics import Chain
 from core.model.robot import JointKind, Robot
 
 __all__ = ["EXACT_MAX_TRIANGLES", "SphereLayout", "cheap_distance", "displacement_radii",
-           "self_margin_factor", "sphere_layout"]
+           "geometry_axis_radii", "self_margin_factor", "self_pair_radii", "sphere_layout"]
 
 #: Triangle meshes up to this size count as cheap to measure (:func:`cheap_distance`).
 EXACT_MAX_TRIANGLES = 2000
@@ -44,6 +44,7 @@ class SphereLayout:
     env_obstacle: np.ndarray  # per robot-obstacle pair: the obstacle's index
     obstacles: ObstaclePrimitives
     self_factor: float  # see self_margin_factor
+    pair_radii: np.ndarray | None  # (dof, self pairs), see self_pair_radii; serial chains
     chain: Chain | None
     direction_aware: bool
     radii_arrays: tuple[np.ndarray, ...] | None  # what the single-joint radii take (chains)
@@ -97,30 +98,62 @@ def displacement_radii(robot: Robot, sphere_centres: dict[int, np.ndarray],
     change by ``dx`` along a straight line (revolute and continuous joints: radius times
     angle; prismatic joints: the displacement itself, so radius 1). The radius bounds the
     distance from the joint origin to every point of the geometries it carries, by the
-    triangle inequality over the joint placements down the chain, any configuration.
+    triangle inequality over the joint placements down the chain, any configuration: the
+    largest of :func:`geometry_axis_radii` over the geometries.
     """
+    return _joint_radii(robot, geometry_axis_radii(robot, sphere_centres, sphere_radius))
+
+
+def _joint_radii(robot: Robot, axis_radii: np.ndarray) -> np.ndarray:
+    """:func:`displacement_radii` from :func:`geometry_axis_radii`'s table (read-only)."""
+    out = np.array([1.0 if robot.joint_kinds[k] is JointKind.PRISMATIC
+                    else float(np.max(axis_radii[k], initial=0.0)) for k in range(robot.dof)])
+    out.flags.writeable = False
+    return out
+
+
+def geometry_axis_radii(robot: Robot, sphere_centres: dict[int, np.ndarray],
+                        sphere_radius: dict[int, float]) -> np.ndarray:
+    """``(dof, geometries)``: per joint and robot geometry, a bound on how far the
+    geometry's points are from the joint's axis at any configuration (m/rad; 1 for a
+    prismatic joint, 0 where the joint does not carry the geometry): the distance from the
+    geometry's own joint to its bounding sphere, plus the lengths of the joint placements up
+    the chain (and the travel of prismatic joints on the way), by the triangle inequality."""
     model, geom = robot.model, robot.collision_model
-    dof = robot.dof
-    # Farthest reach of each joint's own geometry from that joint's origin.
-    reach = np.zeros(model.njoints)
-    for g, obj in enumerate(geom.geometryObjects):
-        centre = obj.placement.act(sphere_centres[g])
-        reach[obj.parentJoint] = max(reach[obj.parentJoint],
-                                     float(np.linalg.norm(centre)) + sphere_radius[g])
-    # Travel of prismatic joints below a joint lengthens the chain.
     travel = np.zeros(model.njoints)
     for j in range(1, model.njoints):
         if robot.joint_kinds[j - 1] is JointKind.PRISMATIC:
             travel[j] = max(abs(robot.lower[j - 1]), abs(robot.upper[j - 1]))
-    # Children come after parents in Pinocchio's joint order: sweep leaves to root.
-    radius = reach.copy()
-    for j in range(model.njoints - 1, 0, -1):
-        parent = model.parents[j]
-        offset = float(np.linalg.norm(model.jointPlacements[j].translation)) + travel[j]
-        radius[parent] = max(radius[parent], offset + radius[j])
-    out = np.array([1.0 if robot.joint_kinds[k] is JointKind.PRISMATIC
-                    else radius[k + 1] for k in range(dof)])
-    out.flags.writeable = False
+    out = np.zeros((robot.dof, geom.ngeoms))
+    for g, obj in enumerate(geom.geometryObjects):
+        centre = obj.placement.act(sphere_centres[g])
+        r = float(np.linalg.norm(centre)) + sphere_radius[g]
+        j = obj.parentJoint
+        while j > 0:
+            out[j - 1, g] = 1.0 if robot.joint_kinds[j - 1] is JointKind.PRISMATIC else r
+            r = (float(np.linalg.norm(model.jointPlacements[j].translation)) + travel[j]) + r
+            j = model.parents[j]
+    return out
+
+
+def self_pair_radii(robot: Robot, moving: list[int],
+                    self_cols: np.ndarray, carried: np.ndarray,
+                    axis_radii: np.ndarray) -> np.ndarray:
+    """``(dof, self pairs)``: per joint and self pair, how far the pair's mover (the geometry
+    more joints carry, the second of ``self_cols``) moves relative to the other geometry per
+    unit of that joint's motion, at any configuration: its distance from the joint's axis
+    (``axis_radii``, :func:`geometry_axis_radii`) where the joint carries the mover and not
+    the other geometry, else 0 (the joint moves both alike, or neither). On a serial chain
+    (self margin factor 1) the pair's relative displacement along a straight motion ``dx``
+    is at most ``sum_k radii[k, q] * |dx_k|``."""
+    fixed = len(moving)
+    out = np.zeros((robot.dof, len(self_cols)))
+    for q, (a, b) in enumerate(self_cols.tolist()):
+        if b == fixed:
+            continue
+        other = carried[:, a] if a != fixed else np.zeros(robot.dof, dtype=bool)
+        between = carried[:, b] & ~other
+        out[between, q] = axis_radii[between, moving[b]]
     return out
 
 
@@ -169,7 +202,8 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
         shape.computeLocalAABB()
         sphere_centres[g] = np.asarray(shape.aabb_center, dtype=float).copy()
         sphere_radius[g] = float(shape.aabb_radius)
-    motion_radii = displacement_radii(robot, sphere_centres, sphere_radius)
+    axis_radii = geometry_axis_radii(robot, sphere_centres, sphere_radius)
+    motion_radii = _joint_radii(robot, axis_radii)
     # Which joints carry each moving geometry.
     carried = np.zeros((robot.dof, len(moving)), dtype=bool)
     for col, g in enumerate(moving):
@@ -209,6 +243,8 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
     env_obstacle = np.array([p.second - n_robot for p in pairs], dtype=int)
     obstacles = obstacle_primitives([geom.geometryObjects[o] for o in obstacle_ids])
     self_factor = self_margin_factor(model, geom, n_self)
+    pair_radii = (self_pair_radii(robot, moving, self_cols, carried, axis_radii)
+                  if self_factor == 1.0 else None)
     chain = Chain.of(robot)
     # The direction-aware measure's curvature bound is derived for turning joints (a chain
     # whose every joint turns: :attr:`Chain.turning`), and for self pairs whose relative
@@ -235,5 +271,6 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
         carried=carried, sphere_radii=sphere_radii, self_cols=self_cols,
         sphere_joints=sphere_joints, sphere_slot=sphere_slot, sphere_local=sphere_local,
         env_robot=env_robot, env_obstacle=env_obstacle, obstacles=obstacles,
-        self_factor=self_factor, chain=chain, direction_aware=direction_aware,
-        radii_arrays=radii_arrays, bound_arrays=bound_arrays, exact=exact)
+        self_factor=self_factor, pair_radii=pair_radii, chain=chain,
+        direction_aware=direction_aware, radii_arrays=radii_arrays, bound_arrays=bound_arrays,
+        exact=exact)

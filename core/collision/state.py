@@ -164,7 +164,18 @@ class StateQueries:
         self._levels: dict[float, tuple[pin.GeometryData, Any,
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = layout.self_factor
-        self._self_scale = 1.0 / self._self_factor  # the bound's weight on self distances
+        # The bounds' weight on each self pair's distance (see clearance_bounds).
+        self._self_scales = np.full(self._n_self, 1.0 / self._self_factor)
+        self._self_scales.flags.writeable = False
+        self._pair_radii = layout.pair_radii
+        # Its inverse, infinite where a joint does not move a pair's geometries relative to
+        # each other (the single-joint motions' weights).
+        self._inverse_pair_radii = None
+        if self._pair_radii is not None:
+            with np.errstate(divide="ignore"):
+                self._inverse_pair_radii = np.where(self._pair_radii > 0.0,
+                                                    1.0 / self._pair_radii, np.inf)
+        self._probe_scales = np.full(self._n_self, np.inf)  # the probes' bound: obstacles only
         self._chain = layout.chain
         self._direction_aware = layout.direction_aware
         self._radii_arrays = layout.radii_arrays
@@ -186,13 +197,19 @@ class StateQueries:
                           sphere_bounds=self.sphere_bounds)
 
     def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
-                         floor: float = -math.inf) -> np.ndarray:
+                         floor: float = -math.inf, self_scales: np.ndarray | None = None
+                         ) -> np.ndarray:
         """Per configuration of ``X`` ``(N, dof)``, a lower bound (m) on how far the robot
         keeps from collision, by spheres that hold its geometry (:mod:`core.collision.spheres`): no
         robot geometry comes within ``margin_m`` plus the bound of an obstacle, and no self
         pair within the bound times the self pairs' margin factor. At most ``caps``; below
         ``floor`` it may stop early (any value below ``floor`` then). Coal has no part in
-        it; ``-inf`` where the bound is not derived (robots that are not chains)."""
+        it; ``-inf`` where the bound is not derived (robots that are not chains).
+
+        ``self_scales`` ``(self pairs,)``: each self pair's distance counts times its weight
+        instead of over the margin factor (a motion's cover, :meth:`_pair_scales`: a pair the
+        motion moves less than the measure counts farther; infinite: a pair it cannot move,
+        left out)."""
         X = np.ascontiguousarray(X, dtype=float).reshape(-1, self.robot.dof)
         if self._bound_arrays is None or self.static_collisions:
             return np.full(len(X), -math.inf)
@@ -202,10 +219,21 @@ class StateQueries:
             raise InvalidInputError(f"expected {len(X)} caps, got {caps.shape}")
         self.bounds += len(X)
         return chain_clearance_bounds(X, caps, float(floor), *self._bound_arrays, self.margin_m,
-                                      self._self_scale)
+                                      self._scales(self_scales))
+
+    def _scales(self, self_scales: np.ndarray | None) -> np.ndarray:
+        """The self pairs' weights the kernels take: ``self_scales``, by default the plain
+        ones (one over the margin factor)."""
+        if self_scales is None:
+            return self._self_scales
+        if np.shape(self_scales) != (self._n_self,):  # the kernels read one per pair, unchecked
+            raise InvalidInputError(f"expected {self._n_self} self-pair weights, "
+                                    f"got {np.shape(self_scales)}")
+        return np.asarray(self_scales, dtype=float)
 
     def clearance_bound(self, x: np.ndarray, cap: float = math.inf, *,
-                        floor: float = -math.inf) -> float:
+                        floor: float = -math.inf, self_scales: np.ndarray | None = None
+                        ) -> float:
         """:meth:`clearance_bounds` at the one configuration ``x`` ``(dof,)`` (half the
         cost of a batch of one)."""
         if self._bound_arrays is None or self.static_collisions:
@@ -215,30 +243,40 @@ class StateQueries:
             raise InvalidInputError(f"expected {self.robot.dof} joint values, got {x.shape}")
         self.bounds += 1
         return chain_clearance_bound(x, float(cap), float(floor), *self._bound_arrays,
-                                     self.margin_m, self._self_scale)
+                                     self.margin_m, self._scales(self_scales))
 
-    def exact_clearance(self, x: np.ndarray, cap: float) -> float:
+    def exact_clearance(self, x: np.ndarray, cap: float, *,
+                        self_scales: np.ndarray | None = None) -> float:
         """How far the robot keeps from collision at ``x`` ``(dof,)``, as
-        :meth:`clearance_bounds` measures it (obstacles less ``margin_m``, self pairs times
-        the self factor), at most ``cap``: Coal's distance for every pair the spheres cannot
+        :meth:`clearance_bounds` measures it (obstacles less ``margin_m``, self pairs by
+        their weights), at most ``cap``: Coal's distance for every pair the spheres cannot
         hold ``cap`` apart, the spheres' bound for the rest (so ``cap`` where they hold every
         pair). The robot's triangle meshes are measured as their hulls
         (:mod:`core.collision.hulls`): never more than the meshes' distance. Zero or less: some
         pair touches, or its hulls do (ask :meth:`is_free` for the verdict). ``-inf`` where
-        it is not derived (see :attr:`exact`)."""
+        it is not derived (see :attr:`exact`). ``self_scales``: the self pairs' weights, as
+        for :meth:`clearance_bounds`."""
         if not self.exact or self.static_collisions:
             return -math.inf
         assert self._bound_arrays is not None
+        scales = self._scales(self_scales)
         pairs, bounds = chain_close_pairs(x, float(cap), *self._bound_arrays, self.margin_m,
-                                          self._self_scale)
+                                          scales)
         if not len(pairs):
             return float(cap)
         self.distances += 1
         gm, gdata = self._distance_model, self._distance_data
         pin.updateGeometryPlacements(self.model, self.data, gm, gdata, self.robot.to_q(x))
         best = float(cap)
-        n_self, scale, margin = self._n_self, self._self_scale, self.margin_m
-        slack = self.DISTANCE_SLACK_M
+        n_self, margin, slack = self._n_self, self.margin_m, self.DISTANCE_SLACK_M
+        weights = scales.tolist()
+
+        def weighed(k: int, d: float) -> float:
+            # The slack is taken off the distance itself: a self pair of weight w > 1 counts
+            # w times its distance, and its slack too.
+            if k >= n_self:
+                return d - margin - slack
+            return weights[k] * d - max(1.0, weights[k]) * slack
         # Nearest by the spheres first; once a pair's bound reaches the smallest distance
         # found, no later pair can go below it.
         hulls, placed = self._hull_model, False
@@ -251,10 +289,9 @@ class StateQueries:
                                                  self._hull_data)
                     placed = True
                 h = pin.computeDistance(hulls, self._hull_data, k).min_distance
-                if (h - margin if k >= n_self else scale * h) - slack >= best:
+                if weighed(k, h) >= best:
                     continue
-            d = self._bounding_distance(k)
-            value = (d - margin if k >= n_self else scale * d) - slack
+            value = weighed(k, self._bounding_distance(k))
             if value < best:
                 best = value
                 if best <= 0.0:

@@ -403,3 +403,78 @@ def test_compiled_arc_is_the_plain_statement_bit_for_bit(mbm, name: str) -> None
     for k in (1, 5, 9, 16, 23):  # the curvature's sum, as NumPy adds 1 to 23 terms
         rates, radii = rng.normal(size=k), rng.uniform(0.1, 1.0, size=k)
         assert curvature_bound(rates, radii) == _plain_curvature(rates, radii)
+
+
+def _relative_points(world: CollisionWorld, x: np.ndarray) -> list[np.ndarray]:
+    """Per self pair the world checks: the mover's points in the other geometry's frame."""
+    points, placements = points_by_geometry(world, x)
+    moving = world._moving
+    out = []
+    for i, j in world._self_cols:
+        M = placements[moving[i]] if i < len(moving) else pin.SE3.Identity()
+        out.append((points[moving[j]] - np.asarray(M.translation)) @ np.asarray(M.rotation))
+    return out
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["panda", "ur10"]),
+       single=st.booleans())
+def test_self_pair_weights_bound_each_pairs_relative_motion(mbm, seed: int, name: str,
+                                                            single: bool) -> None:
+    """A self pair weighted w in a motion's cover moves relative to itself by at most the
+    motion's measure over w between any two places of the motion (a straight motion of all
+    joints measured as the cover measures it, or one joint alone by its exact radius); a pair
+    of infinite weight does not move at all."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, mbm["table_pick"][0].obstacles)
+    rng = np.random.default_rng(seed)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    a = rng.uniform(lower, upper)
+    if single:
+        joint = int(rng.integers(robot.dof))
+        b = a.copy()
+        b[joint] = np.clip(a[joint] + rng.uniform(-0.8, 0.8), lower[joint], upper[joint])
+        radius = float(world.single_joint_radii(a)[joint])
+        scales = world._self_scales * np.maximum(
+            1.0, radius * world._inverse_pair_radii[joint])
+        f = np.linspace(0.0, 1.0, 41)
+        measure = f * abs(b[joint] - a[joint]) * radius
+    else:
+        b = np.clip(a + rng.uniform(-1.0, 1.0, size=robot.dof), lower, upper)
+        per_joint = float(np.abs(b - a) @ world.motion_radii)
+        Y, s, rows = world._arc(np.array([a, b]), np.array([per_joint]), np.array([True]))
+        scales = world._pair_scales(Y[1:] - Y[:-1], np.diff(s))
+        if scales is None:
+            scales = world._self_scales
+        f = np.linspace(0.0, 1.0, 41)
+        measure = np.interp(f, rows, s)
+    assert np.all(scales >= world._self_scales)
+    samples = [_relative_points(world, a + t * (b - a)) for t in f]
+    for i in range(0, len(f), 8):
+        for j in range(i + 1, len(f)):
+            for q, (p, p0) in enumerate(zip(samples[j], samples[i], strict=True)):
+                moved = float(np.max(np.linalg.norm(p - p0, axis=1)))
+                if scales[q] == math.inf:
+                    assert moved <= 1e-9
+                else:
+                    assert moved <= (measure[j] - measure[i]) / scales[q] + 1e-9
+
+
+def test_self_pair_weights_leave_out_pairs_a_joint_does_not_move() -> None:
+    """UR10's wrist pairs keep their distance while the shoulder turns: their weight for its
+    single-joint motions is infinite, and a joint between a pair's geometries weighs it by
+    the ratio of the joint's radius to the mover's own."""
+    robot = load_builtin("ur10")
+    world = CollisionWorld(robot, [])
+    gm = world.geometry_model
+    names = [(gm.geometryObjects[p.first].name, gm.geometryObjects[p.second].name)
+             for p in list(gm.collisionPairs)[:world._n_self]]
+    wrist = names.index(("forearm_link_0", "wrist_2_link_0"))
+    inverse = world._inverse_pair_radii
+    assert np.all(np.isinf(inverse[:3, wrist]))  # shoulder pan, lift, elbow
+    assert np.all(np.isfinite(inverse[3:5, wrist]))  # wrist 1 and 2 are between
+    assert np.isinf(inverse[5, wrist])  # wrist 3 carries both
+    # A straight motion of the whole arm weighs the wrist pair by far more than 1.
+    d = np.full((1, robot.dof), 0.1)
+    scales = world._pair_scales(d, np.abs(d) @ world.motion_radii)
+    assert scales is not None and scales[wrist] > 3.0

@@ -103,7 +103,7 @@ def test_primitive_distances_match_coals(kind: str) -> None:
             np.array([size], dtype=float), p[None], np.array([2.0]),
             np.zeros((0, 2), dtype=np.int64))
         bound = chain_clearance_bounds(np.zeros((1, 1)), np.array([math.inf]), -math.inf,
-                                       ints, floats, 0.0, 1.0)[0]
+                                       ints, floats, 0.0, np.ones(0))[0]
         result = coal.DistanceResult()
         exact = coal.distance(point, coal.Transform3s(np.eye(3), c), shape,
                               coal.Transform3s(R, p), coal.DistanceRequest(), result)
@@ -245,7 +245,8 @@ def test_the_close_pairs_are_those_the_bound_cannot_hold_apart(panda: Robot) -> 
     rng = np.random.default_rng(3)
     listed = 0
     for x in rng.uniform(panda.lower, panda.upper, size=(100, panda.dof)):
-        pairs, bounds = chain_close_pairs(x, 0.05, *world._bound_arrays, 0.0, 1.0)
+        pairs, bounds = chain_close_pairs(x, 0.05, *world._bound_arrays, 0.0,
+                                          np.ones(world._n_self))
         assert np.all(np.diff(bounds) >= 0) and np.all(bounds < 0.05)
         assert len(set(pairs.tolist())) == len(pairs)
         bound = world.clearance_bound(x, 0.05)
