@@ -165,8 +165,9 @@ class StateQueries:
                                         pin.CollisionCallBackDefault]] = {}
         self._self_factor = layout.self_factor
         # The bounds' weight on each self pair's distance (see clearance_bounds).
+        # (Writeable, as every weight array the kernels are warmed up with: a read-only one
+        # is another type to Numba, compiled again inside some request.)
         self._self_scales = np.full(self._n_self, 1.0 / self._self_factor)
-        self._self_scales.flags.writeable = False
         self._pair_radii = layout.pair_radii
         # Its inverse, infinite where a joint does not move a pair's geometries relative to
         # each other (the single-joint motions' weights).
@@ -229,7 +230,8 @@ class StateQueries:
         if np.shape(self_scales) != (self._n_self,):  # the kernels read one per pair, unchecked
             raise InvalidInputError(f"expected {self._n_self} self-pair weights, "
                                     f"got {np.shape(self_scales)}")
-        return np.asarray(self_scales, dtype=float)
+        out = np.ascontiguousarray(self_scales, dtype=float)
+        return out if out.flags.writeable else out.copy()
 
     def clearance_bound(self, x: np.ndarray, cap: float = math.inf, *,
                         floor: float = -math.inf, self_scales: np.ndarray | None = None
