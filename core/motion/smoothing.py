@@ -47,6 +47,7 @@ from scipy.linalg import null_space
 from scipy.optimize import minimize, nnls
 
 from core.errors import InvalidInputError
+from core.motion._kernels import chebyshev_values
 
 __all__ = ["LIMIT_TOLERANCE", "MAX_DEGREE", "Piece", "SmoothPath", "fit_piece", "hold_within",
            "limit_excess", "piece_range", "smooth"]
@@ -74,7 +75,9 @@ class Piece:
         """Values ``(N, d)`` (or derivatives with respect to the node index) at ``u``."""
         t = 2.0 * (np.asarray(u, dtype=float) - self.u0) / (self.u1 - self.u0) - 1.0
         coef = self._coefficients(derivative) if derivative else self.coef
-        return np.asarray(cheb.chebval(np.atleast_1d(t), coef)).T.reshape(-1, self.coef.shape[1])
+        # NumPy's chebval, compiled (the same bits).
+        return chebyshev_values(np.ascontiguousarray(np.atleast_1d(t), dtype=float),
+                                np.ascontiguousarray(coef, dtype=float))
 
     def _coefficients(self, derivative: int) -> np.ndarray:
         """The coefficients of the ``derivative``-th derivative in u, made once per piece

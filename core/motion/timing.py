@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.errors import InvalidInputError, ReachplanError
-from core.motion._kernels import brake_reach, push_speed
+from core.motion._kernels import max_speed_curve, speed_profile
 from core.motion.smoothing import SmoothPath
 
 __all__ = ["MAX_DURATION_S", "TimedPath", "table_jerk", "time_path"]
@@ -80,22 +80,15 @@ def _max_speed_curve(d1: np.ndarray, d2: np.ndarray, v: np.ndarray, a: np.ndarra
     largest x is the least (c_i + c_j) / |b_i - b_j| over pairs of moving joints, in closed
     form. A joint standing still (a cusp: q' zero up to rounding, of either sign) leaves u''
     free but needs |q''_k| x <= a_k.
+
+    Compiled per grid point (:func:`core.motion._kernels.max_speed_curve`, tested against
+    this statement in NumPy): the arrays of all joint pairs at every grid point cost more
+    than the rest of the profile.
     """
-    moving = np.abs(d1) > 1e-12
-    safe = np.where(moving, d1, 1.0)
-    dof = d1.shape[1]
-    i, j = np.triu_indices(dof, 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vel = np.min(np.where(moving, (v / np.abs(safe)) ** 2, np.inf), axis=1)
-        c = a / np.abs(safe)
-        b = d2 / safe
-        spread = np.abs(b[:, i] - b[:, j])
-        pair = np.where(moving[:, i] & moving[:, j] & (spread > 0),
-                        (c[:, i] + c[:, j]) / spread, np.inf)
-        still = np.where(~moving & (np.abs(d2) > 0), a / np.abs(d2), np.inf)
-    return np.minimum(np.minimum(vel, 1e12),
-                      np.minimum(pair.min(axis=1, initial=np.inf),
-                                 still.min(axis=1, initial=np.inf)))
+    return max_speed_curve(np.ascontiguousarray(d1, dtype=float),
+                           np.ascontiguousarray(d2, dtype=float),
+                           np.ascontiguousarray(v, dtype=float),
+                           np.ascontiguousarray(a, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -251,39 +244,19 @@ def _profile(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarray
 
     # Backward: the largest square speed at each grid point from which the motion can still
     # brake into rest at the end (the "controllable" set). The braking bound u'' >= lo(x) is
-    # the largest of per-joint affine functions alpha_k + beta_k x, so one step solves in
-    # closed form: x (1 + 2 du beta_k) <= x_next - 2 du alpha_k for every joint k.
-    moving = np.abs(d1) > 1e-12
-    safe = np.where(moving, d1, 1.0)
-    beta = np.where(moving, -d2 / safe, 0.0)
-    # Per interval r (from grid point r): alpha_k, the step's slope, and what they give, all
-    # at once; the loop below only carries the bound from one grid point to the one before.
-    scaled = a[None, :] * ramp[:, None]  # (K, dof): the acceleration limit of each interval
-    alpha = np.where(moving[:-1], -scaled / np.abs(safe[:-1]), -np.inf)
-    slope = 1.0 + 2.0 * du[:, None] * beta[:-1]
-    braking = moving[:-1] & (slope > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gain = np.where(braking, 1.0 / slope, 0.0)
-        offset = np.where(braking, -2.0 * du[:, None] * alpha / slope, np.inf)
-        # And the hardest acceleration allowed, A / |q'| + beta x, must not take the square
-        # speed below zero within the step (too fast to follow the path there).
-        stall = np.where(moving[:-1] & (slope < 0), -2.0 * du[:, None] * alpha / -slope,
-                         np.inf).min(axis=1)
-    cap = np.minimum(mvc[:-1], stall)
-    # The two passes carry one number from grid point to grid point: compiled loops
-    # (core.motion._kernels), since a NumPy call per step costs more than the arithmetic.
-    reach = brake_reach(np.ascontiguousarray(gain), np.ascontiguousarray(offset),
-                        np.ascontiguousarray(cap))
-    # Forward: accelerate as hard as allowed, never leaving the controllable set. The largest
-    # u'' at square speed x is min_k (A_k / |q'_k| + beta_k x) over the moving joints; a joint
-    # standing still (a cusp) allows no x with |q''_k| x above its limit.
-    with np.errstate(divide="ignore"):
-        push = np.where(moving[:-1], scaled / np.abs(safe[:-1]), np.inf)
-        still = np.where(~moving[:-1] & (np.abs(d2[:-1]) > 0), scaled / np.abs(d2[:-1]),
-                         np.inf).min(axis=1)
-    lean = np.where(moving[:-1], beta[:-1], 0.0)
-    x = push_speed(np.ascontiguousarray(push), np.ascontiguousarray(lean),
-                   np.ascontiguousarray(still), np.ascontiguousarray(du), reach)
+    # the largest of per-joint affine functions alpha_k + beta_k x (alpha_k = -A_k / |q'_k|,
+    # beta_k = -q''_k / q'_k, A_k the interval's acceleration limit), so one step solves in
+    # closed form: x (1 + 2 du beta_k) <= x_next - 2 du alpha_k for every joint k; and the
+    # hardest acceleration allowed, A / |q'| + beta x, must not take the square speed below
+    # zero within the step (too fast to follow the path there). Forward: accelerate as hard as
+    # allowed, never leaving the controllable set: the largest u'' at square speed x is
+    # min_k (A_k / |q'_k| + beta_k x) over the moving joints; a joint standing still (a cusp)
+    # allows no x with |q''_k| x above its limit. Both passes carry one number from grid
+    # point to grid point, a compiled loop (core.motion._kernels.speed_profile), since a NumPy
+    # call per step costs more than the arithmetic.
+    x = speed_profile(np.ascontiguousarray(d1, dtype=float), np.ascontiguousarray(d2, dtype=float),
+                      np.ascontiguousarray(du), np.ascontiguousarray(a, dtype=float),
+                      np.ascontiguousarray(ramp, dtype=float), mvc)
     speed = np.sqrt(np.maximum(x, 0.0))
     # Constant u'' between grid points: dt = 2 du / (speed_i + speed_{i+1}).
     dt = 2.0 * du / np.maximum(speed[:-1] + speed[1:], 1e-12)
