@@ -222,6 +222,21 @@ class StateQueries:
         return chain_clearance_bounds(X, caps, float(floor), *self._bound_arrays, self.margin_m,
                                       self._scales(self_scales))
 
+    def obstacle_distance_bounds(self, X: np.ndarray) -> np.ndarray:
+        """Per configuration of ``X`` ``(N, dof)``, a lower bound (m) on the smallest
+        distance from the robot to an obstacle, as :meth:`clearance` measures it, by the
+        spheres alone (self pairs left out, no margin taken off); ``inf`` without obstacles,
+        ``-inf`` where the bound is not derived (robots that are not chains)."""
+        X = np.ascontiguousarray(X, dtype=float).reshape(-1, self.robot.dof)
+        if not self._n_env:
+            return np.full(len(X), math.inf)
+        if self._bound_arrays is None:
+            return np.full(len(X), -math.inf)
+        self.bounds += len(X)
+        return chain_clearance_bounds(X, np.full(len(X), math.inf), -math.inf,
+                                      *self._bound_arrays, self.margin_m,
+                                      self._probe_scales) + self.margin_m
+
     def _scales(self, self_scales: np.ndarray | None) -> np.ndarray:
         """The self pairs' weights the kernels take: ``self_scales``, by default the plain
         ones (one over the margin factor)."""

@@ -78,7 +78,16 @@ def table_clearance(world: CollisionWorld, q: np.ndarray, every: int = 10,
         return math.inf
     count = min(most, math.ceil(len(q) / max(1, every))) + 1
     rows = np.unique(np.linspace(0, len(q) - 1, count).round().astype(int))
-    return min(world.clearance(q[i]) for i in rows)
+    # The rows nearest by the spheres' lower bound first: once the least distance measured
+    # is no more than the next row's bound, no row left can be nearer (the same figure as
+    # measuring them all, at a few of their queries).
+    bounds = world.obstacle_distance_bounds(q[rows])
+    best = math.inf
+    for k in np.argsort(bounds, kind="stable").tolist():
+        if bounds[k] >= best:
+            break
+        best = min(best, world.clearance(q[rows[k]]))
+    return best
 
 
 def position_figures(q: np.ndarray, lower: np.ndarray, upper: np.ndarray
