@@ -15,7 +15,7 @@ from core._jit import compiled
 
 __all__ = ["OCCUPY_BOX", "OCCUPY_CAPSULE", "OCCUPY_CYLINDER", "OCCUPY_SPHERE", "eikonal_distance",
            "energy_costs", "field_corners", "field_values", "hand_distance",
-           "nearest_row_distance", "occupy_primitives", "time_costs", "warm_up"]
+           "nearest_node", "nearest_row_distance", "occupy_primitives", "time_costs", "warm_up"]
 
 
 @compiled
@@ -249,6 +249,47 @@ def field_corners(field: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
 
 
 @compiled
+def nearest_node(x: np.ndarray, n: int, q: np.ndarray, scale: np.ndarray) -> int:
+    """The first of the first ``n`` rows of ``x`` nearest to ``q`` in the scaled norm,
+    ``sum_k ((x_k - q_k) scale_k)^2``, each row summed as NumPy sums a row (pairwise, eight
+    at a time: the same bits as ``(((x - q) * scale) ** 2).sum(axis=1)``), so the same node
+    as its ``argmin``: a tree of thousands of nodes asks this for every draw, and the NumPy
+    arrays it took cost a quarter of the trees' time."""
+    dof = q.shape[0]
+    terms = np.empty(dof)
+    best, where = math.inf, 0
+    for i in range(n):
+        for k in range(dof):
+            t = (x[i, k] - q[k]) * scale[k]
+            terms[k] = t * t
+        if dof < 8:
+            d = 0.0
+            for k in range(dof):
+                d += terms[k]
+        else:
+            r0, r1, r2, r3 = terms[0], terms[1], terms[2], terms[3]
+            r4, r5, r6, r7 = terms[4], terms[5], terms[6], terms[7]
+            k = 8
+            while k < dof - dof % 8:
+                r0 += terms[k]
+                r1 += terms[k + 1]
+                r2 += terms[k + 2]
+                r3 += terms[k + 3]
+                r4 += terms[k + 4]
+                r5 += terms[k + 5]
+                r6 += terms[k + 6]
+                r7 += terms[k + 7]
+                k += 8
+            d = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+            while k < dof:
+                d += terms[k]
+                k += 1
+        if d < best:
+            best, where = d, i
+    return where
+
+
+@compiled
 def energy_costs(DX: np.ndarray, force: np.ndarray) -> np.ndarray:
     """Equation (1)'s cost of each row of ``DX`` ``(M, dof)``: sum_k |dx_k| F_k, summed in
     joint order (so every row's sum has the same bits wherever and however it is asked)."""
@@ -276,6 +317,7 @@ def time_costs(DX: np.ndarray, velocity: np.ndarray) -> np.ndarray:
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the callers' argument types."""
     nearest_row_distance(np.zeros((2, 1)), 1, np.zeros(1))
+    nearest_node(np.zeros((2, 1)), 1, np.zeros(1), np.ones(1))
     field_values(np.zeros((1, 3)), np.zeros((2, 2, 2, 8)), np.zeros(3), 0.1, np.zeros(3), 1.0)
     cell = np.array([1, 1, 1], dtype=np.int64)
     occ = np.zeros((3, 3, 3), dtype=np.bool_)

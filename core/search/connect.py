@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from core.collision import CollisionWorld
 from core.model.robot import Robot
+from core.search._kernels import nearest_node
 from core.search.lattice import split
 
 __all__ = ["ConnectOutcome", "connect", "held_along", "shortcut"]
@@ -58,8 +59,9 @@ class _Tree:
         self.root = np.arange(len(roots), dtype=np.int64)
 
     def nearest(self, q: np.ndarray, scale: np.ndarray) -> int:
-        d = ((self.x[: self.n] - q) * scale) ** 2
-        return int(np.argmin(d.sum(axis=1)))
+        """The node nearest to ``q`` in the scaled norm (compiled: the same node as
+        ``argmin`` over ``(((x - q) * scale) ** 2).sum(axis=1)``)."""
+        return int(nearest_node(self.x, self.n, q, scale))
 
     def add(self, x: np.ndarray, parent: int) -> int:
         if self.n == len(self.x):
