@@ -213,12 +213,16 @@ T = TypeVar("T")
 
 def _curve_is_free(world: CollisionWorld, path: SmoothPath, options: MotionOptions,
                    per_node: int = 8) -> bool:
-    """Is the smoothed curve free, checked as the polyline through ``per_node`` points per
-    node interval? A quick screen before timing: the timed table's own rows are checked
-    again by the verification, which alone decides."""
+    """Does the smoothed curve keep clear at ``per_node`` points per node interval? A quick
+    screen before timing, not a certificate: the timed table's own rows are certified by the
+    verification, which alone decides; the screen only keeps a curve that cuts into an
+    obstacle from being timed (the spheres' bound clears most points, Coal checks the rest).
+    Certifying the curve here as well cost as much as the verification itself, twice over
+    on every plan, to save a timing on the few curves that collide."""
     u = np.linspace(0.0, path.length_u, max(2, per_node * round(path.length_u) + 1))
-    return world.path_is_free(path.evaluate(u), resolution_m=options.verify_resolution_m,
-                              max_margin_m=0.04)
+    X = path.evaluate(u)
+    near = world.clearance_bounds(X, 1e-6, floor=1e-6) < 1e-6
+    return all(world.is_free(x, validate=False) for x in X[near])
 
 
 def _time_or_none(make: Callable[[], T]) -> T | None:
