@@ -11,7 +11,32 @@ import numpy as np
 
 from core._jit import compiled
 
-__all__ = ["chebyshev_values", "max_speed_curve", "speed_profile", "warm_up"]
+__all__ = [
+    "chebyshev_values",
+    "chebyshev_vander",
+    "max_speed_curve",
+    "speed_profile",
+    "warm_up",
+]
+
+
+@compiled
+def chebyshev_vander(t: np.ndarray, degree: int) -> np.ndarray:
+    """The Chebyshev polynomials T_0 .. T_degree at ``t`` ``(N,)``, as columns ``(N, degree +
+    1)``, by the recurrence in the order NumPy's ``chebvander`` takes it, so the same bits (the
+    smoothing builds such a basis for every degree it tries, and NumPy's call costs some
+    thirty times the arithmetic on a plan's few dozen nodes). Laid out as NumPy's is (the
+    transpose of a ``(degree + 1, N)`` array), so that products with it round alike too."""
+    out = np.empty((degree + 1, t.shape[0]))
+    for i in range(t.shape[0]):
+        x = t[i]
+        out[0, i] = x * 0.0 + 1.0
+        if degree > 0:
+            x2 = 2.0 * x
+            out[1, i] = x
+            for k in range(2, degree + 1):
+                out[k, i] = out[k - 1, i] * x2 - out[k - 2, i]
+    return out.T
 
 
 @compiled
@@ -159,5 +184,6 @@ def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the callers' argument types."""
     grid = np.ones((2, 1))
     chebyshev_values(np.ones(2), grid)
+    chebyshev_vander(np.ones(2), 3)
     mvc = max_speed_curve(grid, grid, np.ones(1), np.ones(1))
     speed_profile(grid, grid, np.ones(1), np.ones(1), np.ones(1), mvc)

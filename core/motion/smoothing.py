@@ -47,7 +47,7 @@ from scipy.linalg import null_space
 from scipy.optimize import minimize, nnls
 
 from core.errors import InvalidInputError
-from core.motion._kernels import chebyshev_values
+from core.motion._kernels import chebyshev_values, chebyshev_vander
 
 __all__ = ["LIMIT_TOLERANCE", "MAX_DEGREE", "Piece", "SmoothPath", "fit_piece", "hold_within",
            "limit_excess", "piece_range", "smooth"]
@@ -138,13 +138,13 @@ def _basis(t: np.ndarray | float, degree: int, derivative: int = 0,
            scale: float = 1.0) -> np.ndarray:
     """Chebyshev basis columns T_0..T_m (or their derivatives in u, with dt/du = scale):
     ``(N, m + 1)`` at points ``t`` ``(N,)``, a row ``(m + 1,)`` at a single ``t``."""
-    tt = np.atleast_1d(np.asarray(t, dtype=float))
+    tt = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
     if not derivative:
-        out = cheb.chebvander(tt, degree)
+        out = chebyshev_vander(tt, degree)
     elif derivative > degree:
         out = np.zeros((len(tt), degree + 1))
     else:
-        out = (cheb.chebvander(tt, degree - derivative) @ _derivative_matrix(degree, derivative)
+        out = (chebyshev_vander(tt, degree - derivative) @ _derivative_matrix(degree, derivative)
                * scale**derivative)
     return out if np.ndim(t) else out[0]
 

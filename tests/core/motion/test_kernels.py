@@ -8,7 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from core.motion._kernels import chebyshev_values, max_speed_curve, speed_profile
+from core.motion._kernels import (
+    chebyshev_values,
+    chebyshev_vander,
+    max_speed_curve,
+    speed_profile,
+)
 
 
 def _plain_reach(gain: np.ndarray, offset: np.ndarray, cap: np.ndarray) -> list[float]:
@@ -120,3 +125,12 @@ def test_chebyshev_values_are_numpys_bit_for_bit(degree: int) -> None:
     coef = rng.normal(size=(degree + 1, 7)) * 10.0 ** rng.uniform(-3, 3, size=(degree + 1, 1))
     t = np.concatenate([rng.uniform(-1.0, 1.0, size=300), [-1.0, 1.0, 0.0, 1.5]])
     np.testing.assert_array_equal(chebyshev_values(t, coef), cheb.chebval(t, coef).T)
+
+
+@pytest.mark.parametrize("degree", [0, 1, 2, 7, 12])
+def test_chebyshev_basis_is_numpys_bit_for_bit(degree: int) -> None:
+    from numpy.polynomial import chebyshev as cheb
+
+    rng = np.random.default_rng(degree)
+    t = np.concatenate([rng.uniform(-1.0, 1.0, size=200), [-1.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(chebyshev_vander(t, degree), cheb.chebvander(t, degree))
