@@ -3,36 +3,19 @@ the robots that need the check get it."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from core.model.robot import Robot
+from bench.general import robot_named
 from core.model.statics import GRAVITY_SHARE, gravity_bound
-from robots.build import build_robot
-from robots.builtin import _resolver, _share_dir, load_builtin
+from robots.builtin import load_builtin
 from tests.core.motion.paths import fetch_problem
-
-
-def baxter(acceleration: float | None = None) -> Robot:
-    """Baxter's left arm as its example-robot-data description has it (50 N m at left_s1,
-    which gravity exceeds at about one posture in eleven)."""
-    share = _share_dir()
-    base = os.path.join(share, "example-robot-data", "robots", "baxter_description")
-    with open(os.path.join(base, "urdf", "baxter.urdf"), encoding="utf-8") as f:
-        urdf = f.read()
-    with open(os.path.join(base, "srdf", "baxter_manipulation.srdf"), encoding="utf-8") as f:
-        srdf = f.read()
-    return build_robot(urdf, name="baxter", ee_frame="left_gripper", srdf=srdf,
-                       mesh_resolver=_resolver(share),
-                       acceleration_limit=None if acceleration is None else [acceleration] * 7)
 
 
 @pytest.mark.parametrize("name", ["panda", "ur10", "xarm7", "baxter"])
 def test_the_bound_holds_at_every_posture_drawn(name: str) -> None:
-    robot = baxter() if name == "baxter" else load_builtin(name)
+    robot = robot_named(name)
     bound = gravity_bound(robot.model, robot.lower, robot.upper)
     data = robot.model.createData()
     rng = np.random.default_rng(2)
@@ -56,7 +39,7 @@ def test_only_robots_that_may_overload_are_checked() -> None:
         robot = load_builtin(name)
         assert not robot.may_overload
         assert robot.gravity_ratio(robot.reference) == 0.0  # not computed
-    arm = baxter()
+    arm = robot_named("baxter")
     assert arm.may_overload
     X = np.random.default_rng(0).uniform(arm.lower, arm.upper, (300, 7))
     ratios = np.array([arm.gravity_ratio(x) for x in X])
@@ -71,6 +54,6 @@ def test_only_robots_that_may_overload_are_checked() -> None:
 def test_a_default_reference_the_drives_hold() -> None:
     """Baxter's zero posture (the arm stretched out) asks 1.13 times left_s1's limit: given
     no reference, the robot gets the nearest posture it holds, and says so."""
-    arm = baxter()
+    arm = robot_named("baxter")
     assert arm.holds_still(arm.reference)
     assert any(f == "reference" and "asks gravity" in m for f, m in arm.warnings)

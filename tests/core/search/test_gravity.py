@@ -8,17 +8,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bench.general import problems
+from bench.general import problems, robot_named
 from core.collision import CollisionWorld
 from core.model.statics import GRAVITY_SHARE
 from core.pipeline import MotionOptions, plan_motion
 from core.search.planner import PlannerOptions, PlanStatus, plan_path
-from tests.core.model.test_statics import baxter
 
 
 @pytest.fixture(scope="module")
 def arm():
-    return baxter(acceleration=2.0)
+    return robot_named("baxter")  # acceleration limits of 2 rad/s^2, its URDF has none
 
 
 def test_a_start_gravity_overloads_is_refused(arm) -> None:
