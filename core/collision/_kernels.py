@@ -21,9 +21,18 @@ from core.model._kernels import (
     sample_chain,
 )
 
-__all__ = ["chain_arc", "chain_clearance_bound", "chain_clearance_bounds", "chain_close_pairs",
-           "chain_single_joint_radii", "chain_speed_bounds", "curvature_bound",
-           "pack_clearance", "warm_up"]
+__all__ = [
+    "chain_arc",
+    "chain_clearance_bound",
+    "chain_clearance_bounds",
+    "chain_close_pairs",
+    "chain_single_joint_radii",
+    "chain_speed_bounds",
+    "curvature_bound",
+    "pack_clearance",
+    "pair_weights",
+    "warm_up",
+]
 
 
 @compiled
@@ -279,6 +288,33 @@ def chain_arc(X: np.ndarray, loose: np.ndarray, tight: np.ndarray, motion_radii:
 
 
 @compiled
+def pair_weights(steps: np.ndarray, measure: np.ndarray, radii: np.ndarray,
+                 base: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The self pairs' weights for a polyline's cover
+    (:meth:`core.collision.CollisionWorld._pair_scales`): per pair, ``base`` times the least
+    over the segments of ``measure[i] / sum_k radii[k, q] |steps[i, k]|``, at least 1
+    (infinite where no segment moves the pair), and whether any is above 1. One compiled
+    pass: the NumPy arrays it took cost some 10 us a path, a twentieth of a certified motion
+    of the Panda, where it rarely pays."""
+    n_seg, dof = steps.shape
+    n_pairs = radii.shape[1]
+    out = np.empty(n_pairs)
+    above = False
+    for q in range(n_pairs):
+        least = math.inf
+        for i in range(n_seg):
+            moved = 0.0
+            for k in range(dof):
+                moved += radii[k, q] * abs(steps[i, k])
+            if moved > 0.0:
+                least = min(least, measure[i] / moved)
+        if least > 1.0:
+            above = True
+        out[q] = base[q] * max(least, 1.0)
+    return out, above
+
+
+@compiled
 def _primitive_distance(lx: float, ly: float, lz: float, kind: int, s0: float, s1: float,
                         s2: float) -> float:
     """Distance from the point ``(lx, ly, lz)``, in an obstacle primitive's own frame, to the
@@ -530,6 +566,7 @@ def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the callers' argument types."""
     chain = sample_chain()
+    pair_weights(np.ones((1, 1)), np.ones(1), np.ones((1, 1)), np.ones(1))
     chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
                              np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
     spheres = (np.array([1], dtype=np.int64), np.zeros((1, 3)), np.ones(1),

@@ -18,7 +18,12 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from core.collision._kernels import chain_arc, chain_clearance_bound, chain_speed_bounds
+from core.collision._kernels import (
+    chain_arc,
+    chain_clearance_bound,
+    chain_speed_bounds,
+    pair_weights,
+)
 from core.collision.state import StateQueries
 from core.errors import InvalidInputError
 
@@ -70,8 +75,8 @@ class CollisionWorld(StateQueries):
         if self._inverse_pair_radii is not None and self._n_self and radius > 0.0:
             # The self pairs this joint does not move apart from each other keep their
             # distance (infinite weight); the others move at most their own radius about it.
-            scales = self._self_scales * np.maximum(1.0, float(radius)
-                                                    * self._inverse_pair_radii[joint])
+            # (The plain weights are 1 wherever the pair radii are derived: serial chains.)
+            scales = np.maximum(1.0, float(radius) * self._inverse_pair_radii[joint])
         return self._segment_cover(a, d, abs(float(d[joint])) * float(radius), resolution_m,
                                    self.MAX_MARGIN_M, clear_ends, scales) is None
 
@@ -86,15 +91,11 @@ class CollisionWorld(StateQueries):
         radii = self._pair_radii
         if radii is None or not self._n_self:
             return None
-        moved = np.abs(steps) @ radii
-        # (Divided only where the pair moves: no floating-point state to set, which would
-        # cost more than the rest of this.)
-        ratio = np.divide(measure[:, None], moved, out=np.full(moved.shape, np.inf),
-                          where=moved > 0.0)
-        least = ratio.min(axis=0) if len(ratio) > 1 else ratio[0]
-        if not least.max() > 1.0:
-            return None
-        return self._self_scales * np.maximum(least, 1.0)
+        # Compiled (core.collision._kernels.pair_weights): this runs once per path.
+        weights, above = pair_weights(np.ascontiguousarray(steps, dtype=float),
+                                      np.ascontiguousarray(measure, dtype=float), radii,
+                                      self._self_scales)
+        return weights if above else None
 
     # ------------------------------------------------------------ certified motion checks
     def _speed_bounds(self, Y: np.ndarray, at: np.ndarray, rates: np.ndarray) -> np.ndarray:
