@@ -288,12 +288,13 @@ def chain_arc(X: np.ndarray, loose: np.ndarray, tight: np.ndarray, motion_radii:
 
 
 @compiled
-def pair_weights(steps: np.ndarray, measure: np.ndarray, radii: np.ndarray,
-                 base: np.ndarray) -> tuple[np.ndarray, bool]:
+def pair_weights(steps: np.ndarray, measure: np.ndarray,
+                 radii: np.ndarray) -> tuple[np.ndarray, bool]:
     """The self pairs' weights for a polyline's cover
-    (:meth:`core.collision.CollisionWorld._pair_scales`): per pair, ``base`` times the least
-    over the segments of ``measure[i] / sum_k radii[k, q] |steps[i, k]|``, at least 1
-    (infinite where no segment moves the pair), and whether any is above 1. One compiled
+    (:meth:`core.collision.CollisionWorld._pair_scales`, serial chains, whose plain weights
+    are 1): per pair, the least over the segments of ``measure[i] / sum_k radii[k, q]
+    |steps[i, k]|``, at least 1 (infinite where no segment moves the pair), and whether any
+    is above 1. One compiled
     pass: the NumPy arrays it took cost some 10 us a path, a twentieth of a certified motion
     of the Panda, where it rarely pays."""
     n_seg, dof = steps.shape
@@ -310,7 +311,7 @@ def pair_weights(steps: np.ndarray, measure: np.ndarray, radii: np.ndarray,
                 least = min(least, measure[i] / moved)
         if least > 1.0:
             above = True
-        out[q] = base[q] * max(least, 1.0)
+        out[q] = max(least, 1.0)
     return out, above
 
 
@@ -566,7 +567,7 @@ def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the callers' argument types."""
     chain = sample_chain()
-    pair_weights(np.ones((1, 1)), np.ones(1), np.ones((1, 1)), np.ones(1))
+    pair_weights(np.ones((1, 1)), np.ones(1), np.ones((1, 1)))
     chain_single_joint_radii(np.array([0.1]), *chain, np.array([1], dtype=np.int64),
                              np.zeros((1, 3)), np.ones(1), np.ones((1, 1), dtype=np.bool_))
     spheres = (np.array([1], dtype=np.int64), np.zeros((1, 3)), np.ones(1),

@@ -91,10 +91,10 @@ class CollisionWorld(StateQueries):
         radii = self._pair_radii
         if radii is None or not self._n_self:
             return None
-        # Compiled (core.collision._kernels.pair_weights): this runs once per path.
+        # Compiled (core.collision._kernels.pair_weights): this runs once per path. (The
+        # plain weights are 1 wherever the pair radii are derived: serial chains.)
         weights, above = pair_weights(np.ascontiguousarray(steps, dtype=float),
-                                      np.ascontiguousarray(measure, dtype=float), radii,
-                                      self._self_scales)
+                                      np.ascontiguousarray(measure, dtype=float), radii)
         return weights if above else None
 
     # ------------------------------------------------------------ certified motion checks
@@ -175,7 +175,7 @@ class CollisionWorld(StateQueries):
             if arrays is not None:
                 self.bounds += 1
                 if chain_clearance_bound(x, 1e-6, 1e-6, *arrays, self.margin_m,
-                                         self._probe_scales) >= 1e-6:
+                                         self._obstacles_only) >= 1e-6:
                     continue
             if not self.is_free(x, validate=False):
                 return row

@@ -176,7 +176,9 @@ class StateQueries:
             with np.errstate(divide="ignore"):
                 self._inverse_pair_radii = np.where(self._pair_radii > 0.0,
                                                     1.0 / self._pair_radii, np.inf)
-        self._probe_scales = np.full(self._n_self, np.inf)  # the probes' bound: obstacles only
+        # Weights that leave every self pair out: bounds on the obstacles alone (the motion
+        # checks' probes, obstacle_distance_bounds).
+        self._obstacles_only = np.full(self._n_self, np.inf)
         self._chain = layout.chain
         self._direction_aware = layout.direction_aware
         self._radii_arrays = layout.radii_arrays
@@ -235,7 +237,7 @@ class StateQueries:
         self.bounds += len(X)
         return chain_clearance_bounds(X, np.full(len(X), math.inf), -math.inf,
                                       *self._bound_arrays, self.margin_m,
-                                      self._probe_scales) + self.margin_m
+                                      self._obstacles_only) + self.margin_m
 
     def _scales(self, self_scales: np.ndarray | None) -> np.ndarray:
         """The self pairs' weights the kernels take: ``self_scales``, by default the plain
