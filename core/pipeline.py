@@ -211,8 +211,7 @@ def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: Mo
 T = TypeVar("T")
 
 
-def _curve_is_free(world: CollisionWorld, path: SmoothPath, options: MotionOptions,
-                   per_node: int = 8) -> bool:
+def _curve_is_free(world: CollisionWorld, path: SmoothPath, per_node: int = 8) -> bool:
     """Does the smoothed curve keep clear at ``per_node`` points per node interval? A quick
     screen before timing, not a certificate: the timed table's own rows are certified by the
     verification, which alone decides; the screen only keeps a curve that cuts into an
@@ -273,7 +272,7 @@ def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Moti
         # position limits is not timed.
         timed = (_time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
                                                    acceleration))
-                 if not curve.limit_excess and _curve_is_free(world, curve, options) else None)
+                 if not curve.limit_excess and _curve_is_free(world, curve) else None)
         if timed is not None:
             tau = torques(robot, timed.q, timed.qd, timed.qdd)
             check = _verify(world, timed, tau, limits, options)
@@ -355,7 +354,7 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
         # The curve's geometry first: timing it under the torque limits costs far more than
         # checking it, and a curve that cuts into an obstacle is tightened whatever its timing.
         timed_tau = (_time_or_none(lambda: _within_torque(robot, timer, limits.acceleration))
-                     if not path.limit_excess and _curve_is_free(world, path, options)
+                     if not path.limit_excess and _curve_is_free(world, path)
                      else None)
         timed = None
         if timed_tau is not None:

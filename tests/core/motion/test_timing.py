@@ -273,9 +273,9 @@ def test_the_curve_screen_agrees_with_the_verifier_on_a_corner_cut() -> None:
     post = Box(name="post", pose=Pose(position=np.array([0.0, 0.9, 0.0])),
                size=np.array([0.06, 0.06, 0.3]))
     world = CollisionWorld(arm, [post])
-    assert not _curve_is_free(world, smooth(nodes, 2.0), MotionOptions())
-    assert _curve_is_free(world, smooth(nodes, 0.02), MotionOptions())
-    assert _curve_is_free(CollisionWorld(arm), smooth(nodes, 2.0), MotionOptions())
+    assert not _curve_is_free(world, smooth(nodes, 2.0))
+    assert _curve_is_free(world, smooth(nodes, 0.02))
+    assert _curve_is_free(CollisionWorld(arm), smooth(nodes, 2.0))
 
 
 def test_a_joint_standing_still_bounds_the_speed_whatever_the_sign_of_its_rounding() -> None:
