@@ -25,6 +25,8 @@ _UR_HOME = (0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0)
 # Universal Robots publish no per-joint acceleration limit here; pi rad/s^2 is a conservative
 # setting. Requests can override it.
 _UR_ACCELERATION = (math.pi,) * 6
+# The SRDFs this project writes for built-in robots whose packages ship none.
+_OWN_SRDF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "srdf")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -33,7 +35,8 @@ class BuiltinSpec:
     package_dir: str  # folder under example-robot-data's robots/
     urdf: str  # path inside package_dir
     ee_frame: str
-    srdf: str | None = None
+    srdf: str | None = None  # path inside package_dir
+    own_srdf: str | None = None  # or a file of this project's, in robots/srdf/
     locked_joints: Mapping[str, float] = field(default_factory=dict)
     reference: tuple[float, ...] | str | None = None
     description: str = ""
@@ -60,9 +63,9 @@ BUILTIN_ROBOTS: dict[str, BuiltinSpec] = {
             description="Universal Robots UR5, 6 joints", acceleration_limit=_UR_ACCELERATION,
         ),
         BuiltinSpec(
-            # No SRDF ships for the UR10: self pairs skip adjacent links only.
+            # No SRDF ships for the UR10: ours disables one pair proved apart.
             name="ur10", package_dir="ur_description", urdf="urdf/ur10_robot.urdf",
-            ee_frame="tool0", reference=_UR_HOME,
+            own_srdf="ur10.srdf", ee_frame="tool0", reference=_UR_HOME,
             description="Universal Robots UR10, 6 joints", acceleration_limit=_UR_ACCELERATION,
         ),
         BuiltinSpec(
@@ -107,8 +110,11 @@ def load_builtin(name: str) -> Robot:
     with open(os.path.join(base, spec.urdf), encoding="utf-8") as f:
         urdf = f.read()
     srdf = None
-    if spec.srdf is not None:
-        with open(os.path.join(base, spec.srdf), encoding="utf-8") as f:
+    srdf_path = (os.path.join(base, spec.srdf) if spec.srdf is not None
+                 else os.path.join(_OWN_SRDF, spec.own_srdf) if spec.own_srdf is not None
+                 else None)
+    if srdf_path is not None:
+        with open(srdf_path, encoding="utf-8") as f:
             srdf = f.read()
     return build_robot(urdf, name=spec.name, ee_frame=spec.ee_frame, srdf=srdf,
                        mesh_resolver=_resolver(share),

@@ -66,7 +66,10 @@ def test_every_builtin_robot_is_complete(name: str, registry: RobotRegistry) -> 
                                data.oMf[robot.ee_frame_id].translation)
 
 
-def test_ur10_without_srdf_skips_only_adjacent_links(registry: RobotRegistry) -> None:
+def test_ur10_skips_adjacent_links_and_the_pair_its_srdf_disables(
+        registry: RobotRegistry) -> None:
+    """The UR10's package ships no SRDF; ours disables the base and the upper arm (proved
+    apart in test_hulls), and every other pair of links not next to each other is checked."""
     robot = registry.get("ur10")
     chain = ["base_link", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link",
              "wrist_2_link", "wrist_3_link", "ee_link"]
@@ -74,8 +77,9 @@ def test_ur10_without_srdf_skips_only_adjacent_links(registry: RobotRegistry) ->
     pairs = {frozenset((robot.geometry_links[a], robot.geometry_links[b]))
              for a, b in robot.self_pairs}
     assert not pairs & adjacent
-    # Every other pair of the 8 links is checked: 28 pairs minus 7 adjacent ones.
-    assert len(pairs) == 28 - 7
+    assert frozenset(("base_link", "upper_arm_link")) not in pairs
+    # Every other pair of the 8 links is checked: 28 pairs less 7 adjacent ones and 1.
+    assert len(pairs) == 28 - 7 - 1
 
 
 def test_unknown_robot_names_the_field(registry: RobotRegistry) -> None:

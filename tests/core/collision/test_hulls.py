@@ -13,6 +13,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 import core.collision.apart as apart
+from bench.pose import fetch_robot
 from core.collision import CollisionWorld
 from core.collision.hulls import (
     hulls_loose,
@@ -21,6 +22,8 @@ from core.collision.hulls import (
     mesh_triangles,
     robot_pieces,
 )
+from core.model.kinematics import Chain
+from core.model.robot import Robot
 from core.model.scene import Box, Cylinder, Pose
 from robots.builtin import load_builtin
 
@@ -120,6 +123,69 @@ def test_pairs_proved_apart_never_touch(name: str) -> None:
         for pair in apart.apart_pairs(robot):
             assert pin.computeDistance(geom, gdata, index[pair]).min_distance > apart.MIN_GAP_M
     assert CollisionWorld(robot).n_pairs == len(geom.collisionPairs) - len(names)
+
+
+def _robot(name: str) -> Robot:
+    return fetch_robot() if name == "fetch" else load_builtin(name)
+
+
+@pytest.mark.parametrize("name", ["ur10", "fetch"])
+def test_a_pairs_distance_falls_no_faster_than_its_speed_bounds(name: str) -> None:
+    """For every self pair that one or two joints move relative to each other (the Fetch's
+    torso slides), from a random configuration c to one x nearby: where the pair's distance
+    falls, it falls by at most ``sum_j min(own_j, other_j + d(c)) |x_j - c_j|``, the bound
+    the proofs rest on (each joint's speed measured on either side of the pair)."""
+    robot = _robot(name)
+    geom = robot.collision_model
+    chain = Chain.of(robot)
+    assert chain is not None
+    lower, upper = robot.limits_around(robot.reference)
+    rng = np.random.default_rng(5)
+    pieces: dict = {}
+    checked = 0
+    for p in geom.collisionPairs:
+        speeds = apart._speeds(robot, p.first, p.second, chain.axes)
+        if speeds is None:
+            continue
+        columns, own, other = speeds
+        assert np.all(own > 0) and np.all(other > 0)
+        model = apart._pair_model(geom, p.first, p.second, pieces)
+        data, gdata = robot.model.createData(), pin.GeometryData(model)
+
+        def distance(x: np.ndarray, model: pin.GeometryModel = model,
+                     data: pin.Data = data, gdata: pin.GeometryData = gdata) -> float:
+            pin.updateGeometryPlacements(robot.model, data, model, gdata, robot.to_q(x))
+            return min(pin.computeDistance(model, gdata, n).min_distance
+                       for n in range(len(model.collisionPairs)))
+
+        for _ in range(40):
+            c = rng.uniform(lower, upper)
+            x = c.copy()
+            x[columns] = np.clip(c[columns] + rng.uniform(-0.3, 0.3, len(columns)),
+                                 lower[columns], upper[columns])
+            d_c, d_x = distance(c), distance(x)
+            if d_c <= 0.0:
+                continue
+            fall = float(np.minimum(own, other + d_c) @ np.abs(x[columns] - c[columns]))
+            assert d_x >= d_c - fall - 1e-6
+            checked += 1
+    assert checked >= 60
+
+
+def test_the_pair_the_ur10s_srdf_disables_is_proved_apart(monkeypatch) -> None:
+    """The built-in UR10's SRDF (ours: its package ships none) disables the base and the
+    upper arm; the cover proves them apart through the shoulder's whole range, given the
+    distances the robot's load does not spend."""
+    robot = load_builtin("ur10")
+    geom = robot.collision_model
+    names = [geom.geometryObjects[g].name for g in range(geom.ngeoms)]
+    base, arm = names.index("base_link_0"), names.index("upper_arm_link_0")
+    assert all({p.first, p.second} != {base, arm} for p in geom.collisionPairs)
+    chain = Chain.of(robot)
+    assert chain is not None
+    monkeypatch.setattr(apart, "MAX_EVALUATIONS", 10**6)
+    lower, upper = robot.limits_around(robot.reference)
+    assert apart._proved_apart(robot, base, arm, lower, upper, [10**6], {}, chain.axes)
 
 
 def test_a_pair_that_can_touch_is_kept() -> None:
