@@ -38,9 +38,9 @@ from core.collision.pairs import plain_geometry_data
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_pieces",
-           "mesh_triangles", "per_collision_model", "pieces_model", "robot_hulls",
-           "robot_pieces", "spans_volume"]
+__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_parts",
+           "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_model",
+           "robot_hulls", "robot_parts", "robot_pieces", "spans_volume"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -146,10 +146,9 @@ def _groups(centroids: np.ndarray, k: int) -> np.ndarray:
     return label
 
 
-def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
-    """Up to ``k`` convex pieces whose union holds the triangle mesh ``shape``; None for other
-    shapes and for meshes with no volume. Where a group of triangles is flat, the mesh is
-    split into fewer groups, down to the one hull of the whole mesh."""
+def _triangle_groups(shape: Any, k: int) -> tuple[np.ndarray, list[np.ndarray]] | None:
+    """The mesh's vertices and its triangles ``(T, 3)`` in up to ``k`` groups, as
+    :func:`mesh_pieces` splits them; None for other shapes and for meshes with no volume."""
     if not isinstance(shape, coal.BVHModelBase) or shape.num_tris == 0:
         return None
     vertices, triangles = mesh_triangles(shape)
@@ -158,11 +157,41 @@ def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
     centroids = vertices[triangles].mean(axis=1)
     for count in range(min(k, len(triangles)), 1, -1):
         label = _groups(centroids, count)
-        groups = [vertices[np.unique(triangles[label == j])]
-                  for j in range(count) if np.any(label == j)]
-        if all(spans_volume(points) for points in groups):
-            return [_hull_of(points) for points in groups]
-    return [_hull_of(vertices[np.unique(triangles)])]
+        groups = [triangles[label == j] for j in range(count) if np.any(label == j)]
+        if all(spans_volume(vertices[np.unique(t)]) for t in groups):
+            return vertices, groups
+    return vertices, [triangles]
+
+
+def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
+    """Up to ``k`` convex pieces whose union holds the triangle mesh ``shape``; None for other
+    shapes and for meshes with no volume. Where a group of triangles is flat, the mesh is
+    split into fewer groups, down to the one hull of the whole mesh."""
+    found = _triangle_groups(shape, k)
+    if found is None:
+        return None
+    vertices, groups = found
+    return [_hull_of(vertices[np.unique(t)]) for t in groups]
+
+
+def mesh_parts(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
+    """The triangles of each of :func:`mesh_pieces`' pieces as a mesh of its own, in the
+    same order: where a part touches something, so does the whole mesh (Coal's mesh verdict
+    is that some triangle touches), at a fraction of the whole mesh's cost."""
+    found = _triangle_groups(shape, k)
+    if found is None:
+        return None
+    vertices, groups = found
+    parts = []
+    for triangles in groups:
+        part = coal.BVHModelOBBRSS()
+        part.beginModel(len(triangles), len(vertices))
+        part.addVertices(vertices)
+        part.addTriangles(triangles)
+        part.endModel()
+        part.computeLocalAABB()
+        parts.append(part)
+    return parts
 
 
 def hulls_loose(robot: Robot) -> bool:
@@ -221,6 +250,19 @@ def robot_pieces(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
         if hulls_loose(robot) else None))
 
 
+def robot_parts(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
+    """:func:`robot_pieces`' counterpart: per geometry the triangles of each of its pieces
+    as meshes (:func:`mesh_parts`), None where it has no pieces; None for a robot without
+    pieces. Made once per collision model (the last few are kept)."""
+    pieces = robot_pieces(robot)
+    if pieces is None:
+        return None
+    geom = robot.collision_model
+    return per_collision_model(geom, "parts", lambda: tuple(
+        None if own is None else tuple(mesh_parts(geom.geometryObjects[g].geometry) or ())
+        for g, own in enumerate(pieces)))
+
+
 @dataclass(frozen=True)
 class PiecesModel:
     """A world's geometry with the robot's meshes as their pieces.
@@ -229,38 +271,50 @@ class PiecesModel:
     the obstacles, as in the world's own model. ``n_robot``: how many of its geometries are the
     robot's. ``pairs``: per pair of the world's model (the same order), the indices of its
     pairs here, every piece of one side with every piece of the other. ``owner``: per pair
-    here, the world's pair it stands for.
+    here, the world's pair it stands for. ``parts``: the same geometries and pairs with each
+    piece's own triangles (:func:`mesh_parts`) in place of its hull.
     """
 
     model: pin.GeometryModel
     n_robot: int
     pairs: tuple[tuple[int, ...], ...]
     owner: tuple[int, ...]
+    parts: pin.GeometryModel
 
 
 def pieces_model(geom: pin.GeometryModel, n_robot: int,
-                 pieces: Sequence[tuple[Any, ...] | None] | None) -> PiecesModel | None:
+                 pieces: Sequence[tuple[Any, ...] | None] | None,
+                 parts: Sequence[tuple[Any, ...] | None] | None) -> PiecesModel | None:
     """The world's model ``geom`` (its first ``n_robot`` geometries the robot's) with the
-    robot's meshes as ``pieces`` (:func:`robot_pieces`); None where there are none."""
-    if pieces is None or not any(p is not None for p in pieces[:n_robot]):
+    robot's meshes as ``pieces`` (:func:`robot_pieces`), and as ``parts``
+    (:func:`robot_parts`, the same split); None where there are none."""
+    if pieces is None or parts is None or not any(p is not None for p in pieces[:n_robot]):
         return None
-    out = pin.GeometryModel()
-    members: list[list[int]] = []
-    for g in range(geom.ngeoms):
-        obj = geom.geometryObjects[g]
-        own = pieces[g] if g < n_robot else None
-        shapes = own if own is not None else (obj.geometry,)
-        members.append([out.addGeometryObject(pin.GeometryObject(
-            obj.name if len(shapes) == 1 else f"{obj.name}#{j}", obj.parentJoint,
-            obj.parentFrame, obj.placement, shape)) for j, shape in enumerate(shapes)])
-    groups, owner = [], []
+
+    def split(shapes_of: Sequence[tuple[Any, ...] | None]
+              ) -> tuple[pin.GeometryModel, list[list[int]]]:
+        out = pin.GeometryModel()
+        members: list[list[int]] = []
+        for g in range(geom.ngeoms):
+            obj = geom.geometryObjects[g]
+            own = shapes_of[g] if g < n_robot else None
+            shapes = own if own is not None else (obj.geometry,)
+            members.append([out.addGeometryObject(pin.GeometryObject(
+                obj.name if len(shapes) == 1 else f"{obj.name}#{j}", obj.parentJoint,
+                obj.parentFrame, obj.placement, shape)) for j, shape in enumerate(shapes)])
+        for pair in geom.collisionPairs:
+            for a in members[pair.first]:
+                for b in members[pair.second]:
+                    out.addCollisionPair(pin.CollisionPair(a, b))
+        return out, members
+
+    model, members = split(pieces)
+    part_model, _ = split(parts)
+    groups, owner, start = [], [], 0
     for k, pair in enumerate(geom.collisionPairs):
-        group = []
-        for a in members[pair.first]:
-            for b in members[pair.second]:
-                out.addCollisionPair(pin.CollisionPair(a, b))
-                group.append(len(out.collisionPairs) - 1)
-                owner.append(k)
-        groups.append(tuple(group))
-    return PiecesModel(model=out, n_robot=sum(len(members[g]) for g in range(n_robot)),
-                       pairs=tuple(groups), owner=tuple(owner))
+        count = len(members[pair.first]) * len(members[pair.second])
+        groups.append(tuple(range(start, start + count)))
+        owner += [k] * count
+        start += count
+    return PiecesModel(model=model, n_robot=sum(len(members[g]) for g in range(n_robot)),
+                       pairs=tuple(groups), owner=tuple(owner), parts=part_model)

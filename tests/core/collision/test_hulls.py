@@ -18,6 +18,7 @@ from core.collision import CollisionWorld
 from core.collision.hulls import (
     hulls_loose,
     mesh_hull,
+    mesh_parts,
     mesh_pieces,
     mesh_triangles,
     robot_pieces,
@@ -57,6 +58,29 @@ def test_every_triangle_lies_in_one_piece(name: str) -> None:
                            for e in planes])  # (pieces, vertices)
         held = np.any(np.all(inside[:, triangles], axis=2), axis=0)
         assert held.all(), f"{geom.geometryObjects[g].name}: {np.sum(~held)} triangles out"
+
+
+def test_the_parts_split_the_triangles_as_the_pieces_do() -> None:
+    """Each UR10 mesh's parts hold its triangles once each, every part's inside the piece of
+    its index: a state check asks the parts of the two pieces that touched."""
+    geom = load_builtin("ur10").collision_model
+    checked = 0
+    for g in range(geom.ngeoms):
+        shape = geom.geometryObjects[g].geometry
+        if not isinstance(shape, coal.BVHModelBase):
+            continue
+        pieces, parts = mesh_pieces(shape), mesh_parts(shape)
+        assert pieces is not None and parts is not None and len(parts) == len(pieces)
+        vertices, triangles = mesh_triangles(shape)
+        own = [mesh_triangles(part)[1] for part in parts]
+        assert sorted(map(tuple, np.concatenate(own).tolist())) == sorted(
+            map(tuple, triangles.tolist()))
+        for piece, tri in zip(pieces, own, strict=True):
+            planes = ConvexHull(_points(piece)).equations
+            corners = vertices[np.unique(tri)]
+            assert np.all(planes[:, :3] @ corners.T + planes[:, 3:] <= 1e-9)
+        checked += 1
+    assert checked >= 5
 
 
 def test_pieces_only_where_the_hulls_are_loose() -> None:
