@@ -388,6 +388,12 @@ class StateQueries:
         return len(self.geometry_model.collisionPairs)
 
     @property
+    def measures_hulls(self) -> bool:
+        """Whether the robot's distances are bounded on its hulls or pieces first: then
+        :meth:`clearance` with ``exact=False`` costs less than the distance itself."""
+        return self._distance_model is not self.geometry_model
+
+    @property
     def chain(self) -> Chain | None:
         """The robot's forward kinematics for many configurations at once (:class:`Chain`),
         or None where its joints do not allow it."""
@@ -463,9 +469,12 @@ class StateQueries:
                 hits.append(self._contact(pair.first, pair.second))
         return hits
 
-    def clearance(self, x: np.ndarray) -> float:
+    def clearance(self, x: np.ndarray, *, exact: bool = True) -> float:
         """Smallest distance (m) from the robot to any obstacle at ``x``; ``inf`` without
-        obstacles. Zero or negative means contact (Coal's signed distance where it gives one)."""
+        obstacles. Zero or negative means contact (Coal's signed distance where it gives one).
+        ``exact=False``: a lower bound instead, as the robot's hulls or pieces measure it where
+        it has them, less :data:`DISTANCE_SLACK_M` (the meshes' own distance is left out,
+        often most of the cost), else the distance itself."""
         if not self._n_env:
             return math.inf
         q = self.robot.to_q(self._check_dof(x))
@@ -494,6 +503,10 @@ class StateQueries:
             bound, stage, k = heapq.heappop(queue)
             if stage == 2:
                 return bound
+            if stage == 1 and not exact:
+                # GJK on the hulls stops within a relative 1e-6 of their distance, which
+                # may then pass the meshes' by as much: the slack keeps it below.
+                return bound - self.DISTANCE_SLACK_M
             pair = self._n_self + k
             if stage == 0 and hulls:
                 heapq.heappush(queue, (max(bound, self._bounding_distance(pair)), 1, k))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -78,16 +79,24 @@ def table_clearance(world: CollisionWorld, q: np.ndarray, every: int = 10,
         return math.inf
     count = min(most, math.ceil(len(q) / max(1, every))) + 1
     rows = np.unique(np.linspace(0, len(q) - 1, count).round().astype(int))
-    # The rows nearest by the spheres' lower bound first: once the least distance measured
-    # is no more than the next row's bound, no row left can be nearer (the same figure as
-    # measuring them all, at a few of their queries).
+    # Best first over the rows, each bound refined in stages: the spheres' (all rows at
+    # once), then the hulls' or pieces' (a GJK query a pair), then the meshes' own distance
+    # (on some meshes a millisecond or more a row). The row whose bound is least is refined
+    # next; once that bound is a distance, no row left can be nearer: the same figure as
+    # measuring every row, at a few of their queries.
     bounds = world.obstacle_distance_bounds(q[rows])
-    best = math.inf
-    for k in np.argsort(bounds, kind="stable").tolist():
-        if bounds[k] >= best:
-            break
-        best = min(best, world.clearance(q[rows[k]]))
-    return best
+    queue = [(b, 0, k) for k, b in enumerate(bounds.tolist())]
+    heapq.heapify(queue)
+    while queue:
+        bound, stage, k = heapq.heappop(queue)
+        if stage == 2:
+            return bound
+        x = q[rows[k]]
+        if stage == 0 and world.measures_hulls:
+            heapq.heappush(queue, (max(bound, world.clearance(x, exact=False)), 1, k))
+        else:
+            heapq.heappush(queue, (world.clearance(x), 2, k))
+    return math.inf
 
 
 def position_figures(q: np.ndarray, lower: np.ndarray, upper: np.ndarray
