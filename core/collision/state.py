@@ -437,25 +437,43 @@ class StateQueries:
         q = self.robot.to_q(self._check_dof(x) if validate else x)
         self.checks += 1
         if self._pieces is not None:
-            if not pin.computeCollisions(self.model, self.data, self._pieces_broadphase,
-                                         self._pieces_callback, q):
-                return True  # the pieces hold the meshes
-            # The triangles of the two pieces that touched first: where they touch, so do
-            # the meshes (a UR10 self pair's verdict at about 60% of its meshes' cost, and
-            # the same at 99% of the pieces' contacts). Else the meshes of that pair, then
-            # (if they keep apart, which is rare) all of them.
-            hit = self._pieces_callback.collisionPairIndex
-            parts = self._pieces.parts
-            pin.updateGeometryPlacements(self.model, self.data, parts, self._parts_data)
-            if pin.computeCollision(parts, self._parts_data, hit):
-                return False
-            k = self._pieces.owner[hit]
-            pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
-                                         self.geometry_data)
-            if pin.computeCollision(self.geometry_model, self.geometry_data, k):
-                return False
+            return self._free_on_pieces(q)
         return not pin.computeCollisions(self.model, self.data, self._broadphase,
                                          self._callback, q)
+
+    def _free_on_pieces(self, q: np.ndarray) -> bool:
+        """:meth:`is_free` on a robot with pieces, at ``q`` (Pinocchio's coordinates).
+
+        The pieces hold the meshes: where none touches anything, the meshes touch nothing.
+        Where two do, their own triangles are asked first (where they touch, so do the
+        meshes: a UR10 self pair's verdict at about 60% of its meshes' cost, and the same
+        at 99% of the pieces' contacts), then the meshes of that pair. A pair whose meshes
+        keep apart is left out and the pieces asked again, until none touches or a pair's
+        meshes do; the pairs left out are put back before the answer."""
+        pieces, gdata = self._pieces, self._distance_data
+        assert pieces is not None
+        parts = pieces.parts
+        apart: list[int] = []
+        try:
+            while pin.computeCollisions(self.model, self.data, self._pieces_broadphase,
+                                        self._pieces_callback, q):
+                hit = self._pieces_callback.collisionPairIndex
+                pin.updateGeometryPlacements(self.model, self.data, parts, self._parts_data)
+                if pin.computeCollision(parts, self._parts_data, hit):
+                    return False
+                k = pieces.owner[hit]
+                pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
+                                             self.geometry_data)
+                if pin.computeCollision(self.geometry_model, self.geometry_data, k):
+                    return False
+                apart.append(k)
+                for n in pieces.pairs[k]:
+                    gdata.deactivateCollisionPair(n)
+            return True
+        finally:
+            for k in apart:
+                for n in pieces.pairs[k]:
+                    gdata.activateCollisionPair(n)
 
     def colliding_pairs(self, x: np.ndarray) -> list[ContactPair]:
         """Every pair in contact at ``x``, base-fixed ones included, in pair order."""

@@ -112,6 +112,31 @@ def test_state_checks_on_the_pieces_give_the_meshes_verdicts() -> None:
     assert 10 < sum(verdicts) < 290
 
 
+def test_pairs_left_out_of_a_check_are_put_back() -> None:
+    """Where a pair's pieces touch but its meshes keep apart, the check leaves that pair out
+    and asks the pieces again; afterwards every pair of the pieces is checked again (the
+    next configuration's verdict is still the meshes')."""
+    robot = load_builtin("ur10")
+    world = CollisionWorld(robot, _scene())
+    pieces = world._pieces
+    assert pieces is not None
+    gdata = world._distance_data
+    gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+    rng = np.random.default_rng(9)
+    lower, upper = robot.limits_around(robot.reference)
+    passed = 0
+    for x in rng.uniform(lower, upper, size=(3000, robot.dof)):
+        q = robot.to_q(x)
+        touching = pin.computeCollisions(robot.model, world.data, world._pieces_broadphase,
+                                         world._pieces_callback, q)
+        free = world.is_free(x)
+        assert all(gdata.activeCollisionPairs)
+        pin.computeCollisions(robot.model, robot.model.createData(), gm, gd, q, False)
+        assert free == (not any(r.isCollision() for r in gd.collisionResults))
+        passed += touching and free  # the pieces touched, the meshes did not
+    assert passed > 0
+
+
 def test_the_pieces_keep_the_safety_margin() -> None:
     """With a safety margin the pieces carry it too: the verdicts of a UR10 world asking the
     pieces first are those of the same world asking the meshes only."""
