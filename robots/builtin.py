@@ -59,7 +59,7 @@ BUILTIN_ROBOTS: dict[str, BuiltinSpec] = {
         ),
         BuiltinSpec(
             name="ur5", package_dir="ur_description", urdf="urdf/ur5_robot.urdf",
-            srdf="srdf/ur5.srdf", ee_frame="tool0", reference=_UR_HOME,
+            own_srdf="ur5.srdf", ee_frame="tool0", reference=_UR_HOME,
             description="Universal Robots UR5, 6 joints", acceleration_limit=_UR_ACCELERATION,
         ),
         BuiltinSpec(

@@ -39,8 +39,8 @@ if TYPE_CHECKING:
     from core.model.robot import Robot
 
 __all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_parts",
-           "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_model",
-           "robot_hulls", "robot_parts", "robot_pieces", "spans_volume"]
+           "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_loose",
+           "pieces_model", "robot_hulls", "robot_parts", "robot_pieces", "spans_volume"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -49,11 +49,18 @@ PIECES_PER_MESH = 3
 #: more than this share of :data:`SAMPLES` seeded configurations within the limits.
 LOOSE_SHARE = 0.05
 SAMPLES = 200
+#: A state check asks the meshes directly, not the pieces first, where some pair's pieces
+#: touch while its meshes keep apart at more than this share of :data:`SAMPLES` seeded
+#: configurations: each such touch costs the pieces' check, their parts' and that pair's
+#: meshes' before the answer. A UR5 that checks every pair its meshes can bring into contact
+#: met one at 30% of free configurations (its base and upper arm), and its state checks took
+#: 45 us on the meshes against 62 us pieces first; the UR10's pieces, at 0.4%, 27 against 20.
+PIECES_LOOSE_SHARE = 0.1
 #: Rounds of k-means on the triangles' centroids.
 _ROUNDS = 12
-#: What is kept per collision model and kind (hulls, pieces, proofs of pairs apart: three
-#: each for the last 32 models), most recently used last.
-_KEPT = 96
+#: What is kept per collision model and kind (hulls, pieces, their parts, whether they are
+#: loose, proofs of pairs apart: five each for the last 32 models), most recently used last.
+_KEPT = 160
 
 
 #: A point set thinner than this share of its extent counts as flat. Coal's qhull fails on
@@ -261,6 +268,34 @@ def robot_parts(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
     return per_collision_model(geom, "parts", lambda: tuple(
         None if own is None else tuple(mesh_parts(geom.geometryObjects[g].geometry) or ())
         for g, own in enumerate(pieces)))
+
+
+def pieces_loose(robot: Robot) -> bool:
+    """Do the robot's pieces (:func:`robot_pieces`; False where it has none) touch where its
+    meshes keep apart, some pair or other, at more than :data:`PIECES_LOOSE_SHARE` of
+    :data:`SAMPLES` configurations drawn (seeded) within the limits? Found once per
+    collision model (the last few are kept)."""
+    geom = robot.collision_model
+
+    def measure() -> bool:
+        split = pieces_model(geom, geom.ngeoms, robot_pieces(robot), robot_parts(robot))
+        if split is None or not len(geom.collisionPairs):
+            return False
+        model, data = robot.model, robot.model.createData()
+        mesh_data, piece_data = plain_geometry_data(geom), plain_geometry_data(split.model)
+        owner = np.asarray(split.owner)
+        lower, upper = robot.limits_around(robot.reference)
+        loose = 0
+        for x in np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof)):
+            pin.computeCollisions(model, data, geom, mesh_data, robot.to_q(x), False)
+            pin.updateGeometryPlacements(model, data, split.model, piece_data)
+            pin.computeCollisions(split.model, piece_data, False)
+            meshes = np.array([r.isCollision() for r in mesh_data.collisionResults])
+            touched = np.array([r.isCollision() for r in piece_data.collisionResults])
+            loose += bool(np.any(touched & ~meshes[owner]))
+        return loose > PIECES_LOOSE_SHARE * SAMPLES
+
+    return bool(per_collision_model(geom, "pieces loose", measure))
 
 
 @dataclass(frozen=True)

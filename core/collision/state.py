@@ -34,6 +34,7 @@ from core.collision._kernels import (
 from core.collision.apart import apart_pairs
 from core.collision.hulls import (
     distance_model,
+    pieces_loose,
     pieces_model,
     robot_hulls,
     robot_parts,
@@ -133,6 +134,9 @@ class StateQueries:
         # hulls are loose, :mod:`core.collision.hulls`), a state check asks the pieces first
         # and the meshes only where a piece touches, and distances are measured on the pieces.
         self._pieces = pieces_model(geom, n_robot, robot_pieces(robot), robot_parts(robot))
+        # States are checked on the pieces first unless they too touch often where the
+        # meshes keep apart (:func:`core.collision.hulls.pieces_loose`); distances always are.
+        self._pieces_first = self._pieces is not None and not pieces_loose(robot)
         if self._pieces is not None:
             self._distance_model = self._pieces.model
             self._distance_data = self._make_geometry_data(self._pieces.model,
@@ -436,7 +440,7 @@ class StateQueries:
             return False
         q = self.robot.to_q(self._check_dof(x) if validate else x)
         self.checks += 1
-        if self._pieces is not None:
+        if self._pieces_first:
             return self._free_on_pieces(q)
         return not pin.computeCollisions(self.model, self.data, self._broadphase,
                                          self._callback, q)

@@ -21,6 +21,7 @@ from core.collision.hulls import (
     mesh_parts,
     mesh_pieces,
     mesh_triangles,
+    pieces_loose,
     robot_pieces,
 )
 from core.model.kinematics import Chain
@@ -84,13 +85,21 @@ def test_the_parts_split_the_triangles_as_the_pieces_do() -> None:
 
 
 def test_pieces_only_where_the_hulls_are_loose() -> None:
-    """The UR10's hulls overlap where its meshes do not (base and upper arm, forearm and
-    second wrist), so its meshes get pieces; the UR5's and xArm7's hulls are tight enough,
-    and the Panda's links are convex already."""
-    assert hulls_loose(load_builtin("ur10"))
-    assert robot_pieces(load_builtin("ur10")) is not None
-    for name in ("ur5", "xarm7", "panda"):
+    """The UR arms' hulls overlap where their meshes do not (base and upper arm, forearm and
+    second wrist), so their meshes get pieces; the xArm7's hulls are tight enough, and the
+    Panda's links are convex already. The UR10's pieces rarely touch where its meshes keep
+    apart, and its states are checked on them first; the UR5's base and upper arm pieces
+    often do, and its states are checked on the meshes."""
+    for name in ("ur5", "ur10"):
+        assert hulls_loose(load_builtin(name))
+        assert robot_pieces(load_builtin(name)) is not None
+    for name in ("xarm7", "panda"):
         assert robot_pieces(load_builtin(name)) is None, name
+        assert not pieces_loose(load_builtin(name))
+    assert not pieces_loose(load_builtin("ur10"))
+    assert pieces_loose(load_builtin("ur5"))
+    assert CollisionWorld(load_builtin("ur10"))._pieces_first
+    assert not CollisionWorld(load_builtin("ur5"))._pieces_first
 
 
 def test_state_checks_on_the_pieces_give_the_meshes_verdicts() -> None:
@@ -98,7 +107,7 @@ def test_state_checks_on_the_pieces_give_the_meshes_verdicts() -> None:
     its verdicts are those of the meshes checked pair by pair."""
     robot = load_builtin("ur10")
     world = CollisionWorld(robot, _scene())
-    assert world._pieces is not None
+    assert world._pieces is not None and world._pieces_first
     gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
     rng = np.random.default_rng(2)
     lower, upper = robot.limits_around(robot.reference)
@@ -146,8 +155,9 @@ def test_the_pieces_keep_the_safety_margin() -> None:
     assert pieces is not None
     X = np.random.default_rng(3).uniform(*robot.limits_around(robot.reference),
                                          size=(300, robot.dof))
+    assert world._pieces_first
     first = [world.is_free(x) for x in X]
-    world._pieces = None
+    world._pieces_first = False
     meshes = [world.is_free(x) for x in X]
     assert first == meshes
     assert 10 < meshes.count(False) < 290
@@ -221,20 +231,47 @@ def test_a_pairs_distance_falls_no_faster_than_its_speed_bounds(name: str) -> No
     assert checked >= 60
 
 
-def test_the_pair_the_ur10s_srdf_disables_is_proved_apart(monkeypatch) -> None:
-    """The built-in UR10's SRDF (ours: its package ships none) disables the base and the
-    upper arm; the cover proves them apart through the shoulder's whole range, given the
-    distances the robot's load does not spend."""
-    robot = load_builtin("ur10")
+@pytest.mark.parametrize(("name", "first", "second"),
+                         [("ur10", "base_link_0", "upper_arm_link_0"),
+                          ("ur5", "wrist_1_link_0", "wrist_3_link_0")])
+def test_the_pair_our_ur_srdfs_disable_is_proved_apart(monkeypatch, name: str, first: str,
+                                                       second: str) -> None:
+    """The built-in UR arms' SRDFs (ours) each disable one pair beyond the adjacent links:
+    the UR10's base and upper arm, the UR5's first and third wrists. The cover proves each
+    apart through its joints' whole range, given the distances a load does not spend."""
+    robot = load_builtin(name)
     geom = robot.collision_model
     names = [geom.geometryObjects[g].name for g in range(geom.ngeoms)]
-    base, arm = names.index("base_link_0"), names.index("upper_arm_link_0")
-    assert all({p.first, p.second} != {base, arm} for p in geom.collisionPairs)
+    i, k = names.index(first), names.index(second)
+    assert all({p.first, p.second} != {i, k} for p in geom.collisionPairs)
     chain = Chain.of(robot)
     assert chain is not None
     monkeypatch.setattr(apart, "MAX_EVALUATIONS", 10**6)
     lower, upper = robot.limits_around(robot.reference)
-    assert apart._proved_apart(robot, base, arm, lower, upper, [10**6], {}, chain.axes)
+    assert apart._proved_apart(robot, i, k, lower, upper, [10**6], {}, chain.axes)
+
+
+def test_the_ur5_checks_the_pairs_its_package_srdf_disabled() -> None:
+    """example-robot-data's UR5 SRDF disables pairs that its meshes bring into contact
+    within the limits; the built-in UR5 checks them: at random postures each of them is
+    found touching, and the world's verdict there is a collision."""
+    robot = load_builtin("ur5")
+    world = CollisionWorld(robot)
+    links = robot.geometry_links
+    checked = {frozenset((links[a], links[b])) for a, b in robot.self_pairs}
+    wanted = [frozenset(p) for p in (("forearm_link", "wrist_2_link"),
+                                     ("forearm_link", "wrist_3_link"),
+                                     ("base_link", "upper_arm_link"))]
+    assert all(p in checked for p in wanted)
+    rng = np.random.default_rng(0)
+    lower, upper = robot.limits_around(robot.reference)
+    seen: set[frozenset] = set()
+    for x in rng.uniform(lower, upper, size=(600, robot.dof)):
+        touching = {frozenset((c.first_link, c.second_link)) for c in world.colliding_pairs(x)}
+        if touching & set(wanted):
+            assert not world.is_free(x)
+            seen |= touching & set(wanted)
+    assert seen == set(wanted)
 
 
 def test_a_pair_that_can_touch_is_kept() -> None:
