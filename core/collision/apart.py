@@ -32,7 +32,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from core.collision.hulls import mesh_pieces, per_collision_model
+from core.collision.hulls import mesh_pieces, per_collision_model, robot_pieces
 from core.collision.pairs import plain_geometry_data
 from core.model.kinematics import Chain
 
@@ -254,7 +254,10 @@ def apart_pairs(robot: Robot) -> frozenset[tuple[int, int]]:
         for lo, hi, found in proofs:
             if np.all(lower >= lo) and np.all(upper <= hi):
                 return found
-    budget, pieces = [ROBOT_EVALUATIONS], dict[int, list[Any]]()
+    # The pieces the robot's worlds use where it has them (the same split), made once.
+    own = robot_pieces(robot) or ()
+    budget = [ROBOT_EVALUATIONS]
+    pieces = {g: list(p) for g, p in enumerate(own) if p is not None}
     chain = Chain.of(robot)
     axes = None if chain is None else chain.axes
     found = frozenset(

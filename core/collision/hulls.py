@@ -58,9 +58,10 @@ SAMPLES = 200
 PIECES_LOOSE_SHARE = 0.1
 #: Rounds of k-means on the triangles' centroids.
 _ROUNDS = 12
-#: What is kept per collision model and kind (hulls, pieces, their parts, whether they are
-#: loose, proofs of pairs apart: five each for the last 32 models), most recently used last.
-_KEPT = 160
+#: What is kept per collision model and kind (hulls, pieces with their parts, whether they
+#: are loose, proofs of pairs apart: four each for the last 32 models), most recently used
+#: last.
+_KEPT = 128
 
 
 #: A point set thinner than this share of its extent counts as flat. Coal's qhull fails on
@@ -170,25 +171,13 @@ def _triangle_groups(shape: Any, k: int) -> tuple[np.ndarray, list[np.ndarray]] 
     return vertices, [triangles]
 
 
-def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
-    """Up to ``k`` convex pieces whose union holds the triangle mesh ``shape``; None for other
-    shapes and for meshes with no volume. Where a group of triangles is flat, the mesh is
-    split into fewer groups, down to the one hull of the whole mesh."""
-    found = _triangle_groups(shape, k)
-    if found is None:
-        return None
-    vertices, groups = found
+def _hulls_of(vertices: np.ndarray, groups: list[np.ndarray]) -> list[Any]:
+    """Each group's hull (the triangles' corners): :func:`mesh_pieces`."""
     return [_hull_of(vertices[np.unique(t)]) for t in groups]
 
 
-def mesh_parts(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
-    """The triangles of each of :func:`mesh_pieces`' pieces as a mesh of its own, in the
-    same order: where a part touches something, so does the whole mesh (Coal's mesh verdict
-    is that some triangle touches), at a fraction of the whole mesh's cost."""
-    found = _triangle_groups(shape, k)
-    if found is None:
-        return None
-    vertices, groups = found
+def _parts_of(vertices: np.ndarray, groups: list[np.ndarray]) -> list[Any]:
+    """Each group of triangles as a mesh of its own: :func:`mesh_parts`."""
     parts = []
     for triangles in groups:
         part = coal.BVHModelOBBRSS()
@@ -199,6 +188,22 @@ def mesh_parts(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
         part.computeLocalAABB()
         parts.append(part)
     return parts
+
+
+def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
+    """Up to ``k`` convex pieces whose union holds the triangle mesh ``shape``; None for other
+    shapes and for meshes with no volume. Where a group of triangles is flat, the mesh is
+    split into fewer groups, down to the one hull of the whole mesh."""
+    found = _triangle_groups(shape, k)
+    return None if found is None else _hulls_of(*found)
+
+
+def mesh_parts(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
+    """The triangles of each of :func:`mesh_pieces`' pieces as a mesh of its own, in the
+    same order: where a part touches something, so does the whole mesh (Coal's mesh verdict
+    is that some triangle touches), at a fraction of the whole mesh's cost."""
+    found = _triangle_groups(shape, k)
+    return None if found is None else _parts_of(*found)
 
 
 def hulls_loose(robot: Robot) -> bool:
@@ -246,28 +251,42 @@ def per_collision_model(geom: pin.GeometryModel, kind: str, make: Callable[[], A
         return value
 
 
+def _robot_split(robot: Robot) -> tuple[tuple[tuple[Any, ...] | None, ...],
+                                         tuple[tuple[Any, ...] | None, ...]] | None:
+    """Per geometry of the robot's collision model, its pieces and their parts (each mesh's
+    triangles grouped once for both), where the robot's hulls are loose; else None. Found
+    once per collision model (the last few are kept)."""
+    geom = robot.collision_model
+
+    def make() -> tuple[tuple[tuple[Any, ...] | None, ...],
+                        tuple[tuple[Any, ...] | None, ...]] | None:
+        if not hulls_loose(robot):
+            return None
+        pieces: list[tuple[Any, ...] | None] = []
+        parts: list[tuple[Any, ...] | None] = []
+        for g in range(geom.ngeoms):
+            found = _triangle_groups(geom.geometryObjects[g].geometry, PIECES_PER_MESH)
+            pieces.append(None if found is None else tuple(_hulls_of(*found)))
+            parts.append(None if found is None else tuple(_parts_of(*found)))
+        return tuple(pieces), tuple(parts)
+
+    return per_collision_model(geom, "pieces", make)
+
+
 def robot_pieces(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
     """Per geometry of the robot's collision model, its pieces (:func:`mesh_pieces`, None
     where it has none) where the robot's hulls are loose (:func:`hulls_loose`); else None.
     Found once per collision model (the last few are kept)."""
-    geom = robot.collision_model
-    return per_collision_model(geom, "pieces", lambda: (
-        tuple(None if (p := mesh_pieces(geom.geometryObjects[g].geometry)) is None
-              else tuple(p) for g in range(geom.ngeoms))
-        if hulls_loose(robot) else None))
+    split = _robot_split(robot)
+    return None if split is None else split[0]
 
 
 def robot_parts(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
     """:func:`robot_pieces`' counterpart: per geometry the triangles of each of its pieces
     as meshes (:func:`mesh_parts`), None where it has no pieces; None for a robot without
-    pieces. Made once per collision model (the last few are kept)."""
-    pieces = robot_pieces(robot)
-    if pieces is None:
-        return None
-    geom = robot.collision_model
-    return per_collision_model(geom, "parts", lambda: tuple(
-        None if own is None else tuple(mesh_parts(geom.geometryObjects[g].geometry) or ())
-        for g, own in enumerate(pieces)))
+    pieces. Made with the pieces, once per collision model."""
+    split = _robot_split(robot)
+    return None if split is None else split[1]
 
 
 def pieces_loose(robot: Robot) -> bool:

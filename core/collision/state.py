@@ -458,16 +458,23 @@ class StateQueries:
         assert pieces is not None
         parts = pieces.parts
         apart: list[int] = []
+        # The parts' and the meshes' placements at q, each made once, when first asked.
+        parts_placed = meshes_placed = False
         try:
             while pin.computeCollisions(self.model, self.data, self._pieces_broadphase,
                                         self._pieces_callback, q):
                 hit = self._pieces_callback.collisionPairIndex
-                pin.updateGeometryPlacements(self.model, self.data, parts, self._parts_data)
+                if not parts_placed:
+                    pin.updateGeometryPlacements(self.model, self.data, parts,
+                                                 self._parts_data)
+                    parts_placed = True
                 if pin.computeCollision(parts, self._parts_data, hit):
                     return False
+                if not meshes_placed:
+                    pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
+                                                 self.geometry_data)
+                    meshes_placed = True
                 k = pieces.owner[hit]
-                pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
-                                             self.geometry_data)
                 if pin.computeCollision(self.geometry_model, self.geometry_data, k):
                     return False
                 apart.append(k)
