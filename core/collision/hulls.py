@@ -96,12 +96,18 @@ def mesh_triangles(geometry: coal.BVHModelBase | coal.ConvexBase
 
 def mesh_hull(shape: Any) -> Any | None:
     """The convex hull of a triangle mesh as a Coal convex shape, its bounding box computed;
-    None for other shapes and for meshes with no volume."""
+    None for other shapes, for meshes with no volume and where Coal refuses the hull (a
+    RuntimeError: a hull vertex may have at most 255 neighbours, and a fan of more, such as
+    a cone's apex over a fine circle, has none). Such a mesh keeps its triangles: slower
+    queries, the same verdicts."""
     if not isinstance(shape, coal.BVHModelBase):
         return None
     if not spans_volume(np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)):
         return None
-    shape.buildConvexHull(True, "Qt")
+    try:
+        shape.buildConvexHull(True, "Qt")
+    except RuntimeError:
+        return None
     convex = shape.convex
     convex.computeLocalAABB()
     return convex
@@ -128,10 +134,15 @@ def distance_model(geom: pin.GeometryModel, hulls: dict[int, Any]) -> pin.Geomet
     return copy
 
 
-def _hull_of(points: np.ndarray) -> Any:
+def _hull_of(points: np.ndarray) -> Any | None:
+    """The hull of ``points`` as a Coal convex shape; None where Coal refuses it
+    (see :func:`mesh_hull`)."""
     vec = coal.StdVec_Vec3s()
     vec.extend([np.array(p) for p in points])
-    hull = coal.Convex.convexHull(vec, False, "Qt")
+    try:
+        hull = coal.Convex.convexHull(vec, False, "Qt")
+    except RuntimeError:
+        return None
     hull.computeLocalAABB()
     return hull
 
@@ -171,9 +182,11 @@ def _triangle_groups(shape: Any, k: int) -> tuple[np.ndarray, list[np.ndarray]] 
     return vertices, [triangles]
 
 
-def _hulls_of(vertices: np.ndarray, groups: list[np.ndarray]) -> list[Any]:
-    """Each group's hull (the triangles' corners): :func:`mesh_pieces`."""
-    return [_hull_of(vertices[np.unique(t)]) for t in groups]
+def _hulls_of(vertices: np.ndarray, groups: list[np.ndarray]) -> list[Any] | None:
+    """Each group's hull (the triangles' corners): :func:`mesh_pieces`; None where Coal
+    refuses one of them (the mesh then has no pieces)."""
+    hulls = [_hull_of(vertices[np.unique(t)]) for t in groups]
+    return None if any(h is None for h in hulls) else hulls
 
 
 def _parts_of(vertices: np.ndarray, groups: list[np.ndarray]) -> list[Any]:
@@ -266,8 +279,9 @@ def _robot_split(robot: Robot) -> tuple[tuple[tuple[Any, ...] | None, ...],
         parts: list[tuple[Any, ...] | None] = []
         for g in range(geom.ngeoms):
             found = _triangle_groups(geom.geometryObjects[g].geometry, PIECES_PER_MESH)
-            pieces.append(None if found is None else tuple(_hulls_of(*found)))
-            parts.append(None if found is None else tuple(_parts_of(*found)))
+            hulls = None if found is None else _hulls_of(*found)
+            pieces.append(None if hulls is None else tuple(hulls))
+            parts.append(None if hulls is None or found is None else tuple(_parts_of(*found)))
         return tuple(pieces), tuple(parts)
 
     return per_collision_model(geom, "pieces", make)

@@ -418,3 +418,16 @@ class TestConvexMeshes:
         ur5 = registry.get("ur5")  # detailed, non-convex meshes keep their triangles
         assert any(isinstance(g.geometry, coal.BVHModelBase)
                    for g in ur5.collision_model.geometryObjects)
+
+
+def test_a_robot_whose_mesh_coal_cannot_hull_is_built() -> None:
+    """Centauro (example-robot-data) has a collision mesh whose hull Coal refuses (a vertex
+    with more than 255 neighbours): its arm is built, the mesh kept as triangles, and checked."""
+    base = os.path.join(_share_dir(), "example-robot-data", "robots", "centauro_description")
+    with open(os.path.join(base, "urdf", "centauro.urdf"), encoding="utf-8") as f:
+        urdf = f.read()
+    robot = build_robot(urdf, name="centauro", ee_frame="ball1_tip",
+                        mesh_resolver=lambda n: os.path.join(_share_dir(), n))
+    assert robot.dof == 7
+    world = CollisionWorld(robot)
+    assert world.is_free(robot.reference)

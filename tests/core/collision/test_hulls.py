@@ -332,3 +332,28 @@ def test_a_nearly_flat_mesh_keeps_its_triangles() -> None:
     assert mesh.num_tris == 38
     assert mesh_pieces(mesh) is None
     assert mesh_hull(mesh) is None
+
+
+def _cone(fan: int) -> coal.BVHModelOBBRSS:
+    """A closed cone whose apex and base centre each have ``fan`` neighbours."""
+    angles = np.linspace(0.0, 2 * np.pi, fan, endpoint=False)
+    rim = np.stack([0.05 * np.cos(angles), 0.05 * np.sin(angles), np.zeros(fan)], axis=1)
+    vertices = np.vstack([[0.0, 0.0, 0.1], [0.0, 0.0, 0.0], rim])
+    triangles = np.array([[0, 2 + i, 2 + (i + 1) % fan] for i in range(fan)]
+                         + [[1, 2 + (i + 1) % fan, 2 + i] for i in range(fan)])
+    mesh = coal.BVHModelOBBRSS()
+    mesh.beginModel(len(triangles), len(vertices))
+    mesh.addVertices(vertices)
+    mesh.addTriangles(triangles)
+    mesh.endModel()
+    return mesh
+
+
+def test_a_hull_coal_refuses_leaves_the_mesh_its_triangles() -> None:
+    """Coal refuses a hull whose vertex has more than 255 neighbours (a RuntimeError, which
+    failed the upload of a robot from example-robot-data): the mesh gets no hull and stays
+    a mesh, and a finer cone still gets one."""
+    assert mesh_hull(_cone(300)) is None
+    assert mesh_hull(_cone(100)) is not None
+    pieces, parts = mesh_pieces(_cone(300)), mesh_parts(_cone(300))
+    assert (pieces is None) == (parts is None)
