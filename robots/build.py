@@ -22,7 +22,7 @@ from core.collision.hulls import mesh_hull, mesh_triangles, spans_volume
 from core.collision.pairs import plain_geometry_data
 from core.errors import InvalidRobotError
 from core.model.robot import JointKind, Robot
-from robots.limits import parse_joint_limits
+from robots.limits import JointLimits, parse_joint_limits
 from robots.urdf import (
     DEFAULT_URDF_LIMITS,
     PLANNABLE_TYPES,
@@ -65,10 +65,30 @@ def _planning_joints(info: UrdfInfo, ee_link: str, requested: Sequence[str] | No
         if joint.mimic is not None:
             raise InvalidRobotError(f"joint {name!r} mimics {joint.mimic!r}; mimic joints "
                                     "cannot be planned", field=where)
-        if not joint.velocity or not joint.effort:
-            raise InvalidRobotError(f"joint {name!r} needs positive velocity and effort limits "
-                                    "in its <limit>", field=f"urdf.joint[{name}].limit")
     return names
+
+
+def _rates(info: UrdfInfo, planning: list[str], joint_limits: str | Mapping[str, Any] | None
+           ) -> tuple[np.ndarray, np.ndarray, JointLimits | None]:
+    """Per planning joint its velocity and effort limits (the URDF's, or ``joint_limits``'
+    where it gives them), and the parsed ``joint_limits``. A planned joint needs both: a
+    continuous joint may have no ``<limit>`` in its URDF, and then the document gives them."""
+    table = (None if joint_limits is None
+             else parse_joint_limits(joint_limits, joints=info.joints, planning=planning))
+    velocity = np.array([info.joints[j].velocity or 0.0 for j in planning], dtype=float)
+    effort = np.array([info.joints[j].effort or 0.0 for j in planning], dtype=float)
+    if table is not None and table.velocity is not None:
+        velocity = np.array(table.velocity, dtype=float)
+    if table is not None and table.effort is not None:
+        effort = np.array(table.effort, dtype=float)
+    for name, v, e in zip(planning, velocity, effort, strict=True):
+        missing = [k for k, x in (("velocity", v), ("effort", e)) if not x > 0.0]
+        if missing:
+            keys = ", ".join(f"has_{k}_limits and max_{k}" for k in missing)
+            raise InvalidRobotError(
+                f"joint {name!r} has no positive {' or '.join(missing)} limit: give it in the "
+                f"joint's <limit>, or in joint_limits ({keys})", field=f"urdf.joint[{name}].limit")
+    return velocity, effort, table
 
 
 def _full_configuration(model: pin.Model, info: UrdfInfo, locked: Mapping[str, float],
@@ -274,6 +294,10 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
     if not isinstance(ee_frame, str) or ee_frame not in info.links:
         raise InvalidRobotError(f"no link named {ee_frame!r}", field="ee_frame")
     planning = _planning_joints(info, ee_frame, planning_joints)
+    if joint_limits is not None and (acceleration_limit is not None or jerk_limit is not None):
+        raise InvalidRobotError("give the limits once: joint_limits or acceleration_limit "
+                                "and jerk_limit", field="joint_limits")
+    _rates(info, planning, joint_limits)  # before any native call: its errors name the joint
 
     try:
         full_model = pin.buildModelFromXML(info.xml)
@@ -318,16 +342,9 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
         model.joints[i + 1].idx_q] for i, k in enumerate(kinds)])
     upper = np.array([np.inf if k is JointKind.CONTINUOUS else model.upperPositionLimit[
         model.joints[i + 1].idx_q] for i, k in enumerate(kinds)])
-    velocity = np.array([info.joints[j].velocity for j in planning], dtype=float)
-    effort = np.array([info.joints[j].effort for j in planning], dtype=float)
+    velocity, effort, table = _rates(info, planning, joint_limits)  # in the final order
     scaling = (1.0, 1.0)
-    if joint_limits is not None:
-        if acceleration_limit is not None or jerk_limit is not None:
-            raise InvalidRobotError("give the limits once: joint_limits or acceleration_limit "
-                                    "and jerk_limit", field="joint_limits")
-        table = parse_joint_limits(joint_limits, joints=info.joints, planning=planning)
-        if table.velocity is not None:
-            velocity = np.array(table.velocity, dtype=float)
+    if table is not None:
         acceleration_limit, jerk_limit = table.acceleration, table.jerk
         scaling = (table.velocity_scaling, table.acceleration_scaling)
 

@@ -12,11 +12,15 @@ The document (YAML text, or the same structure already parsed from JSON)::
         max_acceleration: 5.0                   # rad/s^2 (m/s^2)
         has_jerk_limits: false
         max_jerk: 100.0                         # rad/s^3 (m/s^3)
+        has_effort_limits: true
+        max_effort: 40.0                        # N m (N): at most the URDF's
 
 A limit counts where its ``has_*`` flag is true (MoveIt ignores the value otherwise). Joints
 that are not planned may be listed (a MoveIt config lists the gripper's too); a joint the URDF
-does not have is an error, as is a value that is not finite and positive, or a velocity above
-the URDF's. Position limits stay the URDF's (MoveIt's ``has_position_limits`` may only narrow
+does not have is an error, as is a value that is not finite and positive, or a velocity or an
+effort above the URDF's. Velocity and effort (``ros2_control``'s keys for the latter) fill in
+where the URDF has none: a continuous joint may come without a ``<limit>``, and a planned joint
+needs both. Position limits stay the URDF's (MoveIt's ``has_position_limits`` may only narrow
 them, which reachplan does not do: say so in the URDF).
 """
 
@@ -37,7 +41,9 @@ __all__ = ["JointLimits", "load_document", "parse_joint_limits"]
 FIELD = "joint_limits"
 MAX_TEXT_BYTES = 1_000_000
 MAX_EVENTS = 200_000
-_KINDS = ("velocity", "acceleration", "jerk")
+_KINDS = ("velocity", "acceleration", "jerk", "effort")
+#: The kinds a URDF's ``<limit>`` holds too: the document's may only lower them.
+_URDF_KINDS = ("velocity", "effort")
 _KNOWN_KEYS = {"has_position_limits", "min_position", "max_position", "has_velocity_limits",
                "max_velocity", "has_acceleration_limits", "max_acceleration",
                "has_deceleration_limits", "max_deceleration", "has_jerk_limits", "max_jerk",
@@ -47,12 +53,13 @@ _KNOWN_KEYS = {"has_position_limits", "min_position", "max_position", "has_veloc
 @dataclass(frozen=True, kw_only=True)
 class JointLimits:
     """Per planning joint (in order): each kind's limits, or None where no planning joint has
-    one (velocity: the URDF's where the document gives none); and the default scaling factors
-    of requests."""
+    one (velocity and effort: the URDF's, or 0 where it has none, for the joints the document
+    leaves out); and the default scaling factors of requests."""
 
     velocity: tuple[float, ...] | None
     acceleration: tuple[float, ...] | None
     jerk: tuple[float, ...] | None
+    effort: tuple[float, ...] | None = None
     velocity_scaling: float = 1.0
     acceleration_scaling: float = 1.0
 
@@ -126,6 +133,11 @@ def _scaling(doc: Mapping[str, Any], key: str) -> float:
     return value
 
 
+def _urdf_limit(joint: JointInfo, kind: str) -> float:
+    """The URDF's velocity or effort limit of ``joint``; 0 where its ``<limit>`` gives none."""
+    return float((joint.velocity if kind == "velocity" else joint.effort) or 0.0)
+
+
 def parse_joint_limits(document: str | Mapping[str, Any], *, joints: Mapping[str, JointInfo],
                        planning: Sequence[str]) -> JointLimits:
     """Validate a ``joint_limits.yaml`` document against the URDF's ``joints`` and pick the
@@ -158,19 +170,18 @@ def parse_joint_limits(document: str | Mapping[str, Any], *, joints: Mapping[str
                     raise InvalidRobotError(f"{flag} is true but {key} is missing",
                                             field=f"{where}.{key}")
                 found[kind][name] = _number(entry[key], f"{where}.{key}")
-        urdf_velocity = joints[name].velocity
-        velocity = found["velocity"].get(name)
-        if (velocity is not None and urdf_velocity is not None and urdf_velocity > 0
-                and velocity > urdf_velocity * (1 + 1e-9)):
-            raise InvalidRobotError(f"{velocity:g} is above the URDF's {urdf_velocity:g}",
-                                    field=f"{where}.max_velocity")
+        for kind in _URDF_KINDS:
+            own, given = _urdf_limit(joints[name], kind), found[kind].get(name)
+            if given is not None and own > 0 and given > own * (1 + 1e-9):
+                raise InvalidRobotError(f"{given:g} is above the URDF's {own:g}",
+                                        field=f"{where}.max_{kind}")
 
     def per_joint(kind: str) -> tuple[float, ...] | None:
         values = found[kind]
         if not any(j in values for j in planning):
             return None
-        if kind == "velocity":  # the URDF has one for every joint
-            return tuple(values.get(j, float(joints[j].velocity or 0.0)) for j in planning)
+        if kind in _URDF_KINDS:
+            return tuple(values.get(j, _urdf_limit(joints[j], kind)) for j in planning)
         missing = [j for j in planning if j not in values]
         if missing:
             raise InvalidRobotError(
@@ -180,6 +191,6 @@ def parse_joint_limits(document: str | Mapping[str, Any], *, joints: Mapping[str
         return tuple(values[j] for j in planning)
 
     return JointLimits(velocity=per_joint("velocity"), acceleration=per_joint("acceleration"),
-                       jerk=per_joint("jerk"),
+                       jerk=per_joint("jerk"), effort=per_joint("effort"),
                        velocity_scaling=_scaling(doc, "default_velocity_scaling_factor"),
                        acceleration_scaling=_scaling(doc, "default_acceleration_scaling_factor"))

@@ -442,10 +442,12 @@ class RobotUpload(_Request):
     joint_limits: str | dict[str, Any] | None = Field(
         None, description="MoveIt's joint_limits.yaml, as its YAML text or the same structure "
         "as JSON: {joint_limits: {<joint>: {has_velocity_limits, max_velocity, "
-        "has_acceleration_limits, max_acceleration, has_jerk_limits, max_jerk}}, "
-        "default_velocity_scaling_factor, default_acceleration_scaling_factor}. Velocities at "
-        "most the URDF's; these become the robot's defaults (times the scaling factors), which "
-        "a plan request may lower")
+        "has_acceleration_limits, max_acceleration, has_jerk_limits, max_jerk, "
+        "has_effort_limits, max_effort}}, default_velocity_scaling_factor, "
+        "default_acceleration_scaling_factor}. Velocities and efforts at most the URDF's, and "
+        "given here where its <limit> has none (a continuous joint may have no <limit>); these "
+        "become the robot's defaults (times the scaling factors), which a plan request may "
+        "lower")
 
     def to_job(self) -> RegisterJob:
         meshes: dict[str, bytes] = {}

@@ -72,6 +72,8 @@ def test_a_robot_without_acceleration_limits_is_told_how_to_give_them() -> None:
      "joint_limits.joint_limits.j1.max_acceleration"),
     ("joint_limits: {j1: {has_velocity_limits: true, max_velocity: 2.5}}",
      "joint_limits.joint_limits.j1.max_velocity"),  # the URDF says 2.0
+    ("joint_limits: {j2: {has_effort_limits: true, max_effort: 16}}",
+     "joint_limits.joint_limits.j2.max_effort"),  # the URDF says 15
     ("joint_limits: {gripper: {has_velocity_limits: true, max_velocity: 1.0}}",
      "joint_limits.joint_limits.gripper"),
     ("joint_limits: {j1: {has_acceleration_limits: true}}",
@@ -103,4 +105,27 @@ def test_limits_are_given_once_and_documents_are_bounded() -> None:
     with pytest.raises(InvalidRobotError):
         load_document("- just\n- a list")
     robot = planar(YAML)
+    assert CollisionWorld(robot).is_free(robot.reference)
+
+
+def test_a_continuous_joint_without_a_limit_gets_its_rates_from_the_document() -> None:
+    """A continuous joint may come without a <limit> (Bravo7, example-robot-data): refused
+    with a message that says where to give its velocity and effort, and built when the
+    joint_limits document gives them; effort may also only lower the URDF's."""
+    urdf = planar_urdf(joint3="continuous").replace('<limit velocity="2.0" effort="10"/>', "")
+    with pytest.raises(InvalidRobotError) as err:
+        build_robot(urdf, name="p", ee_frame="tip")
+    assert err.value.field == "urdf.joint[j3].limit"
+    assert "max_velocity" in err.value.message and "max_effort" in err.value.message
+    only_velocity = "joint_limits: {j3: {has_velocity_limits: true, max_velocity: 1.2}}"
+    with pytest.raises(InvalidRobotError) as err:
+        build_robot(urdf, name="p", ee_frame="tip", joint_limits=only_velocity)
+    assert err.value.field == "urdf.joint[j3].limit" and "effort" in err.value.message
+    assert "velocity" not in err.value.message.split(":")[0]
+    document = ("joint_limits: {j3: {has_velocity_limits: true, max_velocity: 1.2, "
+                "has_effort_limits: true, max_effort: 4.0}, "
+                "j1: {has_effort_limits: true, max_effort: 5.0}}")
+    robot = build_robot(urdf, name="p", ee_frame="tip", joint_limits=document)
+    np.testing.assert_array_equal(robot.velocity_limit, [2.0, 2.0, 1.2])
+    np.testing.assert_array_equal(robot.effort_limit, [5.0, 15.0, 4.0])
     assert CollisionWorld(robot).is_free(robot.reference)
