@@ -91,6 +91,42 @@ def _rates(info: UrdfInfo, planning: list[str], joint_limits: str | Mapping[str,
     return velocity, effort, table
 
 
+def _shared_names_apart(model: pin.Model) -> dict[str, str]:
+    """Rename (in place) each link's frame whose name a joint's frame has too; the new names
+    and the old.
+
+    URDFs often give a joint its child link's name ("gripper" in SO-100, "LF_HAA" in ANYmal,
+    both from example-robot-data). Pinocchio's reduction to the planning joints finds frames by
+    name and refuses a name two frames share; a locked joint's frame it finds by the joint's
+    name, so the link's frame gives way while the model is reduced (see
+    :func:`_names_restored`)."""
+    joints = {f.name for f in model.frames if f.type != pin.FrameType.BODY}
+    taken = {f.name for f in model.frames}
+    renamed: dict[str, str] = {}
+    for i in range(len(model.frames)):
+        frame = model.frames[i]
+        if frame.type != pin.FrameType.BODY or frame.name not in joints:
+            continue
+        new, n = f"{frame.name}__link", 1
+        while new in taken:
+            n += 1
+            new = f"{frame.name}__link{n}"
+        taken.add(new)
+        renamed[new] = frame.name
+        frame.name = new
+        model.frames[i] = frame
+    return renamed
+
+
+def _names_restored(model: pin.Model, renamed: dict[str, str]) -> None:
+    """Give the link frames :func:`_shared_names_apart` renamed their own names back."""
+    for i in range(len(model.frames)):
+        frame = model.frames[i]
+        if frame.name in renamed:
+            frame.name = renamed[frame.name]
+            model.frames[i] = frame
+
+
 def _full_configuration(model: pin.Model, info: UrdfInfo, locked: Mapping[str, float],
                         planning: list[str]) -> tuple[np.ndarray, list[int], dict[str, float]]:
     """Neutral ``q`` with locked values set, the joint ids to lock, and the values used."""
@@ -311,19 +347,16 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
                                 f"{full_geom.ngeoms} geometries", field="urdf")
 
     q_full, lock_ids, used = _full_configuration(full_model, info, locked, planning)
+    renamed = _shared_names_apart(full_model)
     try:
         model, geom = pin.buildReducedModel(full_model, full_geom, lock_ids, q_full)
     except ValueError:
-        # Pinocchio's reduction finds frames by name alone and refuses a name that a joint and
-        # a link share (URDFs often call both "gripper"). With nothing to lock the full model
-        # is the reduced one; else the answer names the clash.
+        # With nothing to lock the full model is the reduced one.
         if lock_ids:
-            shared = sorted(set(info.links) & set(info.joints))
-            raise InvalidRobotError(
-                "the model could not be reduced to its planning joints"
-                + (f": a joint and a link share the name {shared[0]!r}; rename one"
-                   if shared else ""), field="urdf") from None
+            raise InvalidRobotError("the model could not be reduced to its planning joints",
+                                    field="urdf") from None
         model, geom = full_model, full_geom
+    _names_restored(model, renamed)
     # buildReducedModel keeps joints in tree order; the robot's order must be the caller's.
     order = [model.names[j] for j in range(1, model.njoints)]
     if order != planning:

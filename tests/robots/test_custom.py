@@ -252,9 +252,10 @@ class TestBuilt:
         assert any(f == "reference" and "'arm_up'" in m for f, m in robot.warnings)
 
     def test_joint_and_link_of_one_name(self) -> None:
-        """SO-100 (example-robot-data) calls a joint and a link "gripper". Planned, the end
-        effector named so is the link; locked, Pinocchio cannot reduce the model, and the
-        answer names the clash instead of failing inside it."""
+        """SO-100 (example-robot-data) calls a joint and a link "gripper". Planned or locked
+        (Pinocchio's reduction refuses the shared name, so the link's frame gives way while
+        the model is reduced), the end effector named so is the link, where the full model
+        puts it."""
         base = os.path.join(_share_dir(), "example-robot-data", "robots", "so_arm_description")
         with open(os.path.join(base, "urdf", "so100.urdf"), encoding="utf-8") as f:
             urdf = f.read()
@@ -265,8 +266,15 @@ class TestBuilt:
                             mesh_resolver=resolver)
         frame = robot.model.frames[robot.ee_frame_id]
         assert frame.name == "gripper" and frame.type == pin.FrameType.BODY
-        err = refused(urdf, ee_frame="gripper", mesh_resolver=resolver)
-        assert err.field == "urdf" and "'gripper'" in err.message
+        locked = build_robot(urdf, name="so100", ee_frame="gripper", mesh_resolver=resolver)
+        assert "gripper" not in locked.joint_names and locked.dof == 5
+        frame = locked.model.frames[locked.ee_frame_id]
+        assert frame.name == "gripper" and frame.type == pin.FrameType.BODY
+        assert {f.name for f in locked.model.frames} >= {"gripper", "jaw"}
+        assert not any("__link" in f.name for f in locked.model.frames)
+        x = np.array([0.3, -0.4, 0.5, 0.2, -0.1])
+        np.testing.assert_allclose(locked.ee_position(x),
+                                   robot.ee_position(np.append(x, 0.0)), atol=1e-12)
 
     def test_srdf_entries_for_a_fuller_robot_are_skipped_with_warnings(self) -> None:
         """As MoveIt reads an SRDF: entries naming links or joints this URDF lacks are
