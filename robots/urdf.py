@@ -404,13 +404,21 @@ def parse_srdf(text: str, *, links: set[str] | frozenset[str] | tuple[str, ...],
             (values[joint],) = _floats(j.get("value"), 1, f"{where}.joint[{k}].value",
                                        bound=1e4)
         states[name] = values
+    # Another robot's SRDF names none of this one's links or joints; a stale one of this
+    # robot's (example-robot-data ships such, for Alex and the simple humanoid) names some.
     named = {el.get(k) for el in root.findall("disable_collisions") for k in ("link1", "link2")}
     named |= {el.get("parent_link") for el in root.findall("end_effector")}
+    named |= {el.get(k) for el in root.iter("chain") for k in ("base_link", "tip_link")}
+    named |= {el.get("name") for tag in ("group", "group_state") for parent in root.iter(tag)
+              for el in parent.findall("link")}
+    named_joints = {el.get("name") for tag in ("group", "group_state")
+                    for parent in root.iter(tag) for el in parent.findall("joint")}
     named.discard(None)
-    if named and not named & link_set:
-        raise InvalidRobotError(f"the SRDF names none of this URDF's links (it names "
-                                f"{sorted(n for n in named if n)[:3]}...): is it another "
-                                "robot's?", field=field_name)
+    named_joints.discard(None)
+    if (named or named_joints) and not (named & link_set or named_joints & set(joints)):
+        raise InvalidRobotError(f"the SRDF names none of this URDF's links or joints (it "
+                                f"names {sorted(n for n in named | named_joints if n)[:3]}...): "
+                                "is it another robot's?", field=field_name)
     groups = _groups(root, link_set, joints, field_name, warnings)
     effectors: dict[str, tuple[str, str]] = {}
     for i, el in enumerate(root.findall("end_effector")):

@@ -125,6 +125,8 @@ class TestRefusedBeforeNativeCode:
                  '<disable_collisions link1="b" link2="c" reason="x"/></robot>')
         err = refused(planar_urdf(), srdf=other)
         assert err.field == "srdf" and "another robot" in err.message
+        elsewhere = '<robot name="other"><group name="arm"><joint name="k1"/></group></robot>'
+        assert "another robot" in refused(planar_urdf(), srdf=elsewhere).message
 
     def test_unknown_ee_frame_and_joint(self, no_native: None) -> None:
         assert refused(planar_urdf(), ee_frame="hand").field == "ee_frame"
@@ -439,3 +441,13 @@ def test_a_robot_whose_mesh_coal_cannot_hull_is_built() -> None:
     assert robot.dof == 7
     world = CollisionWorld(robot)
     assert world.is_free(robot.reference)
+
+
+def test_a_stale_srdf_that_names_this_robots_joints_is_read() -> None:
+    """Alex's SRDF (example-robot-data) names its end effectors' links by joint names and no
+    link of the URDF, but its groups name the URDF's joints: it is this robot's, read with
+    warnings for what it names wrongly, not refused as another robot's."""
+    stale = ('<robot name="planar"><group name="arm"><joint name="j1"/><joint name="j9"/>'
+             '</group><end_effector name="hand" parent_link="palm" group="arm"/></robot>')
+    robot = build_robot(planar_urdf(), name="p", ee_frame="tip", srdf=stale)
+    assert any("'palm'" in m for _, m in robot.warnings)
