@@ -116,11 +116,32 @@ def mesh_hull(shape: Any) -> Any | None:
 def robot_hulls(robot: Robot) -> dict[int, Any]:
     """The hulls of the robot's triangle meshes, by geometry index (none for other shapes):
     built once per collision model (a few tens of milliseconds on the xArm7, which every
-    world paid before)."""
+    world paid before). Where Coal refuses a mesh's hull (:func:`mesh_hull`), the hull of its
+    box along its principal axes stands in: looser, but it holds the mesh, and the world
+    keeps measuring distances (Centauro's pelvis, 5000 triangles, would have made every
+    certified motion of its arm fall back to margin checks on the meshes)."""
     geom = robot.collision_model
     return per_collision_model(geom, "hulls", lambda: {
         g: h for g in range(geom.ngeoms)
-        if (h := mesh_hull(geom.geometryObjects[g].geometry)) is not None})
+        if (h := _distance_hull(geom.geometryObjects[g].geometry)) is not None})
+
+
+def _distance_hull(shape: Any) -> Any | None:
+    """:func:`mesh_hull`, else the hull of the mesh's principal-axes box where Coal refused
+    the hull of a mesh that spans a volume; None for other shapes and flat meshes."""
+    hull = mesh_hull(shape)
+    if hull is not None or not isinstance(shape, coal.BVHModelBase):
+        return hull
+    vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
+    if not spans_volume(vertices):
+        return None
+    centre = vertices.mean(axis=0)
+    _, _, axes = np.linalg.svd(vertices - centre, full_matrices=False)
+    local = (vertices - centre) @ axes.T
+    low, high = local.min(axis=0), local.max(axis=0)
+    corners = np.array([[(high if (k >> i) & 1 else low)[i] for i in range(3)]
+                        for k in range(8)])
+    return _hull_of(centre + corners @ axes)
 
 
 def distance_model(geom: pin.GeometryModel, hulls: dict[int, Any]) -> pin.GeometryModel:
@@ -278,10 +299,17 @@ def _robot_split(robot: Robot) -> tuple[tuple[tuple[Any, ...] | None, ...],
         pieces: list[tuple[Any, ...] | None] = []
         parts: list[tuple[Any, ...] | None] = []
         for g in range(geom.ngeoms):
-            found = _triangle_groups(geom.geometryObjects[g].geometry, PIECES_PER_MESH)
+            shape = geom.geometryObjects[g].geometry
+            found = _triangle_groups(shape, PIECES_PER_MESH)
             hulls = None if found is None else _hulls_of(*found)
+            if found is not None and hulls is None:
+                # Coal refused a piece's hull: the mesh is one piece, its distance hull.
+                whole = _distance_hull(shape)
+                pieces.append(None if whole is None else (whole,))
+                parts.append(None if whole is None else (shape,))
+                continue
             pieces.append(None if hulls is None else tuple(hulls))
-            parts.append(None if hulls is None or found is None else tuple(_parts_of(*found)))
+            parts.append(None if found is None else tuple(_parts_of(*found)))
         return tuple(pieces), tuple(parts)
 
     return per_collision_model(geom, "pieces", make)

@@ -432,7 +432,9 @@ class TestConvexMeshes:
 
 def test_a_robot_whose_mesh_coal_cannot_hull_is_built() -> None:
     """Centauro (example-robot-data) has a collision mesh whose hull Coal refuses (a vertex
-    with more than 255 neighbours): its arm is built, the mesh kept as triangles, and checked."""
+    with more than 255 neighbours): its arm is built, the mesh kept as triangles for the
+    verdicts, and its distances bounded on its box's hull, so motions are still certified by
+    distances (on the mesh they would fall back to margin checks, five times slower)."""
     base = os.path.join(_share_dir(), "example-robot-data", "robots", "centauro_description")
     with open(os.path.join(base, "urdf", "centauro.urdf"), encoding="utf-8") as f:
         urdf = f.read()
@@ -441,6 +443,10 @@ def test_a_robot_whose_mesh_coal_cannot_hull_is_built() -> None:
     assert robot.dof == 7
     world = CollisionWorld(robot)
     assert world.is_free(robot.reference)
+    pelvis = next(o.geometry for o in robot.collision_model.geometryObjects
+                  if o.name == "pelvis_0")
+    assert isinstance(pelvis, coal.BVHModelBase)
+    assert world.exact
 
 
 def test_a_stale_srdf_that_names_this_robots_joints_is_read() -> None:

@@ -13,6 +13,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 import core.collision.apart as apart
+import core.collision.hulls as hulls
 from bench.pose import fetch_robot
 from core.collision import CollisionWorld
 from core.collision.hulls import (
@@ -355,5 +356,11 @@ def test_a_hull_coal_refuses_leaves_the_mesh_its_triangles() -> None:
     a mesh, and a finer cone still gets one."""
     assert mesh_hull(_cone(300)) is None
     assert mesh_hull(_cone(100)) is not None
+    # For distances a box's hull stands in: it holds every vertex.
+    box = hulls._distance_hull(_cone(300))
+    assert box is not None and box.num_points == 8
+    vertices, _ = mesh_triangles(_cone(300))
+    facets = ConvexHull(_points(box)).equations
+    assert np.all(vertices @ facets[:, :3].T + facets[:, 3] <= 1e-12)
     pieces, parts = mesh_pieces(_cone(300)), mesh_parts(_cone(300))
     assert (pieces is None) == (parts is None)
