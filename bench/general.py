@@ -18,9 +18,9 @@ after the other:
 Every problem is known feasible (its goal configuration is free, inside the limits and held
 against gravity, as is the start), so a ``goal_unreachable`` or ``no_path`` from reachplan is
 a wrong answer and is listed. Besides the built-in robots and the Fetch, ``--robots`` takes the
-arms of example-robot-data in :data:`UNSEEN` (z1, kinova, ur3, baxter), registered as a
-user would register them (URDF, the package's SRDF where it has one, no reference), with
-acceleration limits of 2 rad/s^2 since their URDFs have none. Ratios are
+arms of example-robot-data in :data:`UNSEEN` (z1, kinova, ur3, baxter, bravo7, centauro,
+so100), registered as a user would register them (URDF, the package's SRDF where it has one,
+no reference), with acceleration limits of 2 rad/s^2 since their URDFs have none. Ratios are
 per problem solved by both; the median and the 95th percentile (nearest rank) per robot and
 scene kind. Needs ``pip install -e .[bench]`` (OMPL).
 """
@@ -70,6 +70,17 @@ UNSEEN = {
     "ur3": ("ur_description/urdf/ur3_robot.urdf", None, "tool0"),
     "baxter": ("baxter_description/urdf/baxter.urdf",
                "baxter_description/srdf/baxter_manipulation.srdf", "left_gripper"),
+    "bravo7": ("bravo7_description/urdf/bravo7_no_ee.urdf",
+               "bravo7_description/srdf/bravo7_no_ee.srdf", "contact_point"),
+    "centauro": ("centauro_description/urdf/centauro.urdf", None, "ball1_tip"),
+    "so100": ("so_arm_description/urdf/so100.urdf", None, "gripper"),
+}
+#: Velocity and effort limits for the joints whose URDF has no <limit> (Bravo7's continuous
+#: joints), given in joint_limits as a user would: the values its other joints have.
+UNSEEN_JOINT_LIMITS = {
+    "bravo7": {"joint_limits": {j: {"has_velocity_limits": True, "max_velocity": 0.5,
+                                    "has_effort_limits": True, "max_effort": 9.0}
+                                for j in ("joint1", "joint4", "joint6")}},
 }
 #: Their URDFs have no acceleration limits: this for every joint (rad/s^2, m/s^2).
 UNSEEN_ACCELERATION = 2.0
@@ -87,7 +98,8 @@ def robot_named(name: str) -> Robot:
     base = Path(share) / "example-robot-data" / "robots"
     robot = build_robot((base / urdf).read_text(), name=name, ee_frame=ee,
                         srdf=None if srdf is None else (base / srdf).read_text(),
-                        mesh_resolver=_resolver(share))
+                        mesh_resolver=_resolver(share),
+                        joint_limits=UNSEEN_JOINT_LIMITS.get(name))
     return dataclasses.replace(robot,
                                acceleration_limit=np.full(robot.dof, UNSEEN_ACCELERATION))
 
