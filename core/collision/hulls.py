@@ -38,9 +38,10 @@ from core.collision.pairs import plain_geometry_data
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_parts",
-           "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_loose",
-           "pieces_model", "robot_hulls", "robot_parts", "robot_pieces", "spans_volume"]
+__all__ = ["FLAT_SHARE", "PiecesModel", "check_meshes", "distance_model", "mesh_hull",
+           "mesh_parts", "mesh_pieces", "mesh_triangles", "per_collision_model",
+           "pieces_loose", "pieces_model", "robot_check_meshes", "robot_hulls", "robot_parts",
+           "robot_pieces", "spans_volume"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -146,7 +147,8 @@ def _distance_hull(shape: Any) -> Any | None:
 
 def distance_model(geom: pin.GeometryModel, hulls: dict[int, Any]) -> pin.GeometryModel:
     """``geom`` itself, or where ``hulls`` (:func:`robot_hulls`) has some of its geometries,
-    a copy (the same objects and pairs) with those as their hulls."""
+    a copy (the same objects and pairs) with those as their hulls (or whatever shapes the
+    mapping gives: :func:`robot_check_meshes`)."""
     if not hulls:
         return geom
     copy = geom.copy()
@@ -210,18 +212,45 @@ def _hulls_of(vertices: np.ndarray, groups: list[np.ndarray]) -> list[Any] | Non
     return None if any(h is None for h in hulls) else hulls
 
 
+def _obb_mesh(vertices: np.ndarray, triangles: np.ndarray) -> Any:
+    """The triangles as a Coal mesh whose bounding volumes are oriented boxes alone: for
+    collision checks, which it answers as Coal's usual OBBRSS mesh does (the same
+    triangles) and faster, the boxes being all a collision check reads; Coal measures no
+    distance on it."""
+    mesh = coal.BVHModelOBB()
+    mesh.beginModel(len(triangles), len(vertices))
+    mesh.addVertices(vertices)
+    mesh.addTriangles(triangles)
+    mesh.endModel()
+    mesh.computeLocalAABB()
+    return mesh
+
+
 def _parts_of(vertices: np.ndarray, groups: list[np.ndarray]) -> list[Any]:
-    """Each group of triangles as a mesh of its own: :func:`mesh_parts`."""
-    parts = []
-    for triangles in groups:
-        part = coal.BVHModelOBBRSS()
-        part.beginModel(len(triangles), len(vertices))
-        part.addVertices(vertices)
-        part.addTriangles(triangles)
-        part.endModel()
-        part.computeLocalAABB()
-        parts.append(part)
-    return parts
+    """Each group of triangles as a mesh of its own (for collision checks only, see
+    :func:`_obb_mesh`): :func:`mesh_parts`."""
+    return [_obb_mesh(vertices, triangles) for triangles in groups]
+
+
+def robot_check_meshes(robot: Robot) -> dict[int, Any]:
+    """The robot's triangle meshes as :func:`_obb_mesh` gives them, by geometry index, for
+    the state and margin checks (same verdicts, measured on the built-in robots at random
+    postures among generated scenes, with and without margins; an xArm7 check among them
+    22 -> 11 us, a UR10's 27 -> 21, a UR5's 46 -> 42). Made once per collision model."""
+    geom = robot.collision_model
+    return per_collision_model(geom, "check meshes", lambda: check_meshes(geom, geom.ngeoms))
+
+
+def check_meshes(geom: pin.GeometryModel, count: int, first: int = 0) -> dict[int, Any]:
+    """Geometries ``first`` to ``first + count`` of ``geom`` that are triangle meshes, each as
+    :func:`_obb_mesh` gives it, by index (Coal checks no pair of meshes with different kinds
+    of bounding volumes: a world's mesh obstacles get theirs too)."""
+    out = {}
+    for g in range(first, first + count):
+        shape = geom.geometryObjects[g].geometry
+        if isinstance(shape, coal.BVHModelBase) and shape.num_tris:
+            out[g] = _obb_mesh(*mesh_triangles(shape))
+    return out
 
 
 def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
@@ -306,7 +335,7 @@ def _robot_split(robot: Robot) -> tuple[tuple[tuple[Any, ...] | None, ...],
                 # Coal refused a piece's hull: the mesh is one piece, its distance hull.
                 whole = _distance_hull(shape)
                 pieces.append(None if whole is None else (whole,))
-                parts.append(None if whole is None else (shape,))
+                parts.append(None if whole is None else (_obb_mesh(*mesh_triangles(shape)),))
                 continue
             pieces.append(None if hulls is None else tuple(hulls))
             parts.append(None if found is None else tuple(_parts_of(*found)))
@@ -339,7 +368,8 @@ def pieces_loose(robot: Robot) -> bool:
     geom = robot.collision_model
 
     def measure() -> bool:
-        split = pieces_model(geom, geom.ngeoms, robot_pieces(robot), robot_parts(robot))
+        split = pieces_model(geom, geom.ngeoms, robot_pieces(robot), robot_parts(robot),
+                             distance_model(geom, robot_check_meshes(robot)))
         if split is None or not len(geom.collisionPairs):
             return False
         model, data = robot.model, robot.model.createData()
@@ -380,21 +410,26 @@ class PiecesModel:
 
 def pieces_model(geom: pin.GeometryModel, n_robot: int,
                  pieces: Sequence[tuple[Any, ...] | None] | None,
-                 parts: Sequence[tuple[Any, ...] | None] | None) -> PiecesModel | None:
+                 parts: Sequence[tuple[Any, ...] | None] | None,
+                 check: pin.GeometryModel | None = None) -> PiecesModel | None:
     """The world's model ``geom`` (its first ``n_robot`` geometries the robot's) with the
     robot's meshes as ``pieces`` (:func:`robot_pieces`), and as ``parts``
-    (:func:`robot_parts`, the same split); None where there are none."""
+    (:func:`robot_parts`, the same split); None where there are none. The parts' model takes
+    the other geometries from ``check`` (``geom`` with its meshes as :func:`check_meshes`
+    gives them; made here if None): its meshes are all of one kind."""
     if pieces is None or parts is None or not any(p is not None for p in pieces[:n_robot]):
         return None
+    if check is None:
+        check = distance_model(geom, check_meshes(geom, geom.ngeoms))
 
-    def split(shapes_of: Sequence[tuple[Any, ...] | None]
+    def split(shapes_of: Sequence[tuple[Any, ...] | None], rest: pin.GeometryModel
               ) -> tuple[pin.GeometryModel, list[list[int]]]:
         out = pin.GeometryModel()
         members: list[list[int]] = []
         for g in range(geom.ngeoms):
             obj = geom.geometryObjects[g]
             own = shapes_of[g] if g < n_robot else None
-            shapes = own if own is not None else (obj.geometry,)
+            shapes = own if own is not None else (rest.geometryObjects[g].geometry,)
             members.append([out.addGeometryObject(pin.GeometryObject(
                 obj.name if len(shapes) == 1 else f"{obj.name}#{j}", obj.parentJoint,
                 obj.parentFrame, obj.placement, shape)) for j, shape in enumerate(shapes)])
@@ -404,8 +439,8 @@ def pieces_model(geom: pin.GeometryModel, n_robot: int,
                     out.addCollisionPair(pin.CollisionPair(a, b))
         return out, members
 
-    model, members = split(pieces)
-    part_model, _ = split(parts)
+    model, members = split(pieces, geom)
+    part_model, _ = split(parts, check)
     groups, owner, start = [], [], 0
     for k, pair in enumerate(geom.collisionPairs):
         count = len(members[pair.first]) * len(members[pair.second])

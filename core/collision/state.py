@@ -33,9 +33,11 @@ from core.collision._kernels import (
 )
 from core.collision.apart import apart_pairs
 from core.collision.hulls import (
+    check_meshes,
     distance_model,
     pieces_loose,
     pieces_model,
+    robot_check_meshes,
     robot_hulls,
     robot_parts,
     robot_pieces,
@@ -117,11 +119,19 @@ class StateQueries:
         self.geometry_model = geom
         self.data = self.model.createData()
         self.geometry_data = self._make_geometry_data()
+        # The state and margin checks' own copy, the robot's meshes bounded by oriented boxes
+        # alone (core.collision.hulls.robot_check_meshes: the same verdicts, cheaper); the
+        # distances stay on the world's model.
+        self._check_model = distance_model(
+            geom, robot_check_meshes(robot) | check_meshes(geom, len(obstacle_ids), n_robot))
+        self._check_data = (self.geometry_data if self._check_model is geom
+                            else self._make_geometry_data(self._check_model))
         # Broad phase (AABBs inflated by the margin) in front of the narrow phase: most of a
         # scene's pairs are far apart, and skipping them in C++ makes a Panda check in a
         # MotionBenchMaker scene several times cheaper than visiting every pair.
-        self._broadphase = self._manager(self.geometry_data)
-        self._callback = pin.CollisionCallBackDefault(geom, self.geometry_data, True)
+        self._broadphase = self._manager(self._check_data, self._check_model)
+        self._callback = pin.CollisionCallBackDefault(self._check_model, self._check_data,
+                                                      True)
         self._pool: pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager | None = None
         self.static_collisions = tuple(
             self._contact(i, o) for i, o in static_contacts(geom, fixed, obstacle_ids,
@@ -133,7 +143,8 @@ class StateQueries:
         # Where the robot's meshes are split into convex pieces that hold them (robots whose
         # hulls are loose, :mod:`core.collision.hulls`), a state check asks the pieces first
         # and the meshes only where a piece touches, and distances are measured on the pieces.
-        self._pieces = pieces_model(geom, n_robot, robot_pieces(robot), robot_parts(robot))
+        self._pieces = pieces_model(geom, n_robot, robot_pieces(robot), robot_parts(robot),
+                                    self._check_model)
         # States are checked on the pieces first unless they too touch often where the
         # meshes keep apart (:func:`core.collision.hulls.pieces_loose`); distances always are.
         self._pieces_first = self._pieces is not None and not pieces_loose(robot)
@@ -471,11 +482,11 @@ class StateQueries:
                 if pin.computeCollision(parts, self._parts_data, hit):
                     return False
                 if not meshes_placed:
-                    pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
-                                                 self.geometry_data)
+                    pin.updateGeometryPlacements(self.model, self.data, self._check_model,
+                                                 self._check_data)
                     meshes_placed = True
                 k = pieces.owner[hit]
-                if pin.computeCollision(self.geometry_model, self.geometry_data, k):
+                if pin.computeCollision(self._check_model, self._check_data, k):
                     return False
                 apart.append(k)
                 for n in pieces.pairs[k]:
@@ -563,9 +574,9 @@ class StateQueries:
             return np.array([self.is_free(x, validate=False) for x in X], dtype=bool)
         if self._pool is None:
             self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
-                self.model, self.geometry_model, self.n_threads)
+                self.model, self._check_model, self.n_threads)
             # Every pooled data gets this world's request settings (margins, no cached guess).
-            self._pool.update(self.geometry_data)
+            self._pool.update(self._check_data)
         Q = np.asfortranarray(self.robot.to_q(X).T)
         hits = pin.computeCollisionsInParallel(self.n_threads, self._pool, Q, True)
         return ~np.asarray(hits, dtype=bool)
@@ -607,15 +618,15 @@ class StateQueries:
         """Is ``x`` free with every pair held ``margin`` apart (on top of ``margin_m``)?"""
         checker = self._levels.get(margin)
         if checker is None:
-            gdata = self.geometry_data.copy()  # the plain settings (no cached guess), then:
-            gdata.setSecurityMargins(self.geometry_model,
+            gdata = self._check_data.copy()  # the plain settings (no cached guess), then:
+            gdata.setSecurityMargins(self._check_model,
                                      self._margin_map(margin, margin * self._self_factor),
                                      True, True)
             # The data is kept beside the manager and callback that point into it.
             checker = self._levels[margin] = (
                 gdata,
-                self._manager(gdata),
-                pin.CollisionCallBackDefault(self.geometry_model, gdata, True))
+                self._manager(gdata, self._check_model),
+                pin.CollisionCallBackDefault(self._check_model, gdata, True))
         self.checks += 1
         return not pin.computeCollisions(self.model, self.data, checker[1], checker[2],
                                          self.robot.to_q(x))

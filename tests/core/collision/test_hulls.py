@@ -364,3 +364,32 @@ def test_a_hull_coal_refuses_leaves_the_mesh_its_triangles() -> None:
     assert np.all(vertices @ facets[:, :3].T + facets[:, 3] <= 1e-12)
     pieces, parts = mesh_pieces(_cone(300)), mesh_parts(_cone(300))
     assert (pieces is None) == (parts is None)
+
+
+@pytest.mark.parametrize(("name", "margin"), [("xarm7", 0.01), ("ur5", 0.0)])
+def test_checks_on_the_oriented_box_meshes_give_the_meshes_verdicts(name: str,
+                                                                   margin: float) -> None:
+    """State and margin checks run on copies of the robot's meshes bounded by oriented boxes
+    alone: at random configurations their verdicts are those of the world's own meshes (the
+    same triangles with their usual bounding volumes), margins included."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, _scene(), margin_m=margin)
+    assert world._check_model is not world.geometry_model
+    assert any(isinstance(o.geometry, coal.BVHModelOBB)
+               for o in world._check_model.geometryObjects)
+    gm = world.geometry_model
+    X = np.random.default_rng(4).uniform(*robot.limits_around(robot.reference),
+                                         size=(300, robot.dof))
+    for extra in (0.0, 0.005):
+        gd = world._make_geometry_data()
+        if extra:
+            gd.setSecurityMargins(gm, world._margin_map(extra, extra * world._self_factor),
+                                  True, True)
+        verdicts = []
+        for x in X:
+            hit = pin.computeCollisions(robot.model, robot.model.createData(), gm, gd,
+                                        robot.to_q(x), True)
+            ours = world._free_with_margin(x, extra) if extra else world.is_free(x)
+            assert ours == (not hit)
+            verdicts.append(hit)
+        assert 10 < sum(verdicts) < 290
