@@ -33,7 +33,6 @@ from core.collision._kernels import (
 )
 from core.collision.apart import apart_pairs
 from core.collision.hulls import (
-    check_meshes,
     distance_model,
     pieces_loose,
     pieces_model,
@@ -54,7 +53,7 @@ from core.collision.pairs import (
 from core.errors import InvalidInputError
 from core.model.kinematics import Chain, cross
 from core.model.robot import Robot
-from core.model.scene import Obstacle
+from core.model.scene import Mesh, Obstacle
 
 __all__ = ["StateQueries"]
 
@@ -122,8 +121,13 @@ class StateQueries:
         # The state and margin checks' own copy, the robot's meshes bounded by oriented boxes
         # alone (core.collision.hulls.robot_check_meshes: the same verdicts, cheaper); the
         # distances stay on the world's model.
-        self._check_model = distance_model(
-            geom, robot_check_meshes(robot) | check_meshes(geom, len(obstacle_ids), n_robot))
+        # (Coal checks no OBB mesh against an OBBRSS one: the scene's meshes get such a copy
+        # too, where the robot has some.)
+        checked = robot_check_meshes(robot)
+        if checked:
+            checked = checked | {n_robot + k: o.collision_geometry(boxes_only=True)
+                                 for k, o in enumerate(self.obstacles) if isinstance(o, Mesh)}
+        self._check_model = distance_model(geom, checked)
         self._check_data = (self.geometry_data if self._check_model is geom
                             else self._make_geometry_data(self._check_model))
         # Broad phase (AABBs inflated by the margin) in front of the narrow phase: most of a

@@ -274,8 +274,11 @@ class Mesh(_Shape):
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "triangles", t)
 
-    def collision_geometry(self) -> coal.CollisionGeometry:
-        bvh = coal.BVHModelOBBRSS()
+    def collision_geometry(self, *, boxes_only: bool = False) -> coal.CollisionGeometry:
+        """The mesh for Coal; ``boxes_only``: bounded by oriented boxes alone, for collision
+        checks (no distances), which pair such a mesh with a robot's of the same kind
+        (:func:`core.collision.hulls.robot_check_meshes`)."""
+        bvh = coal.BVHModelOBB() if boxes_only else coal.BVHModelOBBRSS()
         bvh.beginModel(self.triangles.shape[0], self.vertices.shape[0])
         bvh.addVertices(np.ascontiguousarray(self.vertices))
         bvh.addTriangles(np.ascontiguousarray(self.triangles, dtype=np.int64))

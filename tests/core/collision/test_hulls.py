@@ -393,3 +393,29 @@ def test_checks_on_the_oriented_box_meshes_give_the_meshes_verdicts(name: str,
             assert ours == (not hit)
             verdicts.append(hit)
         assert 10 < sum(verdicts) < 290
+
+
+def test_mesh_obstacles_are_checked_with_oriented_box_meshes_too() -> None:
+    """Coal pairs no OBB mesh with an OBBRSS one: beside a robot checked on such meshes (and
+    pieces, the UR10) a scene's mesh gets its own copy, with the same verdicts."""
+    from core.model.scene import Mesh
+
+    corners = np.array([[x, y, z] for x in (-0.1, 0.1) for y in (-0.1, 0.1)
+                        for z in (-0.1, 0.1)])
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    triangles = [t for a, b, c, d in faces for t in ((a, b, c), (a, c, d))]
+    block = Mesh(name="block", pose=Pose(position=[0.5, 0.2, 0.4]), vertices=corners,
+                 triangles=triangles)
+    robot = load_builtin("ur10")
+    world = CollisionWorld(robot, [*_scene(), block], margin_m=0.01)
+    assert isinstance(world._check_model.geometryObjects[-1].geometry, coal.BVHModelOBB)
+    gm, gd = world.geometry_model, world._make_geometry_data()
+    X = np.random.default_rng(6).uniform(*robot.limits_around(robot.reference),
+                                         size=(300, robot.dof))
+    hits = 0
+    for x in X:
+        hit = pin.computeCollisions(robot.model, robot.model.createData(), gm, gd,
+                                    robot.to_q(x), True)
+        assert world.is_free(x) == (not hit)
+        hits += hit
+    assert 10 < hits < 290
