@@ -256,6 +256,34 @@ class TestRobots:
                 "urdf": planar_urdf(), "ee_frame": "tip", "joint_limits": limits}),
                 422, "invalid_robot", field)
 
+    def test_a_continuous_joint_without_a_limit_takes_its_rates_from_joint_limits(
+            self, server: Server) -> None:
+        """Over HTTP: refused naming the joint's limit while nothing gives its velocity and
+        effort, registered and planned with once joint_limits gives them."""
+        urdf = planar_urdf(joint3="continuous").replace(
+            '<limit velocity="2.0" effort="10"/>', "")
+        error = error_of(server.client.post("/v1/robots", json={
+            "urdf": urdf, "ee_frame": "tip"}), 422, "invalid_robot", "urdf.joint[j3].limit")
+        assert "max_effort" in error["message"]
+        limits = ("joint_limits:\n"
+                  "  j3: {has_velocity_limits: true, max_velocity: 1.5, "
+                  "has_effort_limits: true, max_effort: 8.0}\n"
+                  + "".join(f"  j{k}: {{has_acceleration_limits: true, max_acceleration: 3.0}}\n"
+                            for k in (1, 2)))
+        limits = limits.replace("  j3: {", "  j3: {has_acceleration_limits: true, "
+                                "max_acceleration: 3.0, ")
+        response = server.client.post("/v1/robots", json={
+            "urdf": urdf, "ee_frame": "tip", "joint_limits": limits})
+        assert response.status_code in (200, 201), response.text
+        robot_id = response.json()["id"]
+        described = server.client.get(f"/v1/robots/{robot_id}").json()
+        assert described["effort_limit"] == [20.0, 15.0, 8.0]
+        assert described["velocity_limit"][2] == 1.5
+        plan = server.client.post("/v1/plans", json={
+            "robot": robot_id, "goal": {"position": [0.3, 0.7, 0.0]}})
+        assert plan.status_code == 200, plan.text
+        assert plan.json()["status"] == "solved"
+
     def test_an_uploaded_robot_needs_acceleration_limits_to_plan(self, server: Server) -> None:
         robot_id = server.client.post("/v1/robots", json={
             "urdf": planar_urdf(), "ee_frame": "tip"}).json()["id"]
