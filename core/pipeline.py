@@ -171,9 +171,11 @@ class MotionLimits:
     upper: np.ndarray
     bounds: tuple[np.ndarray, np.ndarray]
 
-    def smooth(self, nodes: np.ndarray, step: float) -> SmoothPath:
-        """The paper's smoother, held inside the position bounds."""
-        return smooth(nodes, step, lower=self.bounds[0], upper=self.bounds[1])
+    def smooth(self, nodes: np.ndarray, step: float,
+               reached: dict[tuple[int, int], int] | None = None) -> SmoothPath:
+        """The paper's smoother, held inside the position bounds (``reached``: see
+        :func:`core.motion.smoothing.smooth`)."""
+        return smooth(nodes, step, lower=self.bounds[0], upper=self.bounds[1], reached=reached)
 
     def time(self, path: SmoothPath, period: float,
              acceleration: np.ndarray | None = None) -> TimedPath:
@@ -345,8 +347,10 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     path: SmoothPath | None = None
     timed: TimedPath | None = None
     ok = False
+    # The degrees the fits reached, handed from each smoothing to the tighter next one.
+    reached: dict[tuple[int, int], int] = {}
     while True:
-        path = limits.smooth(nodes, step * 0.5**tightened)
+        path = limits.smooth(nodes, step * 0.5**tightened, reached)
 
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
             return limits.time(path, options.sample_period_s, acc)

@@ -395,28 +395,30 @@ def _within(piece: Piece, limits: tuple[np.ndarray, np.ndarray] | None) -> bool:
 
 def _fit_raising(x: np.ndarray, bound: float, *, u0: float, max_degree: int,
                  starts: np.ndarray | None, ends: np.ndarray | None,
-                 limits: tuple[np.ndarray, np.ndarray] | None = None) -> Piece | None:
+                 limits: tuple[np.ndarray, np.ndarray] | None = None,
+                 from_degree: int = 0) -> tuple[Piece | None, int]:
     """The lowest degree whose fit keeps every node within ``bound`` (and the curve near the
-    lines between nodes, and within ``limits`` where given), or None."""
+    lines between nodes, and within ``limits`` where given), or None; and that degree (one
+    above the highest tried where none). Degrees below ``from_degree`` are not tried."""
     k = sum(0 if d is None else len(d) for d in (starts, ends))
     spacing = float(np.max(np.linalg.norm(np.diff(x, axis=0), axis=1))) if len(x) > 1 else 0.0
     swing = 2.0 * bound + 0.5 * spacing
-    lowest = max(1, 1 + k)
+    lowest = max(1, 1 + k, from_degree)
     highest = min(max_degree, len(x) - 1 + k)
     for m in range(lowest, highest + 1):
         piece = fit_piece(x, m, u0=u0, start_derivatives=starts, end_derivatives=ends)
         if not (_deviation(piece, x) < bound and _between_deviation(piece, x) < swing):
             continue
         if _within(piece, limits):
-            return piece
+            return piece, m
         assert limits is not None
         # The fit leaves the limits: held within them at this degree, if that keeps the
         # deviation bound; else a higher degree (which follows the nodes more closely).
         held = hold_within(piece, x, *limits, start_derivatives=starts, end_derivatives=ends)
         if (held is not None and _deviation(held, x) < bound
                 and _between_deviation(held, x) < swing):
-            return held
-    return None
+            return held, m
+    return None, max(lowest, highest + 1)
 
 
 def _node_derivatives(x: np.ndarray, i: int) -> np.ndarray:
@@ -425,7 +427,8 @@ def _node_derivatives(x: np.ndarray, i: int) -> np.ndarray:
 
 
 def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
-           lower: np.ndarray | None = None, upper: np.ndarray | None = None) -> SmoothPath:
+           lower: np.ndarray | None = None, upper: np.ndarray | None = None,
+           reached: dict[tuple[int, int], int] | None = None) -> SmoothPath:
     """The paper's smoothing algorithm for nodes ``(n, d)`` planned on a grid of step ``step``.
 
     Degree raised from 1 until the node deviation is below 0.5 sqrt(d) step; above
@@ -434,6 +437,12 @@ def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
     so the path is continuous in position, velocity and acceleration. With position limits
     ``lower`` and ``upper`` ``(d,)`` (``-inf``/``inf`` where there is none), a piece must also
     stay within them; :attr:`SmoothPath.limit_excess` reports what could not be held.
+
+    ``reached``: per range of nodes ``(a, b)``, the degree its fit reached when these same
+    nodes were smoothed with a larger ``step`` (and the same limits), filled in here as the
+    fits go. Every lower degree failed that looser bound, so it fails this one too (each test
+    is a bound the fit's deviation must stay under; holding within the limits does not
+    depend on it): the raising starts there, with the same result, at less cost.
     """
     x = np.asarray(nodes, dtype=float)
     if x.ndim != 2 or len(x) < 2 or x.shape[1] < 1:
@@ -473,8 +482,11 @@ def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
     def fit(a: int, b: int) -> list[Piece]:
         """Pieces over nodes a..b (inclusive), left to right."""
         starts, ends = joint(a), joint(b)
-        piece = _fit_raising(x[a:b + 1], bound, u0=float(a), max_degree=max_degree,
-                             starts=starts, ends=ends, limits=limits)
+        piece, degree = _fit_raising(x[a:b + 1], bound, u0=float(a), max_degree=max_degree,
+                                     starts=starts, ends=ends, limits=limits,
+                                     from_degree=0 if reached is None else reached.get((a, b), 0))
+        if reached is not None:
+            reached[(a, b)] = degree
         if piece is not None:
             return [piece]
         if b - a < 4:

@@ -87,6 +87,43 @@ def test_long_paths_are_split_into_c2_pieces() -> None:
                                        atol=1e-7, rtol=1e-6)
 
 
+@pytest.mark.parametrize("limited", [False, True])
+def test_a_tightened_smoothing_starts_at_the_degrees_reached_with_the_same_result(
+        monkeypatch: pytest.MonkeyPatch, limited: bool) -> None:
+    """Smoothing the same nodes with half the step, from the degrees the looser smoothing
+    reached per range of nodes, gives the same pieces as from degree 1, with fewer fits
+    (every lower degree failed the looser bound); also where limits hold the curve in."""
+    import core.motion.smoothing as smoothing
+
+    rng = np.random.default_rng(3)
+    steps = rng.choice([-1, 0, 1], size=(60, 4)) * 0.1
+    x = np.vstack([np.zeros(4), np.cumsum(steps, axis=0)])
+    bounds = ({"lower": x.min(axis=0), "upper": x.max(axis=0)} if limited else {})
+    fits = []
+    real = smoothing.fit_piece
+
+    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        fits.append(args[1])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(smoothing, "fit_piece", counted)
+    reached: dict[tuple[int, int], int] = {}
+    smooth(x, 0.1, reached=reached, **bounds)
+    assert reached and max(reached.values()) > 2
+    for step in (0.05, 0.025):
+        fits.clear()
+        cold = smooth(x, step, **bounds)
+        cold_fits = len(fits)
+        fits.clear()
+        warm = smooth(x, step, reached=reached, **bounds)
+        assert len(fits) < cold_fits
+        assert len(warm.pieces) == len(cold.pieces)
+        for a, b in zip(warm.pieces, cold.pieces, strict=True):
+            assert (a.u0, a.u1) == (b.u0, b.u1)
+            np.testing.assert_array_equal(a.coef, b.coef)
+        assert warm.limit_excess == cold.limit_excess
+
+
 def test_joint_tables_use_the_joint_space_bound() -> None:
     rng = np.random.default_rng(1)
     steps = rng.choice([-1, 0, 1], size=(30, 7)) * 0.1
