@@ -464,42 +464,34 @@ class StateQueries:
         """:meth:`is_free` on a robot with pieces, at ``q`` (Pinocchio's coordinates).
 
         The pieces hold the meshes: where none touches anything, the meshes touch nothing.
-        Where two do, their own triangles are asked first (where they touch, so do the
-        meshes: a UR10 self pair's verdict at about 60% of its meshes' cost, and the same
-        at 99% of the pieces' contacts), then the meshes of that pair. A pair whose meshes
-        keep apart is left out and the pieces asked again, until none touches or a pair's
-        meshes do; the pairs left out are put back before the answer."""
+        Where two do, their own triangles are asked (each piece's part of its mesh): the
+        parts split the mesh's triangles, so the meshes touch exactly where some pair of
+        parts does, and a pair of parts only where its pieces do. A pair of pieces whose
+        parts keep apart is left out and the pieces asked again (their placements kept),
+        until none touches or a pair of parts does; the pairs left out are put back before
+        the answer. (Asking the whole meshes once a pair of parts kept apart cost a UR10
+        check 2-4% more.)"""
         pieces, gdata = self._pieces, self._distance_data
         assert pieces is not None
         parts = pieces.parts
         apart: list[int] = []
-        # The parts' and the meshes' placements at q, each made once, when first asked.
-        parts_placed = meshes_placed = False
         try:
-            while pin.computeCollisions(self.model, self.data, self._pieces_broadphase,
-                                        self._pieces_callback, q):
+            touching = pin.computeCollisions(self.model, self.data, self._pieces_broadphase,
+                                             self._pieces_callback, q)
+            if touching:  # the parts' placements at q, made once
+                pin.updateGeometryPlacements(self.model, self.data, parts, self._parts_data)
+            while touching:
                 hit = self._pieces_callback.collisionPairIndex
-                if not parts_placed:
-                    pin.updateGeometryPlacements(self.model, self.data, parts,
-                                                 self._parts_data)
-                    parts_placed = True
                 if pin.computeCollision(parts, self._parts_data, hit):
                     return False
-                if not meshes_placed:
-                    pin.updateGeometryPlacements(self.model, self.data, self._check_model,
-                                                 self._check_data)
-                    meshes_placed = True
-                k = pieces.owner[hit]
-                if pin.computeCollision(self._check_model, self._check_data, k):
-                    return False
-                apart.append(k)
-                for n in pieces.pairs[k]:
-                    gdata.deactivateCollisionPair(n)
+                apart.append(hit)
+                gdata.deactivateCollisionPair(hit)
+                touching = pin.computeCollisions(self._pieces_broadphase,
+                                                 self._pieces_callback)
             return True
         finally:
-            for k in apart:
-                for n in pieces.pairs[k]:
-                    gdata.activateCollisionPair(n)
+            for n in apart:
+                gdata.activateCollisionPair(n)
 
     def colliding_pairs(self, x: np.ndarray) -> list[ContactPair]:
         """Every pair in contact at ``x``, base-fixed ones included, in pair order."""
