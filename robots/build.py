@@ -400,10 +400,31 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
         robot = _free_default_reference(robot, srdf_info)
     contact = _SelfContacts(robot).first(robot.reference)
     if contact is not None:
-        raise InvalidRobotError(f"the reference posture is in self-collision ({contact[0]} with "
-                                f"{contact[1]}); give another reference or disable the pair in "
-                                "the SRDF", field="reference")
+        always = _always_touching(robot, contact)
+        raise InvalidRobotError(
+            f"the reference posture is in self-collision ({contact[0]} with {contact[1]}); "
+            + (f"they touch at every one of {ALWAYS_SAMPLES} sampled postures, so no "
+               "reference is free: disable the pair of links in the SRDF (MoveIt's setup "
+               "assistant marks such pairs 'Always')" if always else
+               "give another reference or disable the pair in the SRDF"), field="reference")
     return robot
+
+
+def _always_touching(robot: Robot, contact: tuple[str, str]) -> bool:
+    """Do the geometries ``contact`` names touch at every one of :data:`ALWAYS_SAMPLES` seeded
+    postures within the limits (the sampling of :func:`_without_always_colliding`)?"""
+    geom = robot.collision_model
+    names = [g.name for g in geom.geometryObjects]
+    wanted = {names.index(contact[0]), names.index(contact[1])}
+    pair = next((k for k, p in enumerate(geom.collisionPairs)
+                 if {p.first, p.second} == wanted), None)
+    if pair is None:
+        return False
+    rng = np.random.default_rng(0)
+    lower, upper = robot.limits_around(robot.reference)
+    contacts = _SelfContacts(robot)
+    return all(pair in contacts.touching(x)
+               for x in lower + (upper - lower) * rng.random((ALWAYS_SAMPLES, robot.dof)))
 
 
 def _reference(reference: Sequence[float] | Mapping[str, float] | str | None,

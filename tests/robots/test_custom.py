@@ -196,6 +196,7 @@ class TestBuilt:
     def test_reference_in_self_collision_is_refused(self) -> None:
         err = refused(planar_urdf(), reference=[0.0, 2.0, 2.0])
         assert err.field == "reference" and "link1" in err.message
+        assert "another reference" in err.message  # other postures are free
 
     def test_zero_posture_in_self_collision_gets_a_free_default_reference(self) -> None:
         """Given no reference, a robot folded onto itself at zero (here clipped to [0, 2.7, 0],
@@ -238,7 +239,10 @@ class TestBuilt:
         # link3 still meets the cover where it folds back (the pair is kept).
         assert not world.is_free(np.array([0.0, 0.0, 2.6]))
         srdf = '<robot name="planar"></robot>'
-        assert refused(urdf, srdf=srdf).field == "reference"
+        err = refused(urdf, srdf=srdf)
+        # No posture is free while the SRDF keeps the pair: the answer says so, and what to do.
+        assert err.field == "reference" and "every one of 100 sampled postures" in err.message
+        assert "disable the pair" in err.message and "another reference" not in err.message
 
     def test_real_arm_folded_at_zero(self) -> None:
         """Unitree's Z1 (example-robot-data) folds onto itself at zero, its SRDF's "home":
