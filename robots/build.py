@@ -22,7 +22,7 @@ from core.collision.hulls import mesh_hull, mesh_triangles, spans_volume
 from core.collision.pairs import plain_geometry_data
 from core.errors import InvalidRobotError
 from core.model.robot import JointKind, Robot
-from robots.limits import JointLimits, parse_joint_limits
+from robots.limits import JointLimits, parse_joint_limits, urdf_limit
 from robots.urdf import (
     DEFAULT_URDF_LIMITS,
     PLANNABLE_TYPES,
@@ -75,8 +75,8 @@ def _rates(info: UrdfInfo, planning: list[str], joint_limits: str | Mapping[str,
     continuous joint may have no ``<limit>`` in its URDF, and then the document gives them."""
     table = (None if joint_limits is None
              else parse_joint_limits(joint_limits, joints=info.joints, planning=planning))
-    velocity = np.array([info.joints[j].velocity or 0.0 for j in planning], dtype=float)
-    effort = np.array([info.joints[j].effort or 0.0 for j in planning], dtype=float)
+    velocity = np.array([urdf_limit(info.joints[j], "velocity") for j in planning])
+    effort = np.array([urdf_limit(info.joints[j], "effort") for j in planning])
     if table is not None and table.velocity is not None:
         velocity = np.array(table.velocity, dtype=float)
     if table is not None and table.effort is not None:
@@ -333,7 +333,8 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
     if joint_limits is not None and (acceleration_limit is not None or jerk_limit is not None):
         raise InvalidRobotError("give the limits once: joint_limits or acceleration_limit "
                                 "and jerk_limit", field="joint_limits")
-    _rates(info, planning, joint_limits)  # before any native call: its errors name the joint
+    # Before any native call, so that its errors name the joint.
+    velocity, effort, table = _rates(info, planning, joint_limits)
 
     try:
         full_model = pin.buildModelFromXML(info.xml)
@@ -364,6 +365,7 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
             raise InvalidRobotError(f"planning joints must be listed in tree order: {order}",
                                     field="planning_joints")
         planning = order
+        velocity, effort, table = _rates(info, planning, joint_limits)  # in this order
     links = [model.frames[g.parentFrame].name for g in geom.geometryObjects]
     _convex_shapes(geom)
     geom.removeAllCollisionPairs()
@@ -375,7 +377,6 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
         model.joints[i + 1].idx_q] for i, k in enumerate(kinds)])
     upper = np.array([np.inf if k is JointKind.CONTINUOUS else model.upperPositionLimit[
         model.joints[i + 1].idx_q] for i, k in enumerate(kinds)])
-    velocity, effort, table = _rates(info, planning, joint_limits)  # in the final order
     scaling = (1.0, 1.0)
     if table is not None:
         acceleration_limit, jerk_limit = table.acceleration, table.jerk
@@ -412,7 +413,7 @@ def build_robot(urdf: str, *, name: str, ee_frame: str | None, srdf: str | None 
 
 def _always_touching(robot: Robot, contact: tuple[str, str]) -> bool:
     """Do the geometries ``contact`` names touch at every one of :data:`ALWAYS_SAMPLES` seeded
-    postures within the limits (the sampling of :func:`_without_always_colliding`)?"""
+    postures within the limits (:func:`_always_samples`)?"""
     geom = robot.collision_model
     names = [g.name for g in geom.geometryObjects]
     wanted = {names.index(contact[0]), names.index(contact[1])}
@@ -420,11 +421,8 @@ def _always_touching(robot: Robot, contact: tuple[str, str]) -> bool:
                  if {p.first, p.second} == wanted), None)
     if pair is None:
         return False
-    rng = np.random.default_rng(0)
-    lower, upper = robot.limits_around(robot.reference)
     contacts = _SelfContacts(robot)
-    return all(pair in contacts.touching(x)
-               for x in lower + (upper - lower) * rng.random((ALWAYS_SAMPLES, robot.dof)))
+    return all(pair in contacts.touching(x) for x in _always_samples(robot))
 
 
 def _reference(reference: Sequence[float] | Mapping[str, float] | str | None,
@@ -493,6 +491,14 @@ ALWAYS_SHARE = 1.0
 ALWAYS_SAMPLES = 100
 
 
+def _always_samples(robot: Robot) -> np.ndarray:
+    """The :data:`ALWAYS_SAMPLES` seeded postures within the limits that say which pairs
+    touch always ``(ALWAYS_SAMPLES, dof)``."""
+    lower, upper = robot.limits_around(robot.reference)
+    return lower + (upper - lower) * np.random.default_rng(0).random((ALWAYS_SAMPLES,
+                                                                      robot.dof))
+
+
 def _without_always_colliding(robot: Robot) -> Robot:
     """``robot`` with the self pairs of links that touch at nearly every posture
     (:data:`ALWAYS_SHARE`; links, as an SRDF names them: any of their geometries) removed from
@@ -502,11 +508,9 @@ def _without_always_colliding(robot: Robot) -> Robot:
         return robot
     links = robot.geometry_links
     names = [tuple(sorted((links[p.first], links[p.second]))) for p in geom.collisionPairs]
-    rng = np.random.default_rng(0)
-    lower, upper = robot.limits_around(robot.reference)
     contacts = _SelfContacts(robot)
     hits: dict[tuple[str, ...], int] = dict.fromkeys(names, 0)
-    for x in lower + (upper - lower) * rng.random((ALWAYS_SAMPLES, robot.dof)):
+    for x in _always_samples(robot):
         for name in {names[k] for k in contacts.touching(x)}:
             hits[name] += 1
     always = [n for n in hits if hits[n] >= ALWAYS_SHARE * ALWAYS_SAMPLES]

@@ -36,7 +36,7 @@ import yaml
 from core.errors import InvalidRobotError, ResourceLimitError
 from robots.urdf import JointInfo
 
-__all__ = ["JointLimits", "load_document", "parse_joint_limits"]
+__all__ = ["JointLimits", "load_document", "parse_joint_limits", "urdf_limit"]
 
 FIELD = "joint_limits"
 MAX_TEXT_BYTES = 1_000_000
@@ -133,7 +133,7 @@ def _scaling(doc: Mapping[str, Any], key: str) -> float:
     return value
 
 
-def _urdf_limit(joint: JointInfo, kind: str) -> float:
+def urdf_limit(joint: JointInfo, kind: str) -> float:
     """The URDF's velocity or effort limit of ``joint``; 0 where its ``<limit>`` gives none."""
     return float((joint.velocity if kind == "velocity" else joint.effort) or 0.0)
 
@@ -171,7 +171,7 @@ def parse_joint_limits(document: str | Mapping[str, Any], *, joints: Mapping[str
                                             field=f"{where}.{key}")
                 found[kind][name] = _number(entry[key], f"{where}.{key}")
         for kind in _URDF_KINDS:
-            own, given = _urdf_limit(joints[name], kind), found[kind].get(name)
+            own, given = urdf_limit(joints[name], kind), found[kind].get(name)
             if given is not None and own > 0 and given > own * (1 + 1e-9):
                 raise InvalidRobotError(f"{given:g} is above the URDF's {own:g}",
                                         field=f"{where}.max_{kind}")
@@ -181,7 +181,7 @@ def parse_joint_limits(document: str | Mapping[str, Any], *, joints: Mapping[str
         if not any(j in values for j in planning):
             return None
         if kind in _URDF_KINDS:
-            return tuple(values.get(j, _urdf_limit(joints[j], kind)) for j in planning)
+            return tuple(values.get(j, urdf_limit(joints[j], kind)) for j in planning)
         missing = [j for j in planning if j not in values]
         if missing:
             raise InvalidRobotError(

@@ -38,10 +38,10 @@ from core.collision.pairs import plain_geometry_data
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["FLAT_SHARE", "PiecesModel", "check_meshes", "distance_model", "mesh_hull",
-           "mesh_parts", "mesh_pieces", "mesh_triangles", "per_collision_model",
-           "pieces_loose", "pieces_model", "robot_check_meshes", "robot_hulls", "robot_parts",
-           "robot_pieces", "spans_volume"]
+__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_parts",
+           "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_loose",
+           "pieces_model", "robot_check_meshes", "robot_hulls", "robot_parts", "robot_pieces",
+           "spans_volume"]
 
 #: Pieces per triangle mesh where a robot's hulls are loose. More pieces hug a mesh closer but
 #: add pairs to every check: on a UR10, three gave cheaper state checks than two or four.
@@ -238,19 +238,16 @@ def robot_check_meshes(robot: Robot) -> dict[int, Any]:
     postures among generated scenes, with and without margins; an xArm7 check among them
     22 -> 11 us, a UR10's 27 -> 21, a UR5's 46 -> 42). Made once per collision model."""
     geom = robot.collision_model
-    return per_collision_model(geom, "check meshes", lambda: check_meshes(geom, geom.ngeoms))
 
+    def make() -> dict[int, Any]:
+        out = {}
+        for g in range(geom.ngeoms):
+            shape = geom.geometryObjects[g].geometry
+            if isinstance(shape, coal.BVHModelBase) and shape.num_tris:
+                out[g] = _obb_mesh(*mesh_triangles(shape))
+        return out
 
-def check_meshes(geom: pin.GeometryModel, count: int, first: int = 0) -> dict[int, Any]:
-    """Geometries ``first`` to ``first + count`` of ``geom`` that are triangle meshes, each as
-    :func:`_obb_mesh` gives it, by index (Coal checks no pair of meshes with different kinds
-    of bounding volumes: a world's mesh obstacles get theirs too)."""
-    out = {}
-    for g in range(first, first + count):
-        shape = geom.geometryObjects[g].geometry
-        if isinstance(shape, coal.BVHModelBase) and shape.num_tris:
-            out[g] = _obb_mesh(*mesh_triangles(shape))
-    return out
+    return per_collision_model(geom, "check meshes", make)
 
 
 def mesh_pieces(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
@@ -335,7 +332,7 @@ def _robot_split(robot: Robot) -> tuple[tuple[tuple[Any, ...] | None, ...],
                 # Coal refused a piece's hull: the mesh is one piece, its distance hull.
                 whole = _distance_hull(shape)
                 pieces.append(None if whole is None else (whole,))
-                parts.append(None if whole is None else (_obb_mesh(*mesh_triangles(shape)),))
+                parts.append(None if whole is None else (robot_check_meshes(robot)[g],))
                 continue
             pieces.append(None if hulls is None else tuple(hulls))
             parts.append(None if found is None else tuple(_parts_of(*found)))
@@ -411,17 +408,15 @@ class PiecesModel:
 def pieces_model(geom: pin.GeometryModel, n_robot: int,
                  pieces: Sequence[tuple[Any, ...] | None] | None,
                  parts: Sequence[tuple[Any, ...] | None] | None,
-                 check: pin.GeometryModel | None = None) -> PiecesModel | None:
+                 check: pin.GeometryModel) -> PiecesModel | None:
     """The world's model ``geom`` (its first ``n_robot`` geometries the robot's) with the
     robot's meshes as ``pieces`` (:func:`robot_pieces`), and as ``parts``
     (:func:`robot_parts`, the same split); None where there are none. The parts' model takes
-    the other geometries from ``check`` (``geom`` with its meshes as :func:`check_meshes`
-    gives them; made here if None): its meshes are all of one kind."""
+    the other geometries from ``check`` (``geom`` with its meshes as the checks' copies,
+    :func:`robot_check_meshes`): Coal checks no pair of meshes with different kinds of
+    bounding volumes."""
     if pieces is None or parts is None or not any(p is not None for p in pieces[:n_robot]):
         return None
-    if check is None:
-        check = distance_model(geom, check_meshes(geom, geom.ngeoms))
-
     def split(shapes_of: Sequence[tuple[Any, ...] | None], rest: pin.GeometryModel
               ) -> tuple[pin.GeometryModel, list[list[int]]]:
         out = pin.GeometryModel()
