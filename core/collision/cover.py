@@ -17,6 +17,7 @@ import math
 from collections.abc import Callable, Iterable
 
 import numpy as np
+import pinocchio as pin
 
 from core.collision._kernels import (
     chain_arc,
@@ -38,6 +39,22 @@ def _check_resolution(resolution_m: float) -> None:
     """A motion check's resolution must be a positive length."""
     if not (math.isfinite(resolution_m) and resolution_m > 0.0):
         raise InvalidInputError("must be a positive length in m", field="resolution_m")
+
+
+def _remeasured(at: Callable[[float], tuple[float, np.ndarray]], marks: list[float],
+                moved: np.ndarray) -> Callable[[float], tuple[float, np.ndarray]]:
+    """``at`` of a polyline whose rows lie at measures ``marks``, taken by another measure
+    whose segments are ``moved`` ``(K - 1,)`` long: both grow linearly along a segment."""
+    own = np.concatenate([[0.0], np.cumsum(moved)]).tolist()
+    last = len(own) - 2
+
+    def at_own(v: float) -> tuple[float, np.ndarray]:
+        i = max(0, min(bisect.bisect_right(own, v) - 1, last))
+        span = own[i + 1] - own[i]
+        f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (v - own[i]) / span))
+        return at(marks[i] + f * (marks[i + 1] - marks[i]))
+
+    return at_own
 
 
 class CollisionWorld(StateQueries):
@@ -78,7 +95,7 @@ class CollisionWorld(StateQueries):
             # (The plain weights are 1 wherever the pair radii are derived: serial chains.)
             scales = np.maximum(1.0, float(radius) * self._inverse_pair_radii[joint])
         return self._segment_cover(a, d, abs(float(d[joint])) * float(radius), resolution_m,
-                                   self.MAX_MARGIN_M, clear_ends, scales) is None
+                                   self.MAX_MARGIN_M, clear_ends, scales, moved=joint) is None
 
     def _pair_scales(self, steps: np.ndarray, measure: np.ndarray) -> np.ndarray | None:
         """The self pairs' weights for the cover of a polyline whose segments move the joints
@@ -269,17 +286,26 @@ class CollisionWorld(StateQueries):
             f = 0.0 if span <= 0.0 else min(1.0, max(0.0, (u - marks[i]) / span))
             return places[i] + f * (places[i + 1] - places[i]), X[i] + f * steps[i]
 
+        own = None
+        if self._own_pairs and self._pair_radii is not None:
+            # The pairs certified on their own get their own measure along the polyline: a
+            # pair moves relative to itself by at most sum_k pair_radii[k] |step_k| on a
+            # segment, often much less than the segment's measure.
+            own = np.abs(steps) @ self._pair_radii[:, list(self._own_pairs)]
         return self._cover(float(s[-1]), at, resolution_m, max_margin_m,
-                           scales=self._pair_scales(steps, np.diff(s)))
+                           scales=self._pair_scales(steps, np.diff(s)), own_measure=own,
+                           marks=marks)
 
     def _segment_cover(self, a: np.ndarray, d: np.ndarray, total: float, resolution_m: float,
                        max_margin_m: float, clear_ends: tuple[float, float] = (0.0, 0.0),
-                       scales: np.ndarray | None = None) -> float | None:
+                       scales: np.ndarray | None = None, moved: int | None = None
+                       ) -> float | None:
         """:meth:`path_collision` of one weighted segment from ``a`` along ``d``, measured
         ``total``, with free ends (the lattice's edges): the same checks in the same order,
         without the polyline's bookkeeping, which costs as much as a check on a segment this
         short. ``clear_ends``: the measure that each end's known clearance covers;
-        ``scales``: the self pairs' weights (:meth:`_pair_scales`)."""
+        ``scales``: the self pairs' weights (:meth:`_pair_scales`); ``moved``: the one joint
+        the segment turns, from a free ``a`` (its checks: :meth:`is_free_moved`)."""
         lo, hi = max(0.0, clear_ends[0]), total - max(0.0, clear_ends[1])
         if total <= resolution_m or hi <= lo:
             return None
@@ -288,11 +314,13 @@ class CollisionWorld(StateQueries):
             f = min(1.0, max(0.0, u / total))
             return f, a + f * d
 
-        return self._cover(total, at, resolution_m, max_margin_m, lo, hi, scales)
+        return self._cover(total, at, resolution_m, max_margin_m, lo, hi, scales, moved=moved)
 
     def _cover(self, length: float, at: Callable[[float], tuple[float, np.ndarray]],
                resolution_m: float, max_margin_m: float, lo: float = 0.0,
-               hi: float | None = None, scales: np.ndarray | None = None) -> float | None:
+               hi: float | None = None, scales: np.ndarray | None = None,
+               own_measure: np.ndarray | None = None, marks: list[float] | None = None,
+               moved: int | None = None) -> float | None:
         """The covering of :meth:`path_collision`: ``at(u)`` gives the fractional row index
         and the configuration at measure ``u`` in ``[0, length]``; only ``[lo, hi]`` needs
         covering (the rest is known clear; by default the whole path). ``scales``: the self
@@ -308,6 +336,14 @@ class CollisionWorld(StateQueries):
         Coal's distances for the pairs it could not hold apart (:meth:`exact_clearance`), or
         without them a margin check, may still cover more; where that is not positive either,
         the plain check decides."""
+        # The self pairs certified on their own: left out here (infinite weight), each
+        # covered after the rest, at its own weight (_pair_cover).
+        own = self._own_pairs
+        if own:
+            base = self._self_scales if scales is None else scales
+            own_weights = base[list(own)].tolist()
+            scales = base.copy()
+            scales[list(own)] = math.inf
         # The margin checks' levels, where the world does not measure distances (an edge's
         # cover runs a hundred times a plan: no need to make them otherwise).
         margins = () if self.exact else (
@@ -343,7 +379,8 @@ class CollisionWorld(StateQueries):
                         m = next((v for v in reversed(margins) if v >= need), margins[0])
                         if m > cover and self._free_with_margin(x, m):
                             cover = m
-                if cover <= 0.0 and not self.is_free(x, validate=False):
+                if cover <= 0.0 and not (self.is_free(x, validate=False) if moved is None
+                                         else self.is_free_moved(x, moved)):
                     return row
                 if cover >= need:
                     continue
@@ -352,6 +389,68 @@ class CollisionWorld(StateQueries):
                     following.append((a, c - cover))
                 if c + cover < b:
                     following.append((c + cover, b))
+            level = following
+        for j, pair in enumerate(own):
+            if own_measure is not None and marks is not None:
+                # A polyline (``marks``: its rows' measure): the pair covered in its own.
+                hit = self._pair_cover(pair, 1.0, _remeasured(at, marks, own_measure[:, j]),
+                                       resolution_m, 0.0, float(np.sum(own_measure[:, j])))
+            elif math.isfinite(own_weights[j]):
+                hit = self._pair_cover(pair, own_weights[j], at, resolution_m, lo,
+                                       length if hi is None else hi)
+            else:
+                continue
+            if hit is not None:
+                return hit
+        return None
+
+    def _pair_cover(self, pair: int, weight: float,
+                    at: Callable[[float], tuple[float, np.ndarray]], resolution_m: float,
+                    lo: float, hi: float) -> float | None:
+        """:meth:`_cover` of ``[lo, hi]`` for the self pair ``pair`` alone, whose distance
+        counts ``weight`` times in the path's measure (:meth:`_pair_scales`): where the pair's
+        distance geometry keeps it apart (hulls or pieces, never more than the meshes'
+        distance), that distance certifies its stretch; the rest is halved, the pair's meshes
+        checked at each midpoint, until no stretch between two checked points moves the pair
+        by more than ``resolution_m`` (a measure of ``resolution_m`` times the weight). The
+        same guarantee as the whole robot's cover, for this pair, at the cost of its own
+        queries: a pair whose hulls or pieces overlap while its meshes keep a few millimetres
+        apart (a UR5's base and upper arm) would otherwise bring the whole robot's cover down
+        to the resolution, each point a check of every pair."""
+        step = resolution_m * max(1.0, weight)
+        slack = max(1.0, weight) * self.DISTANCE_SLACK_M
+        gm, gdata = self._distance_model, self._distance_data
+        cm, cdata = self._check_model, self._check_data
+        # Each interval says whether its distance is worth asking: not next to a point
+        # whose distance certified nothing (the pair is kept on its own where that is common).
+        level = [(lo, hi, self.exact)]
+        while level:
+            following: list[tuple[float, float, bool]] = []
+            for a, b, measure in level:
+                if b - a <= step:
+                    continue
+                c = 0.5 * (a + b)
+                row, x = at(c)
+                need = 0.5 * (b - a) - 0.5 * step  # leftovers this short count as free
+                q = self.robot.to_q(x)
+                cover = 0.0
+                if measure and need > 0.5 * step:
+                    self.distances += 1
+                    pin.updateGeometryPlacements(self.model, self.data, gm, gdata, q)
+                    cover = max(0.0, weight * self._bounding_distance(pair) - slack)
+                    measure = cover > 0.0
+                if cover <= 0.0:
+                    self.checks += 1
+                    pin.updateGeometryPlacements(self.model, self.data, cm, cdata, q)
+                    if pin.computeCollision(cm, cdata, pair):
+                        return row
+                if cover >= need:
+                    continue
+                cover *= 1.0 - 1e-9
+                if c - cover > a:
+                    following.append((a, c - cover, measure))
+                if c + cover < b:
+                    following.append((c + cover, b, measure))
             level = following
         return None
 

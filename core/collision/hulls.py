@@ -38,8 +38,8 @@ from core.collision.pairs import plain_geometry_data
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "mesh_hull", "mesh_parts",
-           "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_loose",
+__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "loose_pairs", "mesh_hull",
+           "mesh_parts", "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_loose",
            "pieces_model", "robot_check_meshes", "robot_hulls", "robot_parts", "robot_pieces",
            "spans_volume"]
 
@@ -57,12 +57,17 @@ SAMPLES = 200
 #: met one at 30% of free configurations (its base and upper arm), and its state checks took
 #: 45 us on the meshes against 62 us pieces first; the UR10's pieces, at 0.4%, 27 against 20.
 PIECES_LOOSE_SHARE = 0.1
+#: A self pair whose distance geometry touches while its meshes keep apart at more than this
+#: share of :data:`SAMPLES` seeded configurations is certified on its own along a motion
+#: (:func:`loose_pairs`): where its distances certify nothing, the whole robot's cover
+#: would otherwise shrink to the resolution for its sake.
+OWN_COVER_SHARE = 0.1
 #: Rounds of k-means on the triangles' centroids.
 _ROUNDS = 12
-#: What is kept per collision model and kind (hulls, pieces with their parts, whether they
-#: are loose, proofs of pairs apart: four each for the last 32 models), most recently used
-#: last.
-_KEPT = 128
+#: What is kept per collision model and kind (hulls, pieces with their parts, where hulls
+#: and pieces touch while the meshes keep apart, proofs of pairs apart: up to eight each for
+#: the last 32 models), most recently used last.
+_KEPT = 256
 
 
 #: A point set thinner than this share of its extent counts as flat. Coal's qhull fails on
@@ -266,24 +271,49 @@ def mesh_parts(shape: Any, k: int = PIECES_PER_MESH) -> list[Any] | None:
     return None if found is None else _parts_of(*found)
 
 
-def hulls_loose(robot: Robot) -> bool:
-    """Do some self pair's hulls touch where its meshes keep apart, at more than
-    :data:`LOOSE_SHARE` of :data:`SAMPLES` configurations drawn (seeded) within the limits?"""
+def _false_touches(robot: Robot, bounding: pin.GeometryModel, owner: np.ndarray
+                   ) -> np.ndarray:
+    """At each of :data:`SAMPLES` configurations drawn (seeded) within the limits, per self
+    pair of the robot's collision model: do the pair's bounding geometries touch (those of
+    ``bounding`` whose pair ``owner`` names it) while its meshes keep apart? ``(SAMPLES,
+    pairs)``."""
     geom = robot.collision_model
-    hulls = distance_model(geom, robot_hulls(robot))
-    if hulls is geom or not len(geom.collisionPairs):
-        return False
     model, data = robot.model, robot.model.createData()
-    mesh_data, hull_data = plain_geometry_data(geom), plain_geometry_data(hulls)
+    mesh_data, bounding_data = plain_geometry_data(geom), plain_geometry_data(bounding)
     lower, upper = robot.limits_around(robot.reference)
-    false = np.zeros(len(geom.collisionPairs))
-    for x in np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof)):
+    out = np.zeros((SAMPLES, len(geom.collisionPairs)), dtype=bool)
+    for n, x in enumerate(np.random.default_rng(0).uniform(lower, upper,
+                                                           size=(SAMPLES, robot.dof))):
         pin.computeCollisions(model, data, geom, mesh_data, robot.to_q(x), False)
-        pin.updateGeometryPlacements(model, data, hulls, hull_data)
-        pin.computeCollisions(hulls, hull_data, False)
-        false += [h.isCollision() and not m.isCollision() for m, h in
-                  zip(mesh_data.collisionResults, hull_data.collisionResults, strict=True)]
-    return bool(np.max(false) > LOOSE_SHARE * SAMPLES)
+        pin.updateGeometryPlacements(model, data, bounding, bounding_data)
+        pin.computeCollisions(bounding, bounding_data, False)
+        meshes = np.array([r.isCollision() for r in mesh_data.collisionResults])
+        touched = np.zeros(len(meshes), dtype=bool)
+        np.logical_or.at(touched, owner,
+                         [r.isCollision() for r in bounding_data.collisionResults])
+        out[n] = touched & ~meshes
+    return out
+
+
+def _hull_false_touches(robot: Robot) -> np.ndarray | None:
+    """:func:`_false_touches` of the robot's hulls; None where its meshes are their own
+    hulls or it has no self pairs. Found once per collision model (the last few are kept)."""
+    geom = robot.collision_model
+
+    def make() -> np.ndarray | None:
+        hulls = distance_model(geom, robot_hulls(robot))
+        if hulls is geom or not len(geom.collisionPairs):
+            return None
+        return _false_touches(robot, hulls, np.arange(len(geom.collisionPairs)))
+
+    return per_collision_model(geom, "hulls touching", make)
+
+
+def hulls_loose(robot: Robot) -> bool:
+    """Do some self pair's hulls touch while its meshes keep apart, at more than
+    :data:`LOOSE_SHARE` of :data:`SAMPLES` configurations drawn (seeded) within the limits?"""
+    false = _hull_false_touches(robot)
+    return false is not None and bool(np.max(false.sum(axis=0)) > LOOSE_SHARE * SAMPLES)
 
 
 _cache: OrderedDict[tuple[int, str], tuple[pin.GeometryModel, Any]] = OrderedDict()
@@ -357,33 +387,43 @@ def robot_parts(robot: Robot) -> tuple[tuple[Any, ...] | None, ...] | None:
     return None if split is None else split[1]
 
 
-def pieces_loose(robot: Robot) -> bool:
-    """Do the robot's pieces (:func:`robot_pieces`; False where it has none) touch where its
-    meshes keep apart, some pair or other, at more than :data:`PIECES_LOOSE_SHARE` of
-    :data:`SAMPLES` configurations drawn (seeded) within the limits? Found once per
-    collision model (the last few are kept)."""
+def _piece_false_touches(robot: Robot) -> np.ndarray | None:
+    """:func:`_false_touches` of the robot's pieces (:func:`robot_pieces`); None where it has
+    none or no self pairs. Found once per collision model (the last few are kept)."""
     geom = robot.collision_model
 
-    def measure() -> bool:
+    def make() -> np.ndarray | None:
         split = pieces_model(geom, geom.ngeoms, robot_pieces(robot), robot_parts(robot),
                              distance_model(geom, robot_check_meshes(robot)))
         if split is None or not len(geom.collisionPairs):
-            return False
-        model, data = robot.model, robot.model.createData()
-        mesh_data, piece_data = plain_geometry_data(geom), plain_geometry_data(split.model)
-        owner = np.asarray(split.owner)
-        lower, upper = robot.limits_around(robot.reference)
-        loose = 0
-        for x in np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof)):
-            pin.computeCollisions(model, data, geom, mesh_data, robot.to_q(x), False)
-            pin.updateGeometryPlacements(model, data, split.model, piece_data)
-            pin.computeCollisions(split.model, piece_data, False)
-            meshes = np.array([r.isCollision() for r in mesh_data.collisionResults])
-            touched = np.array([r.isCollision() for r in piece_data.collisionResults])
-            loose += bool(np.any(touched & ~meshes[owner]))
-        return loose > PIECES_LOOSE_SHARE * SAMPLES
+            return None
+        return _false_touches(robot, split.model, np.asarray(split.owner))
 
-    return bool(per_collision_model(geom, "pieces loose", measure))
+    return per_collision_model(geom, "pieces touching", make)
+
+
+def pieces_loose(robot: Robot) -> bool:
+    """Do the robot's pieces (:func:`robot_pieces`; False where it has none) touch where its
+    meshes keep apart, some pair or other, at more than :data:`PIECES_LOOSE_SHARE` of
+    :data:`SAMPLES` configurations drawn (seeded) within the limits?"""
+    false = _piece_false_touches(robot)
+    return false is not None and int(false.any(axis=1).sum()) > PIECES_LOOSE_SHARE * SAMPLES
+
+
+def loose_pairs(robot: Robot) -> frozenset[tuple[int, int]]:
+    """The self pairs (geometry indices of the robot's collision model) whose distance
+    geometry, the pieces where the robot has them (:func:`robot_pieces`), else the hulls,
+    touches while the meshes keep apart at more than :data:`OWN_COVER_SHARE` of
+    :data:`SAMPLES` configurations drawn (seeded) within the limits: a motion's cover
+    certifies them on their own (:mod:`core.collision.cover`)."""
+    geom = robot.collision_model
+    false = (_piece_false_touches(robot) if robot_pieces(robot) is not None
+             else _hull_false_touches(robot))
+    if false is None:
+        return frozenset()
+    share = false.mean(axis=0).tolist()
+    return frozenset((pair.first, pair.second) for pair, f
+                     in zip(geom.collisionPairs, share, strict=True) if f > OWN_COVER_SHARE)
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ from core.collision._kernels import (
 from core.collision.apart import apart_pairs
 from core.collision.hulls import (
     distance_model,
+    loose_pairs,
     pieces_loose,
     pieces_model,
     robot_check_meshes,
@@ -206,6 +207,18 @@ class StateQueries:
         # Weights that leave every self pair out: bounds on the obstacles alone (the motion
         # checks' probes, obstacle_distance_bounds).
         self._obstacles_only = np.full(self._n_self, np.inf)
+        # The self pairs a motion's cover certifies on their own (core.collision.cover): those
+        # whose distance geometry often touches while their meshes keep apart
+        # (core.collision.hulls.loose_pairs). Serial chains: their pair radii weigh them.
+        own = loose_pairs(robot) if self._pair_radii is not None else frozenset()
+        self._own_pairs = tuple(
+            k for k in range(self._n_self)
+            if (geom.collisionPairs[k].first, geom.collisionPairs[k].second) in own)
+        # Per joint, the state check that leaves out the self pairs it cannot move
+        # (is_free_moved), made when first asked; None where no pair is certified on its own.
+        self._moved: dict[int, tuple[pin.GeometryData, Any,
+                                     pin.CollisionCallBackDefault] | None] | None = (
+            {} if self._own_pairs else None)
         self._chain = layout.chain
         self._direction_aware = layout.direction_aware
         self._radii_arrays = layout.radii_arrays
@@ -460,7 +473,59 @@ class StateQueries:
         return not pin.computeCollisions(self.model, self.data, self._broadphase,
                                          self._callback, q)
 
-    def _free_on_pieces(self, q: np.ndarray) -> bool:
+    def is_free_moved(self, x: np.ndarray, joint: int) -> bool:
+        """:meth:`is_free` at ``x`` ``(dof,)``, reached from a free configuration by moving
+        ``joint`` alone (a lattice neighbour, a point of a single-joint edge): the self pairs
+        that joint does not move relative to each other (no joint between their geometries
+        turned) stand as they stood there, free, and need no check again; the others and
+        every robot-obstacle pair are checked. The same verdict as :meth:`is_free`, without
+        the pairs that cannot have changed where that pays (:meth:`_moved_checker`): on a
+        UR5 its base and upper arm wherever the elbow or a wrist turns, its forearm and second
+        wrist wherever the shoulder, the elbow or the last wrist does. ``x`` is not
+        validated."""
+        if self._moved is None or self.static_collisions:
+            return self.is_free(x, validate=False)
+        checker = (self._moved[joint] if joint in self._moved
+                   else self._moved_checker(joint))
+        if checker is None:
+            return self.is_free(x, validate=False)
+        q = self.robot.to_q(x)
+        self.checks += 1
+        if self._pieces_first:
+            return self._free_on_pieces(q, *checker)
+        return not pin.computeCollisions(self.model, self.data, checker[1], checker[2], q)
+
+    def _moved_checker(self, joint: int) -> tuple[pin.GeometryData, Any,
+                                                   pin.CollisionCallBackDefault] | None:
+        """The state check of :meth:`is_free_moved` for ``joint``: the check's data (the
+        pieces' where the robot's states are checked on them first) with the self pairs the
+        joint does not move deactivated, its broad phase and callback; None (kept) where the
+        joint moves every pair certified on its own (:func:`core.collision.hulls.loose_pairs`).
+        Those pairs' meshes sit millimetres apart, and their narrow phase is much of a check
+        (the UR5's: 36 us a check with them, 19 us without, in a MotionBenchMaker scene);
+        the other pairs' rarely pays for the data (a Panda's: 1 us of 11 saved, for 0.3-1 ms
+        of a copy of the check's data per joint, much of a short plan)."""
+        assert self._moved is not None and self._pair_radii is not None
+        still = np.flatnonzero(self._pair_radii[joint] == 0.0).tolist()
+        checker = None
+        if set(still) & set(self._own_pairs):
+            if self._pieces_first:
+                assert self._pieces is not None
+                geom, gdata = self._pieces.model, self._distance_data.copy()
+                off = [n for k in still for n in self._pieces.pairs[k]]
+            else:
+                geom, gdata, off = self._check_model, self._check_data.copy(), still
+            for n in off:
+                gdata.deactivateCollisionPair(n)
+            # The data is kept beside the manager and callback that point into it.
+            checker = (gdata, self._manager(gdata, geom),
+                       pin.CollisionCallBackDefault(geom, gdata, True))
+        self._moved[joint] = checker
+        return checker
+
+    def _free_on_pieces(self, q: np.ndarray, gdata: pin.GeometryData | None = None,
+                        broadphase: Any = None,
+                        callback: pin.CollisionCallBackDefault | None = None) -> bool:
         """:meth:`is_free` on a robot with pieces, at ``q`` (Pinocchio's coordinates).
 
         The pieces hold the meshes: where none touches anything, the meshes touch nothing.
@@ -471,23 +536,25 @@ class StateQueries:
         until none touches or a pair of parts does; the pairs left out are put back before
         the answer. (Asking the whole meshes once a pair of parts kept apart cost a UR10
         check 2-4% more.)"""
-        pieces, gdata = self._pieces, self._distance_data
+        pieces = self._pieces
         assert pieces is not None
+        if gdata is None:
+            gdata, broadphase = self._distance_data, self._pieces_broadphase
+            callback = self._pieces_callback
+        assert callback is not None
         parts = pieces.parts
         apart: list[int] = []
         try:
-            touching = pin.computeCollisions(self.model, self.data, self._pieces_broadphase,
-                                             self._pieces_callback, q)
+            touching = pin.computeCollisions(self.model, self.data, broadphase, callback, q)
             if touching:  # the parts' placements at q, made once
                 pin.updateGeometryPlacements(self.model, self.data, parts, self._parts_data)
             while touching:
-                hit = self._pieces_callback.collisionPairIndex
+                hit = callback.collisionPairIndex
                 if pin.computeCollision(parts, self._parts_data, hit):
                     return False
                 apart.append(hit)
                 gdata.deactivateCollisionPair(hit)
-                touching = pin.computeCollisions(self._pieces_broadphase,
-                                                 self._pieces_callback)
+                touching = pin.computeCollisions(broadphase, callback)
             return True
         finally:
             for n in apart:

@@ -304,7 +304,7 @@ def lattice_best_first(
     chain_arrays: tuple[Any, ...],
     goal: np.ndarray,
     is_goal: Callable[[Vertex, float], bool],
-    accept_vertex: Callable[[Vertex], bool],
+    accept_vertex: Callable[[Vertex, Vertex | None], bool],
     accept_edge: Callable[[Vertex, Vertex], bool],
     finish: Callable[[Vertex, float], Any],
     budget: SearchBudget,
@@ -324,7 +324,9 @@ def lattice_best_first(
         goal: a point ``(3,)``: ``is_goal`` and ``finish`` get each expanded vertex with its
             hand's distance from it (:func:`core.search._kernels.hand_distance`, computed as the
             vertex is popped: in Python its forward kinematics cost more than the pop).
-        accept_vertex, accept_edge, budget, clock: as for best_first.
+        accept_vertex: as for best_first, with the expanded vertex it is first reached
+            from (one joint apart; None for the origin) as its second argument.
+        accept_edge, budget, clock: as for best_first.
     """
     if not 0.0 < weight < 1.0:
         raise ValueError("weight must lie in (0, 1)")
@@ -461,7 +463,7 @@ def lattice_best_first(
         vt = vertex(v)
         if not flags[v] & _CHECKED:
             flags[v] |= _CHECKED
-            if not accept_vertex(vt):
+            if not accept_vertex(vt, vertex(u) if u >= 0 else None):
                 flags[v] |= _FORBIDDEN
                 continue
         if u >= 0 and not accept_edge(vertex(u), vt):
@@ -497,5 +499,5 @@ def warm_up(chain_arrays: tuple[Any, ...]) -> None:
             lists=[OpenList(TARGET, 0, 0), OpenList(FIELD, 0, 1)], weight=0.5,
             targets=lambda n: np.array([[1.0]]), field=lambda: field,
             chain_arrays=chain_arrays, goal=np.zeros(3), is_goal=lambda v, d: False,
-            accept_vertex=lambda v: v != (2,), accept_edge=lambda u, v: v != (-1,),
+            accept_vertex=lambda v, _: v != (2,), accept_edge=lambda u, v: v != (-1,),
             finish=lambda v, d: None, budget=SearchBudget(max_expansions=10))

@@ -297,15 +297,23 @@ class _StepSearch:
         return [(n, self._step_cost[(k, s)]) for n, k, s in self.lattice.neighbours(v)]
 
     # -- lazy checks
-    def accept_vertex(self, v: Vertex) -> bool:
+    def accept_vertex(self, v: Vertex, parent: Vertex | None = None) -> bool:
         # The spheres' bound first: positive, the vertex is free, and every move into it
         # that no robot point makes longer than the bound is free too (accept_edge).
         # And a posture the drives cannot hold against gravity is forbidden as a collision is
         # (robots that hold every posture skip the check: core.model.statics).
+        # From an accepted (free) parent, one joint turned: the self pairs it cannot move
+        # keep their verdict (CollisionWorld.is_free_moved).
         x = self.lattice.config(v)
         bound = self._bounds[v] = self.world.clearance_bound(x, self._edge_cap, floor=0.0)
-        if not (bound > 0.0 or self.world.is_free(x, validate=False)):
-            return False
+        if bound <= 0.0:
+            if parent is None:
+                free = self.world.is_free(x, validate=False)
+            else:
+                k = next(i for i, (a, b) in enumerate(zip(parent, v, strict=True)) if a != b)
+                free = self.world.is_free_moved(x, k)
+            if not free:
+                return False
         if self.robot.gravity_ratio(x, self.data) > self._hold:
             self.overloaded += 1
             return False

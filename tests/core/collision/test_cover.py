@@ -417,7 +417,7 @@ def _relative_points(world: CollisionWorld, x: np.ndarray) -> list[np.ndarray]:
 
 
 @settings(max_examples=10, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["panda", "ur10"]),
+@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["panda", "ur10", "ur5"]),
        single=st.booleans())
 def test_self_pair_weights_bound_each_pairs_relative_motion(mbm, seed: int, name: str,
                                                             single: bool) -> None:
@@ -478,3 +478,74 @@ def test_self_pair_weights_leave_out_pairs_a_joint_does_not_move() -> None:
     d = np.full((1, robot.dof), 0.1)
     scales = world._pair_scales(d, np.abs(d) @ world.motion_radii)
     assert scales is not None and scales[wrist] > 3.0
+
+
+def _ur5_pair_names(world: CollisionWorld, pairs) -> set[tuple[str, str]]:
+    gm = world.geometry_model
+    return {(gm.geometryObjects[gm.collisionPairs[k].first].name,
+             gm.geometryObjects[gm.collisionPairs[k].second].name) for k in pairs}
+
+
+def test_pairs_covered_on_their_own_keep_the_verdicts() -> None:
+    """The UR5's base and upper arm, and its forearm and second wrist, have pieces that
+    overlap where their meshes keep millimetres apart: a motion's cover certifies each of them
+    on its own. Polylines around random postures get the verdicts of the whole robot's cover
+    (a refused one touches at the place named, a passed one at none of its samples at a
+    twentieth of the resolution), for fewer checks."""
+    robot = load_builtin("ur5")
+    world = CollisionWorld(robot)
+    plain = CollisionWorld(robot)
+    plain._own_pairs = ()
+    assert {("base_link_0", "upper_arm_link_0"),
+            ("forearm_link_0", "wrist_2_link_0")} <= _ur5_pair_names(world, world._own_pairs)
+    rng = np.random.default_rng(5)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    refused = passed = own_checks = plain_checks = 0
+    while refused + passed < 12:
+        centre = rng.uniform(lower, upper)
+        X = np.clip(centre + rng.uniform(-1.0, 1.0, size=(3, robot.dof)), lower, upper)
+        if not (world.is_free(X[0]) and world.is_free(X[-1])):
+            continue
+        before = world.checks, plain.checks
+        where = world.path_collision(X, resolution_m=0.005, max_margin_m=0.04)
+        assert (where is None) == (plain.path_collision(X, resolution_m=0.005,
+                                                        max_margin_m=0.04) is None)
+        own_checks += world.checks - before[0]
+        plain_checks += plain.checks - before[1]
+        if where is None:
+            passed += 1
+            assert np.all(world.are_free(_fine_samples(world, X, 0.005 / 20)))
+        else:
+            refused += 1
+            i = min(int(where), len(X) - 2)
+            assert not world.is_free(X[i] + (where - i) * (X[i + 1] - X[i]))
+    assert refused and passed
+    assert own_checks < plain_checks
+
+
+def test_a_pair_covered_on_its_own_finds_its_collision() -> None:
+    """A turn of the UR5's shoulder through a posture where its upper arm and base touch and
+    nothing else does, both ends free: refused, as a single-joint edge and as a polyline,
+    though the rest of the robot's cover leaves that pair to its own."""
+    robot = load_builtin("ur5")
+    world = CollisionWorld(robot)
+    pair = world._own_pairs[0]
+    names = _ur5_pair_names(world, [pair])
+    assert names == {("base_link_0", "upper_arm_link_0")}
+    rng = np.random.default_rng(0)
+    touching = lambda x: {(c.first, c.second) for c in world.colliding_pairs(x)}  # noqa: E731
+    c = next(x for x in rng.uniform(robot.lower, robot.upper, size=(2000, robot.dof))
+             if touching(x) == names)
+    ends = []
+    for sign in (-1.0, 1.0):  # the lift turned each way until the pair parts, and a bit more
+        x = c.copy()
+        while touching(x):
+            x[1] += sign * 0.01
+        x[1] += sign * 0.05
+        assert world.is_free(x)
+        ends.append(x)
+    a, b = ends
+    assert world.path_collision(np.array([a, b]), resolution_m=0.005) is not None
+    assert not world.single_joint_motion_is_free(a, 1, float(b[1] - a[1]),
+                                                 resolution_m=0.005)
+    assert world.path_collision(np.array([a, c + 1e-3, b]), resolution_m=0.005) is not None

@@ -60,7 +60,8 @@ def _general(lists: list[OpenList], weight: float, max_expansions: int, goal: Ve
     return best_first(
         (0, 0), neighbours=lambda v: [(n, cost[(k, s)]) for n, k, s in LATTICE.neighbours(v)],
         heuristic=[queue(lst) for lst in lists], weight=weight, is_goal=lambda v: v == goal,
-        accept_vertex=lambda v: v not in WALL, accept_edge=lambda u, v: (u, v) not in REFUSED,
+        accept_vertex=lambda v, _=None: v not in WALL,
+        accept_edge=lambda u, v: (u, v) not in REFUSED,
         finish=lambda v: None, budget=SearchBudget(max_expansions=max_expansions))
 
 
@@ -78,7 +79,8 @@ def _compiled(lists: list[OpenList], weight: float, max_expansions: int, goal: V
     return lattice_best_first(
         LATTICE, move_cost=costs, cost_kind=TIME, cost_weights=SPEED, lists=lists,
         weight=weight, targets=targets, field=lambda: unused_field, chain_arrays=CHAIN,
-        goal=np.zeros(3), is_goal=lambda v, _: v == goal, accept_vertex=lambda v: v not in WALL,
+        goal=np.zeros(3), is_goal=lambda v, _: v == goal,
+        accept_vertex=lambda v, _=None: v not in WALL,
         accept_edge=lambda u, v: (u, v) not in REFUSED, finish=lambda v, _: None,
         budget=SearchBudget(max_expansions=max_expansions))
 
@@ -118,7 +120,7 @@ def test_the_compiled_search_needs_its_field_only_when_that_list_joins() -> None
     out = lattice_best_first(
         LATTICE, move_cost=[0.1] * 4, cost_kind=TIME, cost_weights=SPEED, lists=lists,
         weight=0.5, targets=lambda n: TARGETS, field=field, chain_arrays=CHAIN,
-        goal=np.zeros(3), is_goal=lambda v, _: v == (8, 0), accept_vertex=lambda v: True,
+        goal=np.zeros(3), is_goal=lambda v, _: v == (8, 0), accept_vertex=lambda v, _=None: True,
         accept_edge=lambda u, v: True, finish=lambda v, _: None,
         budget=SearchBudget(max_expansions=1000))
     assert out.status is SearchStatus.FOUND and not built
@@ -139,7 +141,7 @@ def test_the_goal_test_gets_each_expanded_hand_distance_to_the_last_bit() -> Non
     out = lattice_best_first(
         LATTICE, move_cost=[0.1] * 4, cost_kind=TIME, cost_weights=SPEED, lists=lists,
         weight=0.5, targets=lambda n: TARGETS, field=lambda: _NO_FIELD, chain_arrays=CHAIN,
-        goal=goal, is_goal=is_goal, accept_vertex=lambda v: v not in WALL,
+        goal=goal, is_goal=is_goal, accept_vertex=lambda v, _=None: v not in WALL,
         accept_edge=lambda u, v: True, finish=lambda v, d: finished.append((v, d)),
         budget=SearchBudget(max_expansions=40))
     assert out.status is SearchStatus.MAX_EXPANSIONS and len(seen) == 40
