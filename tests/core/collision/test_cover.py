@@ -549,3 +549,30 @@ def test_a_pair_covered_on_its_own_finds_its_collision() -> None:
     assert not world.single_joint_motion_is_free(a, 1, float(b[1] - a[1]),
                                                  resolution_m=0.005)
     assert world.path_collision(np.array([a, c + 1e-3, b]), resolution_m=0.005) is not None
+
+
+@pytest.mark.parametrize("name", ["ur5", "ur10"])
+def test_a_state_after_one_joint_turned_gets_the_full_verdict(mbm, name: str) -> None:
+    """A configuration reached from a free one by turning one joint: the check that leaves
+    out the self pairs that joint cannot move gives is_free's verdict, free or not, on the
+    UR5 (its meshes checked) and on the UR10 made to take the same path (its pieces checked
+    first)."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, mbm["bookshelf_small"][0].obstacles)
+    if name == "ur10":  # no pair of its own: give it one, so that its checkers are made
+        assert world._pieces_first and not world._own_pairs
+        world._own_pairs, world._moved = (0,), {}
+    rng = np.random.default_rng(2)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    verdicts = set()
+    for x in rng.uniform(lower, upper, size=(400, robot.dof)):
+        if not world.is_free(x):
+            continue
+        joint = int(rng.integers(robot.dof))
+        y = x.copy()
+        y[joint] = np.clip(x[joint] + rng.uniform(-0.6, 0.6), lower[joint], upper[joint])
+        full = world.is_free(y)
+        assert world.is_free_moved(y, joint) == full
+        verdicts.add(full)
+    assert verdicts == {True, False}
+    assert any(checker is not None for checker in world._moved.values())
