@@ -16,6 +16,24 @@ def box_at(x: float, y: float, side: float = 0.1, name: str = "box") -> Box:
     return Box(name=name, pose=Pose(position=[x, y, 0.0]), size=[side, side, side])
 
 
+#: Each geometry's own points, read once: reading a mesh's vertices from Coal costs more than
+#: the rest of a call, and the property tests ask for thousands of postures.
+_LOCAL: dict[int, tuple[object, np.ndarray]] = {}
+
+
+def _local_points(g: object) -> np.ndarray:
+    kept = _LOCAL.get(id(g))
+    if kept is None or kept[0] is not g:
+        if isinstance(g, coal.BVHModelBase | coal.ConvexBase):
+            local = mesh_triangles(g)[0]
+        else:
+            h = np.asarray(g.halfSide)
+            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
+                              for c in (-h[2], h[2])])
+        kept = _LOCAL[id(g)] = (g, local)
+    return kept[1]
+
+
 def points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.ndarray],
                                                                          list[pin.SE3]]:
     """Per robot geometry at x: points of it in the world (mesh vertices, box corners; the
@@ -26,13 +44,7 @@ def points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.nd
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, robot.to_q(x))
     points = []
     for k, obj in enumerate(robot.collision_model.geometryObjects):
-        g = obj.geometry
-        if isinstance(g, coal.BVHModelBase | coal.ConvexBase):
-            local = mesh_triangles(g)[0]
-        else:
-            h = np.asarray(g.halfSide)
-            local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
-                              for c in (-h[2], h[2])])
+        local = _local_points(obj.geometry)
         M = gdata.oMg[k]
         points.append(local @ np.asarray(M.rotation).T + np.asarray(M.translation))
     return points, [gdata.oMg[k].copy() for k in range(robot.collision_model.ngeoms)]

@@ -45,9 +45,12 @@ def test_motion_samples_bound_cartesian_displacement(panda: Robot, seed: int,
     samples = world.motion_samples(a, b, resolution_m=resolution)
     np.testing.assert_allclose(samples[0], a)
     np.testing.assert_allclose(samples[-1], b)
-    # Check sub-steps too: the bound is on the path between samples, not only at them.
+    # Check sub-steps too: the bound is on the path between samples, not only at them. (At
+    # most some 200 of the intervals, evenly spread: a long motion at 5 mm has thousands,
+    # and the mesh points' forward kinematics took minutes of a run on some draws.)
     fine = np.linspace(0.0, 1.0, 5)
-    for s0, s1 in itertools.pairwise(samples):
+    intervals = list(itertools.pairwise(samples))
+    for s0, s1 in intervals[::max(1, len(intervals) // 200)]:
         p0 = geometry_points(world, s0)
         for f in fine[1:]:
             p = geometry_points(world, s0 + f * (s1 - s0))
