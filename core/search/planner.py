@@ -628,11 +628,27 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     if overloaded:
         why += (f"; {overloaded} free postures were refused as asking gravity for more than "
                 f"{GRAVITY_SHARE:g} of an effort limit")
+    # Where the goal set found no free goal configuration, the search ran without a target:
+    # say what inverse kinematics met, which is what a user can act on (a goal point inside
+    # an obstacle, or one only reached there). Sampled, so the status stays the search's.
+    pairs = ()
+    if not len(goal_set) and goal_set.overloaded is None:
+        if goal_set.colliding is not None:
+            pairs = tuple(world.colliding_pairs(goal_set.colliding))
+            names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
+            why += (f"; inverse kinematics from {goal_set.seeds_used} seeds reached the goal "
+                    f"point only in collision ({goal_set.solutions} goal configurations, none "
+                    f"free: {names}): it may lie inside an obstacle or be reached only "
+                    "through one")
+        elif math.isfinite(goal_set.closest[0]):
+            why += (f"; inverse kinematics from {goal_set.seeds_used} seeds came no closer "
+                    f"to the goal point than {1000 * goal_set.closest[0]:.1f} mm within the "
+                    "joint limits")
     if last_status is SearchStatus.EXHAUSTED:
         return result(PlanStatus.NO_PATH, "the search exhausted the lattice: no path at "
                       f"step {step:g} rad" + why, step_rad=step, lattice_size=lattice_size,
-                      goal_set_size=len(goal_set), **totals)
+                      goal_set_size=len(goal_set), collisions=pairs, **totals)
     reason = "timeout" if last_status is SearchStatus.TIMEOUT else "expansion limit"
     return result(PlanStatus.BUDGET_EXHAUSTED, f"budget exhausted ({reason}) before a plan "
                   "was found" + why, step_rad=step, lattice_size=lattice_size,
-                  goal_set_size=len(goal_set), **totals)
+                  goal_set_size=len(goal_set), collisions=pairs, **totals)

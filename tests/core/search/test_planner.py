@@ -354,3 +354,19 @@ def pin_quaternion(rotation: np.ndarray) -> list[float]:
 
     q = pin.Quaternion(rotation)
     return [q.x, q.y, q.z, q.w]
+
+
+def test_a_goal_inside_an_obstacle_is_named_when_the_budget_runs_out(panda: Robot) -> None:
+    """A goal point inside a box: inverse kinematics reaches it only in collision, so the goal
+    set stays empty and the search runs out of its budget; the answer says what the goal set
+    met, with the contacts, so that the user can move the goal or the box."""
+    goal = np.array([0.5, 0.0, 0.4])
+    box = Box(name="crate", pose=Pose(position=goal), size=[0.12, 0.12, 0.12])
+    world = CollisionWorld(panda, [box])
+    result = plan_path(world, goal, panda.reference,
+                       PlannerOptions(max_expansions=300, timeout_s=5.0))
+    assert result.status is PlanStatus.BUDGET_EXHAUSTED
+    assert result.goal_set_size == 0
+    assert "reached the goal point only in collision" in result.message
+    assert "crate" in result.message
+    assert result.collisions and all(p.second == "crate" for p in result.collisions)
