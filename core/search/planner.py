@@ -310,8 +310,7 @@ class _StepSearch:
             if parent is None:
                 free = self.world.is_free(x, validate=False)
             else:
-                k = next(i for i, (a, b) in enumerate(zip(parent, v, strict=True)) if a != b)
-                free = self.world.is_free_moved(x, k)
+                free = self.world.is_free_moved(x, _turned(parent, v))
             if not free:
                 return False
         if self.robot.gravity_ratio(x, self.data) > self._hold:
@@ -320,7 +319,7 @@ class _StepSearch:
         return True
 
     def accept_edge(self, u: Vertex, v: Vertex) -> bool:
-        k = next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
+        k = _turned(u, v)
         x = self.lattice.config(u)
         radii = self._radii.get(u)
         if radii is None:
@@ -435,6 +434,19 @@ def _two_trees(world: CollisionWorld, start: np.ndarray, goal_set: GoalSet,
     return nodes, found.nodes
 
 
+def _goal_contacts(world: CollisionWorld, x: np.ndarray
+                   ) -> tuple[tuple[ContactPair, ...], str]:
+    """The contacts at the goal configuration ``x`` (one the goal set found in collision),
+    and the first five of them as "link with link" for a message."""
+    pairs = tuple(world.colliding_pairs(x))
+    return pairs, ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
+
+
+def _turned(u: Vertex, v: Vertex) -> int:
+    """The one joint whose coordinate differs between lattice neighbours ``u`` and ``v``."""
+    return next(i for i, (a, b) in enumerate(zip(u, v, strict=True)) if a != b)
+
+
 def _orientation_problem(world: CollisionWorld, goal_set: GoalSet,
                          orientation: Orientation) -> tuple[PlanStatus, str,
                                                             tuple[ContactPair, ...]]:
@@ -448,8 +460,7 @@ def _orientation_problem(world: CollisionWorld, goal_set: GoalSet,
                 f"no configuration within the joint limits puts the tool on the goal point with "
                 f"{asked}: inverse kinematics from {goal_set.seeds_used} seeds came no closer "
                 f"than {1000 * error_m:.1f} mm and {angle:.4f} rad", ())
-    pairs = tuple(world.colliding_pairs(goal_set.colliding))
-    names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
+    pairs, names = _goal_contacts(world, goal_set.colliding)
     return (PlanStatus.NO_PATH,
             f"the goal pose is reached only in collision: {goal_set.solutions} goal "
             f"configurations found, none free ({names})", pairs)
@@ -634,8 +645,7 @@ def plan_path(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     pairs = ()
     if not len(goal_set) and goal_set.overloaded is None:
         if goal_set.colliding is not None:
-            pairs = tuple(world.colliding_pairs(goal_set.colliding))
-            names = ", ".join(f"{p.first_link} with {p.second_link}" for p in pairs[:5])
+            pairs, names = _goal_contacts(world, goal_set.colliding)
             why += (f"; inverse kinematics from {goal_set.seeds_used} seeds reached the goal "
                     f"point only in collision ({goal_set.solutions} goal configurations, none "
                     f"free: {names}): it may lie inside an obstacle or be reached only "
