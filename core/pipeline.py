@@ -217,12 +217,16 @@ def _curve_is_free(world: CollisionWorld, path: SmoothPath, per_node: int = 8) -
     """Does the smoothed curve keep clear at ``per_node`` points per node interval? A quick
     screen before timing, not a certificate: the timed table's own rows are certified by the
     verification, which alone decides; the screen only keeps a curve that cuts into an
-    obstacle from being timed (the spheres' bound clears most points, Coal checks the rest).
+    obstacle from being timed. The spheres' bound holds the obstacles off most points; Coal
+    checks the rest, every pair. The self pairs elsewhere are left to the verification, as
+    a path's probes leave them to its cover: the curve passes within half a cell of free
+    nodes, and on arms whose near self pairs the spheres never hold apart (a UR5's base and
+    upper arm, the UR10's forearm and wrist) every point would otherwise be a full check.
     Certifying the curve here as well cost as much as the verification itself, twice over
     on every plan, to save a timing on the few curves that collide."""
     u = np.linspace(0.0, path.length_u, max(2, per_node * round(path.length_u) + 1))
     X = path.evaluate(u)
-    near = world.clearance_bounds(X, 1e-6, floor=1e-6) < 1e-6
+    near = world.clearance_bounds(X, 1e-6, floor=1e-6, obstacles_only=True) < 1e-6
     return all(world.is_free(x, validate=False) for x in X[near])
 
 

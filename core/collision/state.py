@@ -240,8 +240,8 @@ class StateQueries:
                           sphere_bounds=self.sphere_bounds)
 
     def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
-                         floor: float = -math.inf, self_scales: np.ndarray | None = None
-                         ) -> np.ndarray:
+                         floor: float = -math.inf, self_scales: np.ndarray | None = None,
+                         obstacles_only: bool = False) -> np.ndarray:
         """Per configuration of ``X`` ``(N, dof)``, a lower bound (m) on how far the robot
         keeps from collision, by spheres that hold its geometry (:mod:`core.collision.spheres`): no
         robot geometry comes within ``margin_m`` plus the bound of an obstacle, and no self
@@ -252,7 +252,8 @@ class StateQueries:
         ``self_scales`` ``(self pairs,)``: each self pair's distance counts times its weight
         instead of over the margin factor (a motion's cover, :meth:`_pair_scales`: a pair the
         motion moves less than the measure counts farther; infinite: a pair it cannot move,
-        left out)."""
+        left out). ``obstacles_only``: every self pair left out, the bound then holds the
+        robot clear of the obstacles alone."""
         X = np.ascontiguousarray(X, dtype=float).reshape(-1, self.robot.dof)
         if self._bound_arrays is None or self.static_collisions:
             return np.full(len(X), -math.inf)
@@ -262,7 +263,8 @@ class StateQueries:
             raise InvalidInputError(f"expected {len(X)} caps, got {caps.shape}")
         self.bounds += len(X)
         return chain_clearance_bounds(X, caps, float(floor), *self._bound_arrays, self.margin_m,
-                                      self._scales(self_scales))
+                                      self._obstacles_only if obstacles_only
+                                      else self._scales(self_scales))
 
     def obstacle_distance_bounds(self, X: np.ndarray) -> np.ndarray:
         """Per configuration of ``X`` ``(N, dof)``, a lower bound (m) on the smallest

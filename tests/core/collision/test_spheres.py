@@ -18,6 +18,7 @@ from core.errors import InvalidInputError
 from core.model._kernels import sample_chain
 from core.model.robot import Robot
 from core.model.scene import Box, Capsule, Cylinder, Mesh, PointCloud, Pose, Sphere
+from robots.builtin import load_builtin
 
 
 def _inside_hull(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -207,8 +208,6 @@ def test_distances_replace_margin_checks_only_where_they_are_cheap(panda: Robot)
     """Convex robots among solids and small meshes measure distances; large meshes and point
     clouds keep the margin checks, and so does a world told not to use the spheres. Either
     way a free motion past an obstacle is certified with the same verdict."""
-    from robots.builtin import load_builtin
-
     assert CollisionWorld(panda, _scene()).exact
     assert not CollisionWorld(panda, _scene(), sphere_bounds=False).exact
     cloud = PointCloud(name="cloud", pose=Pose(position=[0.5, 0.3, 0.3]),
@@ -284,6 +283,23 @@ def test_the_bound_stops_at_its_cap_and_floor(panda: Robot, mbm) -> None:
         world.clearance_bound(X[0][:3])
     with pytest.raises(InvalidInputError):
         world.clearance_bounds(X, np.ones(3))
+
+
+def test_the_obstacles_only_bound_leaves_every_self_pair_out(mbm) -> None:
+    """With ``obstacles_only`` the bound is the spheres' distance to the obstacles less the
+    margin (:meth:`obstacle_distance_bounds`), never below the full bound and positive where
+    only a self pair kept the full one at zero: on the UR5, whose base and upper arm the
+    spheres never hold apart, at every posture."""
+    robot = load_builtin("ur5")
+    world = CollisionWorld(robot, mbm["bookshelf_small"][0].obstacles, margin_m=0.01)
+    rng = np.random.default_rng(4)
+    X = rng.uniform(robot.lower, robot.upper, size=(200, robot.dof))
+    full = world.clearance_bounds(X)
+    alone = world.clearance_bounds(X, obstacles_only=True)
+    np.testing.assert_allclose(alone, world.obstacle_distance_bounds(X) - 0.01, atol=1e-12)
+    assert np.all(alone >= full - 1e-12)
+    assert np.all(full <= 0.0)
+    assert np.mean(alone > 0.0) > 0.3
 
 
 def test_motion_verdicts_are_the_same_without_spheres(panda: Robot, mbm) -> None:
