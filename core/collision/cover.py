@@ -429,6 +429,13 @@ class CollisionWorld(StateQueries):
             for a, b, measure in level:
                 if b - a <= step:
                     continue
+                if not measure:
+                    # Checks alone from here: evenly spaced, no two more than ``step`` apart
+                    # (halving would leave up to twice as many), coarse to fine.
+                    hit = self._pair_checks(pair, at, a, b, math.ceil((b - a) / step))
+                    if hit is not None:
+                        return hit
+                    continue
                 c = 0.5 * (a + b)
                 row, x = at(c)
                 need = 0.5 * (b - a) - 0.5 * step  # leftovers this short count as free
@@ -452,6 +459,23 @@ class CollisionWorld(StateQueries):
                 if c + cover < b:
                     following.append((c + cover, b, measure))
             level = following
+        return None
+
+    def _pair_checks(self, pair: int, at: Callable[[float], tuple[float, np.ndarray]],
+                     a: float, b: float, n: int) -> float | None:
+        """Check self pair ``pair``'s meshes at the ``n - 1`` points that cut ``[a, b]`` into
+        ``n`` equal stretches, coarse to fine (the points whose index has the most factors of
+        two first: 4, 2, 6, then the odd ones, for ``n = 8``): where it is in contact, the
+        fractional row index of the first point found; else None."""
+        cm, cdata, model, data, to_q = (self._check_model, self._check_data, self.model,
+                                        self.data, self.robot.to_q)
+        width = (b - a) / n
+        for i in sorted(range(1, n), key=lambda i: -(i & -i)):
+            row, x = at(a + i * width)
+            self.checks += 1
+            pin.updateGeometryPlacements(model, data, cm, cdata, to_q(x))
+            if pin.computeCollision(cm, cdata, pair):
+                return row
         return None
 
     def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,
