@@ -231,6 +231,26 @@ class Robot:
         asking at most :data:`~core.model.statics.GRAVITY_SHARE` of every effort limit)?"""
         return self.gravity_ratio(x, data) <= GRAVITY_SHARE
 
+    def turned_twins(self, x: np.ndarray) -> np.ndarray:
+        """The configurations ``(m, dof)`` that put every link where ``x`` does with one
+        revolute joint a whole number of turns (2 pi each) away, inside its limits: on a joint
+        whose range passes one turn (a UR arm's +-2 pi), the same posture reached by turning
+        the other way. Continuous joints have none (their every angle is one posture); none
+        for ``x`` itself."""
+        x = np.asarray(x, dtype=float)
+        twins = []
+        for k, kind in enumerate(self.joint_kinds):
+            lo, hi = self.lower[k], self.upper[k]
+            if kind is not JointKind.REVOLUTE or not hi - lo > 2.0 * math.pi:
+                continue
+            for m in range(math.ceil((lo - x[k]) / (2.0 * math.pi)),
+                           math.floor((hi - x[k]) / (2.0 * math.pi)) + 1):
+                if m:
+                    twin = x.copy()
+                    twin[k] += 2.0 * math.pi * m
+                    twins.append(twin)
+        return np.array(twins).reshape(-1, self.dof)
+
     def within_limits(self, x: np.ndarray, *, tol: float = 1e-9) -> np.ndarray:
         """Per-joint flags: is each coordinate inside its position limits (``tol`` in rad/m)?"""
         x = np.asarray(x, dtype=float)

@@ -53,9 +53,10 @@ from core.model.kinematics import (
     tool_rotation,
 )
 from core.model.orientation import Orientation, OrientationKind
+from core.model.robot import Robot
 from core.model.statics import GRAVITY_SHARE
 from core.search.best_first import Queue, SearchBudget, SearchOutcome, SearchStatus, best_first
-from core.search.connect import connect, held_along, shortcut
+from core.search.connect import ConnectOutcome, connect, held_along, shortcut
 from core.search.costs import Criterion, EnergyCriterion, TimeCriterion
 from core.search.goal_set import GoalSet
 from core.search.heuristics import ObstacleAwareDistance, StraightLine
@@ -402,6 +403,11 @@ class _StepSearch:
 #: Seeded random shortcuts of a path the two trees found (after the greedy pass).
 SHORTCUT_TRIES = 100
 
+#: Tree nodes the two trees may add aiming at the targets alone before their turned twins
+#: join as roots (:func:`_turned_roots`). On generated scenes for eight arms the trees met
+#: within 700 nodes wherever they met at all without the twins.
+TURNED_AFTER = 1000
+
 
 def _two_trees(world: CollisionWorld, start: np.ndarray, goal_set: GoalSet,
                options: PlannerOptions, step: float, deadline: float, finish_by: float,
@@ -419,19 +425,50 @@ def _two_trees(world: CollisionWorld, start: np.ndarray, goal_set: GoalSet,
     if not len(goal_set):
         return None, 0
     lower, upper = world.robot.limits_around(start)
-    found = connect(world, start, goal_set.target_array(), lower=lower, upper=upper,
-                    range_rad=options.connect_range_rad,
-                    resolution_m=options.motion_resolution_m,
-                    rng=np.random.default_rng(options.seed), deadline=deadline, clock=clock,
-                    max_nodes=max_nodes, hold_step=step)
+    roots, approaches = _turned_roots(world.robot, goal_set.targets, goal_set.approaches)
+    plain = len(goal_set)
+
+    def grow(n_roots: int, nodes: int) -> ConnectOutcome:
+        return connect(world, start, roots[:n_roots], lower=lower, upper=upper,
+                       range_rad=options.connect_range_rad,
+                       resolution_m=options.motion_resolution_m,
+                       rng=np.random.default_rng(options.seed), deadline=deadline, clock=clock,
+                       max_nodes=nodes, hold_step=step)
+
+    # The targets as the inverse kinematics found them first, then (where that fails within
+    # TURNED_AFTER nodes) their turned twins too, fresh trees: a twin is the same posture
+    # reached the other way round a joint, most often the longer way.
+    found = grow(plain, max_nodes if len(roots) == plain else min(max_nodes, TURNED_AFTER))
+    added = found.nodes
+    if found.path is None and len(roots) > plain and added < max_nodes and clock() < deadline:
+        found = grow(len(roots), max_nodes - added)
+        added += found.nodes
     if found.path is None:
-        return None, found.nodes
+        return None, added
     path = shortcut(world, found.path, resolution_m=options.motion_resolution_m,
                     rng=np.random.default_rng(options.seed + 1), tries=SHORTCUT_TRIES,
                     deadline=finish_by, clock=clock, hold_step=step)
-    path = np.vstack([path, goal_set.approaches[found.root]])
+    path = np.vstack([path, approaches[found.root]])
     nodes = np.vstack([path[:1], *(split(a, b, step) for a, b in itertools.pairwise(path))])
-    return nodes, found.nodes
+    return nodes, added
+
+
+def _turned_roots(robot: Robot, targets: list[np.ndarray], approaches: list[np.ndarray]
+                  ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The goal tree's roots: the goal set's ``targets``, and each with one joint turned
+    a whole turn where its range allows (:meth:`Robot.turned_twins`: the same postures,
+    reached by turning that joint the other way round), with their approaches (turned alike,
+    so the same motions of the links; a twin whose approach leaves the limits is left out).
+    The lattice aims at the targets alone; the trees, which cross joint space freely, would
+    otherwise find only the way round that the inverse kinematics happened to land on."""
+    roots, ways = list(targets), list(approaches)
+    for target, approach in zip(targets, approaches, strict=True):
+        for twin in robot.turned_twins(target):
+            turned = approach + (twin - target)
+            if np.all(robot.within_limits(turned)):
+                roots.append(twin)
+                ways.append(turned)
+    return np.array(roots), ways
 
 
 def _goal_contacts(world: CollisionWorld, x: np.ndarray

@@ -96,3 +96,38 @@ def test_the_reach_sphere_holds_every_end_effector_position(name: str) -> None:
     if robot.joint_kinds[0].value == "prismatic":
         travel = max(abs(robot.lower[0]), abs(robot.upper[0]))
         assert radius > float(ee_levers(robot)[1]) + 0.9 * travel  # its own travel counts
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "fetch"])
+def test_turned_twins_are_the_same_posture_a_whole_turn_away_inside_the_limits(
+        name: str) -> None:
+    """Every twin differs from the configuration in one revolute joint by a whole number of
+    turns, stays inside the limits and puts every frame where the configuration does; a UR5
+    (five joints +-2 pi) has one twin for each, the Panda (every range
+    under a turn) and the Fetch (its wide joints continuous, its torso sliding) none."""
+    import pinocchio as pin
+
+    from robots.builtin import load_builtin
+    from tests.core.motion.paths import fetch_problem
+
+    robot = fetch_problem("box", 0)[0].robot if name == "fetch" else load_builtin(name)
+    rng = np.random.default_rng(3)
+    data, twin_data = robot.model.createData(), robot.model.createData()
+    for x in rng.uniform(*robot.limits_around(robot.reference), size=(20, robot.dof)):
+        twins = robot.turned_twins(x)
+        assert twins.shape[1] == robot.dof
+        if name != "ur5":
+            assert len(twins) == 0
+            continue
+        # Every joint but the elbow (+-pi, one turn in all): |x_k| < 2 pi, one other turn fits.
+        assert len(twins) == 5 and 2 not in np.flatnonzero(twins != x) % robot.dof
+        pin.framesForwardKinematics(robot.model, data, robot.to_q(x))
+        for twin in twins:
+            moved = np.flatnonzero(twin != x)
+            assert len(moved) == 1
+            turns = (twin - x)[moved[0]] / (2 * np.pi)
+            assert abs(turns - round(turns)) < 1e-12 and round(turns) != 0
+            assert np.all(robot.within_limits(twin))
+            pin.framesForwardKinematics(robot.model, twin_data, robot.to_q(twin))
+            for a, b in zip(data.oMf, twin_data.oMf, strict=True):
+                np.testing.assert_allclose(a.homogeneous, b.homogeneous, atol=1e-12)

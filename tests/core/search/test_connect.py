@@ -15,7 +15,7 @@ from core.model.robot import Robot
 from core.model.scene import Box, Pose
 from core.pipeline import MotionOptions, plan_motion
 from core.search.connect import connect, shortcut
-from core.search.planner import PlannerOptions, PlanStatus, plan_path
+from core.search.planner import PlannerOptions, PlanStatus, _turned_roots, plan_path
 from robots.build import build_robot
 from robots.builtin import load_builtin
 from tests.core.motion.paths import fetch_problem
@@ -136,6 +136,40 @@ def test_the_fetch_into_a_box_is_planned_by_the_trees_where_the_lattice_stalls()
                           - problem.goal_point) <= 0.01
     # The nodes keep the lattice's spacing for the smoothing.
     assert np.max(np.abs(np.diff(motion.plan.waypoints, axis=0))) <= 0.1 + 1e-9
+
+
+def test_a_turned_twin_lets_the_trees_go_the_other_way_round() -> None:
+    """A two-link arm whose first joint turns +-6.2 rad, a wall at 0.5 rad that its first
+    link cannot pass: a target at 1.0 rad is out of reach of a start at 0 (no motion turns
+    the joint through the wall), its twin a turn lower is reached the other way round. The
+    goal tree's roots hold both (with the approach turned alike); with the target alone the
+    trees never meet, with its twin they do, on a certified path that ends at the twin."""
+    arm = build_robot(two_link_urdf(j1_limit=6.2), name="two_link", ee_frame="tip")
+    angle = 0.5
+    wall = Box(name="wall", pose=Pose(position=[0.65 * np.cos(angle), 0.65 * np.sin(angle), 0.0],
+                                      orientation=[0.0, 0.0, np.sin(angle / 2),
+                                                   np.cos(angle / 2)]),
+               size=[1.1, 0.02, 0.5])
+    world = CollisionWorld(arm, [wall])
+    start, target = np.array([0.0, 0.0]), np.array([1.0, 0.3])
+    approach = np.array([[1.02, 0.3], [1.04, 0.3]])
+    assert world.is_free(start) and world.is_free(target)
+    roots, ways = _turned_roots(arm, [target], [approach])
+    np.testing.assert_allclose(roots, [target, target - [2 * np.pi, 0.0]])
+    np.testing.assert_allclose(ways[1], approach - [2 * np.pi, 0.0])
+    np.testing.assert_allclose(arm.ee_position(ways[1][-1]), arm.ee_position(approach[-1]),
+                               atol=1e-12)
+
+    def meet(roots: np.ndarray, seconds: float):
+        return connect(world, start, roots, lower=arm.lower, upper=arm.upper, range_rad=0.5,
+                       resolution_m=RESOLUTION, rng=np.random.default_rng(0),
+                       deadline=time.perf_counter() + seconds, clock=time.perf_counter)
+
+    assert meet(roots[:1], 0.5).path is None
+    found = meet(roots, 30.0)
+    assert found.path is not None and found.root == 1
+    np.testing.assert_allclose(found.path[-1], roots[1])
+    assert world.path_is_free(found.path, resolution_m=RESOLUTION)
 
 
 @pytest.mark.parametrize(("name", "value"), [("connect_after", 6), ("connect_after", -2),
