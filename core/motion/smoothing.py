@@ -111,19 +111,33 @@ class SmoothPath:
         return float(len(self.nodes) - 1)
 
     def evaluate(self, u: np.ndarray, derivative: int = 0) -> np.ndarray:
-        """``(N, d)`` values (or derivatives in u) at node indices ``u`` in [0, n-1]."""
+        """``(N, d)`` values (or derivatives in u) at node indices ``u`` in [0, n-1]: each
+        point by the piece whose ``[u0, u1)`` holds it (the last piece's end included, the
+        first piece below its start, the last above its end)."""
         u = np.atleast_1d(np.asarray(u, dtype=float))
         out = np.empty((len(u), self.nodes.shape[1]))
-        for k, piece in enumerate(self.pieces):
-            last = k == len(self.pieces) - 1
-            mask = (u >= piece.u0) & ((u <= piece.u1) if last else (u < piece.u1))
-            if k == 0:
-                mask |= u < piece.u0
-            if last:
-                mask |= u > piece.u1
-            if mask.any():
-                out[mask] = piece.evaluate(u[mask], derivative)
+        pieces = self.pieces
+        if len(pieces) == 1:
+            out[:] = pieces[0].evaluate(u, derivative)
+            return out
+        which = np.searchsorted(self._starts, u, side="right")
+        # The points grouped by piece (in their order where they come sorted, as the timing's
+        # grids and samples do): one slice each, not a mask over all points per piece.
+        order = None if np.all(which[1:] >= which[:-1]) else np.argsort(which, kind="stable")
+        grouped = which if order is None else which[order]
+        cuts = np.searchsorted(grouped, np.arange(len(pieces) + 1))
+        for k, piece in enumerate(pieces):
+            a, b = int(cuts[k]), int(cuts[k + 1])
+            if a < b:
+                rows = slice(a, b) if order is None else order[a:b]
+                out[rows] = piece.evaluate(u[rows], derivative)
         return out
+
+    @functools.cached_property
+    def _starts(self) -> np.ndarray:
+        """Where every piece but the first starts (the point goes to the piece after each
+        start it reaches)."""
+        return np.array([piece.u0 for piece in self.pieces[1:]])
 
 
 @functools.lru_cache(maxsize=256)

@@ -87,6 +87,28 @@ def test_long_paths_are_split_into_c2_pieces() -> None:
                                        atol=1e-7, rtol=1e-6)
 
 
+
+def test_a_point_is_evaluated_by_its_own_piece_in_any_order() -> None:
+    """Points sorted, shuffled, on the pieces' joins, before the start and past the end: each
+    gets what its own piece gives it alone ([u0, u1), the last piece's end included, the
+    first piece below its start, the last past its end), to the bit, for every derivative."""
+    u = np.arange(120, dtype=float)
+    path = smooth(np.column_stack([np.sin(u / 4.0), np.cos(u / 7.0), 0.01 * u]), step=0.02)
+    pieces = path.pieces
+    assert len(pieces) > 2
+    joins = [p.u0 for p in pieces[1:]]
+    points = np.concatenate([np.linspace(-1.0, path.length_u + 1.0, 777), joins,
+                             [0.0, path.length_u]])
+    shuffled = np.random.default_rng(0).permutation(points)
+
+    def own(v: float) -> int:
+        return next((k for k, p in enumerate(pieces) if v < p.u1), len(pieces) - 1)
+
+    for d in (0, 1, 2):
+        for where in (points, shuffled):
+            alone = np.vstack([pieces[own(v)].evaluate(np.array([v]), d) for v in where])
+            np.testing.assert_array_equal(path.evaluate(where, d), alone)
+
 @pytest.mark.parametrize("limited", [False, True])
 def test_a_tightened_smoothing_starts_at_the_degrees_reached_with_the_same_result(
         monkeypatch: pytest.MonkeyPatch, limited: bool) -> None:
