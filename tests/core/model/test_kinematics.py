@@ -104,7 +104,7 @@ def test_turned_twins_are_the_same_posture_a_whole_turn_away_inside_the_limits(
     """Every twin differs from the configuration in one revolute joint by a whole number of
     turns, stays inside the limits and puts every frame where the configuration does; a UR5
     (five joints +-2 pi) has one twin for each, the Panda (every range
-    under a turn) and the Fetch (its wide joints continuous, its torso sliding) none."""
+    under a turn) and the Fetch (its rolls one turn, its torso sliding) none."""
     import pinocchio as pin
 
     from robots.builtin import load_builtin
