@@ -411,8 +411,9 @@ class CollisionWorld(StateQueries):
         counts ``weight`` times in the path's measure (:meth:`_pair_scales`): where the pair's
         distance geometry keeps it apart (hulls or pieces, never more than the meshes'
         distance), that distance certifies its stretch; the rest is halved, the pair's meshes
-        checked at each midpoint, until no stretch between two checked points moves the pair
-        by more than ``resolution_m`` (a measure of ``resolution_m`` times the weight). The
+        checked at each midpoint, and once a distance there certified nothing, checked at even
+        points (:meth:`_pair_checks`), until no stretch between two checked points moves the
+        pair by more than ``resolution_m`` (a measure of ``resolution_m`` times the weight). The
         same guarantee as the whole robot's cover, for this pair, at the cost of its own
         queries: a pair whose hulls or pieces overlap while its meshes keep a few millimetres
         apart (a UR5's base and upper arm) would otherwise bring the whole robot's cover down
@@ -420,7 +421,6 @@ class CollisionWorld(StateQueries):
         step = resolution_m * max(1.0, weight)
         slack = max(1.0, weight) * self.DISTANCE_SLACK_M
         gm, gdata = self._distance_model, self._distance_data
-        cm, cdata = self._check_model, self._check_data
         # Each interval says whether its distance is worth asking: not next to a point
         # whose distance certified nothing (the pair is kept on its own where that is common).
         level = [(lo, hi, self.exact)]
@@ -441,16 +441,13 @@ class CollisionWorld(StateQueries):
                 need = 0.5 * (b - a) - 0.5 * step  # leftovers this short count as free
                 q = self.robot.to_q(x)
                 cover = 0.0
-                if measure and need > 0.5 * step:
+                if need > 0.5 * step:
                     self.distances += 1
                     pin.updateGeometryPlacements(self.model, self.data, gm, gdata, q)
                     cover = max(0.0, weight * self._bounding_distance(pair) - slack)
                     measure = cover > 0.0
-                if cover <= 0.0:
-                    self.checks += 1
-                    pin.updateGeometryPlacements(self.model, self.data, cm, cdata, q)
-                    if pin.computeCollision(cm, cdata, pair):
-                        return row
+                if cover <= 0.0 and self._pair_touches(pair, q):
+                    return row
                 if cover >= need:
                     continue
                 cover *= 1.0 - 1e-9
@@ -467,16 +464,19 @@ class CollisionWorld(StateQueries):
         ``n`` equal stretches, coarse to fine (the points whose index has the most factors of
         two first: 4, 2, 6, then the odd ones, for ``n = 8``): where it is in contact, the
         fractional row index of the first point found; else None."""
-        cm, cdata, model, data, to_q = (self._check_model, self._check_data, self.model,
-                                        self.data, self.robot.to_q)
         width = (b - a) / n
         for i in sorted(range(1, n), key=lambda i: -(i & -i)):
             row, x = at(a + i * width)
-            self.checks += 1
-            pin.updateGeometryPlacements(model, data, cm, cdata, to_q(x))
-            if pin.computeCollision(cm, cdata, pair):
+            if self._pair_touches(pair, self.robot.to_q(x)):
                 return row
         return None
+
+    def _pair_touches(self, pair: int, q: np.ndarray) -> bool:
+        """Do self pair ``pair``'s meshes touch at ``q`` (Pinocchio's coordinates)? One check."""
+        self.checks += 1
+        pin.updateGeometryPlacements(self.model, self.data, self._check_model, self._check_data,
+                                     q)
+        return bool(pin.computeCollision(self._check_model, self._check_data, pair))
 
     def motion_samples(self, x_from: np.ndarray, x_to: np.ndarray, *,
                        resolution_m: float) -> np.ndarray:
