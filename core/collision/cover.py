@@ -198,6 +198,31 @@ class CollisionWorld(StateQueries):
                 return row
         return None
 
+    def segment_screen(self, a: np.ndarray, b: np.ndarray, spacing_m: float) -> bool:
+        """Plain checks of the straight motion from ``a`` to ``b`` (both known free) at
+        evenly spaced points, no two neighbours farther apart than ``spacing_m`` by the
+        per-joint measure (:attr:`motion_radii`), coarse to fine; a point the spheres hold
+        clear needs no check. False at the first point in collision. Not a certificate:
+        between the points the motion is not looked at (:meth:`path_is_free` certifies)."""
+        d = b - a
+        length = float(np.abs(d) @ self._motion_radii)
+        if self.static_collisions:
+            return False
+        if length <= spacing_m:
+            return True
+        n = 1 << max(1, math.ceil(math.log2(length / spacing_m)))
+        order = [k for step in (n >> m for m in range(1, n.bit_length()))
+                 for k in range(step, n, 2 * step)]
+        X = a + (np.array(order, dtype=float) / n)[:, None] * d
+        if self._bound_arrays is not None:
+            bounds = self.clearance_bounds(X, 1e-6, floor=1e-6).tolist()
+        else:
+            bounds = [-math.inf] * len(X)
+        for x, bound in zip(X, bounds, strict=True):
+            if bound < 1e-6 and not self.is_free(x, validate=False):
+                return False
+        return True
+
     def path_is_free(self, X: np.ndarray, *, resolution_m: float,
                      weights: np.ndarray | None = None, ends_free: bool = False,
                      max_margin_m: float = MAX_MARGIN_M) -> bool:

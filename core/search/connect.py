@@ -8,12 +8,14 @@ budget, while a tree that grows towards random configurations crosses it. The pl
 this only after a lattice attempt has spent its share without a plan
 (:func:`core.search.planner.plan_path`), so the problems the lattice solves keep its plans.
 
-Every edge is a straight joint-space motion certified by the collision world's cover at the
-plan's motion resolution, and every node is free and a posture the drives hold against gravity
-(:meth:`core.model.robot.Robot.holds_still`). The path found is shortened (each node joined
-to the farthest later one that a free straight motion reaches) and cut into lattice steps, so
-the smoothing sees the same node spacing as a lattice plan. The random draws come from the
-plan's seed: the same problem gives the same path.
+Every edge of the path given is a straight joint-space motion certified by the collision
+world's cover at the plan's motion resolution, and every node is free and a posture the drives
+hold against gravity (:meth:`core.model.robot.Robot.holds_still`). The trees grow on a cheaper
+screen of their edges and certify only those of the path they meet on (see :func:`connect`).
+The path found is shortened (each node joined to the farthest later one that a free straight
+motion reaches) and cut into lattice steps, so the smoothing sees the same node spacing as a
+lattice plan. The random draws come from the plan's seed: the same problem gives the same
+path.
 """
 
 from __future__ import annotations
@@ -49,14 +51,25 @@ class ConnectOutcome:
     nodes: int  # tree nodes added, both trees
 
 
+#: Spacing (m of robot-point motion, by the per-joint measure) of the plain checks that screen
+#: a tree edge before it joins its tree (:meth:`CollisionWorld.segment_screen`); only the
+#: edges of a path the trees meet on are certified, at the plan's motion resolution. About a
+#: link's width: an edge the screen passes seldom fails its certificate (the first 10
+#: problems of the Fetch's five classes the trees plan: 44 of 50 tables the same as where
+#: every edge was certified as it was made).
+SCREEN_M = 0.16
+
+
 class _Tree:
-    """Nodes ``(n, dof)`` with their parents, grown in place (capacity doubles)."""
+    """Nodes ``(n, dof)`` with their parents, grown in place (capacity doubles); per node,
+    whether the edge from its parent is certified (roots: True)."""
 
     def __init__(self, roots: np.ndarray):
         self.x = np.array(roots, dtype=float)
         self.n = len(roots)
         self.parent = np.full(len(roots), -1, dtype=np.int64)
         self.root = np.arange(len(roots), dtype=np.int64)
+        self.certified = np.ones(len(roots), dtype=bool)
 
     def nearest(self, q: np.ndarray, scale: np.ndarray) -> int:
         """The node nearest to ``q`` in the scaled norm (compiled: the same node as
@@ -68,18 +81,39 @@ class _Tree:
             self.x = np.vstack([self.x, np.empty_like(self.x)])
             self.parent = np.concatenate([self.parent, np.empty_like(self.parent)])
             self.root = np.concatenate([self.root, np.empty_like(self.root)])
+            self.certified = np.concatenate([self.certified, np.empty_like(self.certified)])
         i = self.n
         self.x[i], self.parent[i], self.root[i] = x, parent, self.root[parent]
+        self.certified[i] = False
         self.n += 1
         return i
 
-    def branch(self, i: int) -> np.ndarray:
+    def chain(self, i: int) -> list[int]:
         """The nodes from node ``i`` back to its root, ``i`` first."""
-        rows = []
+        out = []
         while i >= 0:
-            rows.append(self.x[i])
+            out.append(i)
             i = int(self.parent[i])
-        return np.array(rows)
+        return out
+
+    def prune(self, i: int) -> None:
+        """Drop node ``i`` and every node below it (a parent comes before its children)."""
+        n = self.n
+        dead = np.zeros(n, dtype=bool)
+        dead[i] = True
+        parent = self.parent[:n]
+        for k in range(i + 1, n):
+            if parent[k] >= 0 and dead[parent[k]]:
+                dead[k] = True
+        keep = ~dead
+        index = np.cumsum(keep) - 1
+        m = int(keep.sum())
+        kept_parent = parent[keep]
+        self.x[:m] = self.x[:n][keep]
+        self.parent[:m] = np.where(kept_parent >= 0, index[kept_parent], -1)
+        self.root[:m] = self.root[:n][keep]
+        self.certified[:m] = self.certified[:n][keep]
+        self.n = m
 
 
 def connect(world: CollisionWorld, start: np.ndarray, roots: np.ndarray, *,
@@ -97,21 +131,23 @@ def connect(world: CollisionWorld, start: np.ndarray, roots: np.ndarray, *,
     :attr:`CollisionWorld.motion_radii`, scaled to 1 for the largest), so a joint that moves
     the arm far counts for more than a wrist joint. Along every edge the postures
     ``hold_step`` apart must hold still against gravity (:func:`held_along`).
+
+    An edge joins its tree once its end is free and its motion passes the screen
+    (:meth:`CollisionWorld.segment_screen`, :data:`SCREEN_M`); most edges never lie on the
+    path found, and certifying each as it is made was most of the trees' cost. Where the
+    trees meet, every edge of the path is certified at ``resolution_m``; one that fails is
+    cut from its tree with everything grown beyond it, and the trees grow on.
     """
     scale = np.maximum(world.motion_radii, 1e-3)
     scale = scale / float(np.max(scale))
     trees = [_Tree(start[None, :]), _Tree(roots)]
     data = world.robot.model.createData()
-    first = 1 + len(roots)
+    grown = 0
 
-    def added() -> int:
-        return trees[0].n + trees[1].n - first
-
-    def edge_free(a: np.ndarray, b: np.ndarray) -> bool:
+    def edge_screened(a: np.ndarray, b: np.ndarray) -> bool:
         return (world.is_free(b, validate=False)
                 and held_along(world.robot, a, b, hold_step, data)
-                and world.path_is_free(np.array([a, b]), resolution_m=resolution_m,
-                                       ends_free=True))
+                and world.segment_screen(a, b, SCREEN_M))
 
     def toward(tree: _Tree, near: int, q: np.ndarray) -> tuple[np.ndarray, bool]:
         a = tree.x[near]
@@ -120,41 +156,61 @@ def connect(world: CollisionWorld, start: np.ndarray, roots: np.ndarray, *,
             return q, True
         return a + (q - a) * (range_rad / gap), False
 
+    def add(tree: _Tree, b: np.ndarray, near: int) -> int:
+        nonlocal grown
+        grown += 1
+        return tree.add(b, near)
+
     def extend(tree: _Tree, q: np.ndarray) -> int | None:
         near = tree.nearest(q, scale)
         b, _ = toward(tree, near, q)
-        if not edge_free(tree.x[near], b):
+        if not edge_screened(tree.x[near], b):
             return None
-        return tree.add(b, near)
+        return add(tree, b, near)
 
     def reach(tree: _Tree, q: np.ndarray) -> tuple[int | None, bool]:
         """Extend ``tree`` edge by edge towards ``q``: (last node added, whether it is q)."""
         near, last = tree.nearest(q, scale), None
-        while clock() < deadline and added() < max_nodes:
+        while clock() < deadline and grown < max_nodes:
             b, arrived = toward(tree, near, q)
-            if not edge_free(tree.x[near], b):
+            if not edge_screened(tree.x[near], b):
                 return last, False
-            near = last = tree.add(b, near)
+            near = last = add(tree, b, near)
             if arrived:
                 return last, True
         return last, False
 
+    def certify(tree: _Tree, nodes: list[int]) -> bool:
+        """Certify the edges into ``nodes`` (a branch, leaf first) from the root down; cut
+        the first that fails (and what lies beyond it) from the tree."""
+        for i in reversed(nodes):
+            if tree.certified[i]:
+                continue
+            if clock() >= deadline:
+                return False
+            if not world.path_is_free(np.array([tree.x[int(tree.parent[i])], tree.x[i]]),
+                                      resolution_m=resolution_m, ends_free=True):
+                tree.prune(i)
+                return False
+            tree.certified[i] = True
+        return True
+
     a, b = 0, 1
-    while clock() < deadline and added() < max_nodes:
+    while clock() < deadline and grown < max_nodes:
         q = lower + (upper - lower) * rng.random(len(start))
         new = extend(trees[a], q)
         if new is not None:
             last, met = reach(trees[b], trees[a].x[new])
             if met and last is not None:
                 ends = (new, last) if a == 0 else (last, new)
-                forward = trees[0].branch(ends[0])[::-1]
-                backward = trees[1].branch(ends[1])
-                root = int(trees[1].root[ends[1]])
-                # The meeting node is in both branches: keep it once.
-                path = np.vstack([forward, backward[1:]])
-                return ConnectOutcome(path=path, root=root, nodes=added())
+                forward, backward = trees[0].chain(ends[0]), trees[1].chain(ends[1])
+                if certify(trees[0], forward) and certify(trees[1], backward):
+                    root = int(trees[1].root[ends[1]])
+                    # The meeting node is in both branches: keep it once.
+                    path = np.vstack([trees[0].x[forward[::-1]], trees[1].x[backward[1:]]])
+                    return ConnectOutcome(path=path, root=root, nodes=grown)
         a, b = b, a
-    return ConnectOutcome(path=None, root=-1, nodes=added())
+    return ConnectOutcome(path=None, root=-1, nodes=grown)
 
 
 def shortcut(world: CollisionWorld, path: np.ndarray, *, resolution_m: float,

@@ -33,6 +33,39 @@ def test_motion_through_box_is_not_free(arm: Robot) -> None:
     assert world.motion_is_free(a, np.array([-1.5, 0.0, 0.0]), resolution_m=0.01)
 
 
+def test_a_motion_screen_finds_a_box_across_it(arm: Robot) -> None:
+    """The screen's plain checks, 2 cm apart, find a 10 cm box across the motion; a free
+    motion passes; a spacing wider than the motion checks nothing inside it."""
+    world = CollisionWorld(arm, [box_at(0.25, 0.3)])
+    a, b = np.array([-0.5, 0.0, 0.0]), np.array([1.5, 0.0, 0.0])
+    assert not world.segment_screen(a, b, 0.02)
+    assert world.segment_screen(a, np.array([-1.5, 0.0, 0.0]), 0.02)
+    length = float(np.abs(b - a) @ world.motion_radii)
+    checks, bounds = world.checks, world.bounds
+    assert world.segment_screen(a, b, 2.0 * length)
+    assert (world.checks, world.bounds) == (checks, bounds)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), spacing=st.sampled_from([0.02, 0.08, 0.32]))
+def test_a_motion_screen_refuses_only_motions_that_collide(mbm, panda: Robot, seed: int,
+                                                           spacing: float) -> None:
+    """Among a MotionBenchMaker shelf's obstacles, between free Panda postures: a motion the
+    cover certifies free passes the screen, and one the screen refuses is not free (its
+    checks are points of the motion)."""
+    world = CollisionWorld(panda, mbm["bookshelf_small"][0].obstacles)
+    robot = panda
+    rng = np.random.default_rng(seed)
+    ends = [x for x in rng.uniform(robot.lower, robot.upper, size=(40, robot.dof))
+            if world.is_free(x)]
+    for a, b in itertools.pairwise(ends):
+        b = a + 0.6 * (b - a) / max(1.0, float(np.linalg.norm(b - a)))
+        if not world.is_free(b):
+            continue
+        free = world.motion_is_free(a, b, resolution_m=0.01)
+        assert world.segment_screen(a, b, spacing) or not free
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), resolution=st.sampled_from([0.005, 0.01, 0.03]))
 def test_motion_samples_bound_cartesian_displacement(panda: Robot, seed: int,

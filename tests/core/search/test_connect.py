@@ -9,12 +9,13 @@ import time
 import numpy as np
 import pytest
 
+import core.search.connect as connect_module
 from core.collision import CollisionWorld
 from core.errors import InvalidInputError
 from core.model.robot import Robot
 from core.model.scene import Box, Pose
 from core.pipeline import MotionOptions, plan_motion
-from core.search.connect import connect, shortcut
+from core.search.connect import _Tree, connect, shortcut
 from core.search.planner import PlannerOptions, PlanStatus, _turned_roots, plan_path
 from robots.build import build_robot
 from robots.builtin import load_builtin
@@ -43,9 +44,10 @@ def wall_world(panda: Robot) -> tuple[CollisionWorld, np.ndarray, np.ndarray]:
     return world, a, b
 
 
-def grow(world: CollisionWorld, a: np.ndarray, roots: np.ndarray, seed: int = 0):
+def grow(world: CollisionWorld, a: np.ndarray, roots: np.ndarray, seed: int = 0,
+         range_rad: float = 0.5):
     robot = world.robot
-    return connect(world, a, roots, lower=robot.lower, upper=robot.upper, range_rad=0.5,
+    return connect(world, a, roots, lower=robot.lower, upper=robot.upper, range_rad=range_rad,
                    resolution_m=RESOLUTION, rng=np.random.default_rng(seed),
                    deadline=time.perf_counter() + 30.0, clock=time.perf_counter)
 
@@ -62,6 +64,45 @@ def test_the_trees_meet_around_a_wall_with_certified_edges(panda: Robot) -> None
         assert world.motion_is_free(u, v, resolution_m=RESOLUTION)
         assert np.linalg.norm((v - u) * scale) <= 0.5 + 1e-9
     assert np.all(found.path >= panda.lower) and np.all(found.path <= panda.upper)
+
+
+def test_an_edge_the_screen_let_through_is_certified_or_cut(panda: Robot,
+                                                            monkeypatch) -> None:
+    """With a screen too coarse to look inside any edge, and edges long enough to jump the
+    wall, edges through it join the trees; the path they meet on is certified edge by edge,
+    the edges that fail are cut with what grew beyond them, and the path given is still free
+    at the resolution."""
+    world, a, b = wall_world(panda)
+    monkeypatch.setattr(connect_module, "SCREEN_M", 10.0)
+    cut: list[int] = []
+    prune = _Tree.prune
+
+    def counted(tree: _Tree, i: int) -> None:
+        cut.append(i)
+        prune(tree, i)
+
+    monkeypatch.setattr(_Tree, "prune", counted)
+    found = grow(world, a, b[None, :], range_rad=3.0)
+    assert cut and found.path is not None
+    np.testing.assert_array_equal(found.path[0], a)
+    np.testing.assert_array_equal(found.path[-1], b)
+    for u, v in zip(found.path[:-1], found.path[1:], strict=True):
+        assert world.motion_is_free(u, v, resolution_m=RESOLUTION)
+
+
+def test_cutting_a_node_drops_what_grew_beyond_it_and_keeps_the_rest() -> None:
+    tree = _Tree(np.array([[0.0], [10.0]]))
+    parents = [0, 2, 1, 3, 2, 0]  # of nodes 2..7; node 4 hangs on the second root
+    for k, p in enumerate(parents):
+        tree.add(np.array([float(k + 2)]), p)
+    tree.certified[4] = True
+    tree.prune(3)  # node 3 and its child 5 go
+    assert tree.n == 6
+    np.testing.assert_array_equal(tree.x[:6, 0], [0.0, 10.0, 2.0, 4.0, 6.0, 7.0])
+    np.testing.assert_array_equal(tree.parent[:6], [-1, -1, 0, 1, 2, 0])
+    np.testing.assert_array_equal(tree.root[:6], [0, 1, 0, 1, 0, 0])
+    np.testing.assert_array_equal(tree.certified[:6], [True, True, False, True, False, False])
+    assert tree.chain(4) == [4, 2, 0]
 
 
 def test_the_trees_are_seeded(panda: Robot) -> None:
