@@ -179,11 +179,13 @@ def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
     """The search certifies its transitions at 1 cm, the dense check at 5 mm, each covering
     the motion its own way: on these two the dense check met a graze (shallower than the
     search's resolution) even in the node-to-node table of the first plan, and the answer was
-    no_path. The search at the check's resolution finds a plan that holds. (The lattice alone:
-    with the trees, bookshelf_small #88 is planned another way that holds at once.)"""
+    no_path. The search at the check's resolution finds a plan that holds. (The lattice alone,
+    its first attempt 500 expansions as when these were found: with the trees, or with the
+    lattice restarting after 250, bookshelf_small #88 is planned another way that holds at
+    once.)"""
     problem = _problem(mbm, scene, index)
     world = CollisionWorld(panda, problem.obstacles)
-    lattice = PlannerOptions(connect_after=-1)
+    lattice = PlannerOptions(connect_after=-1, restart_expansions=500)
     motion = plan_motion(world, problem.goal_point, problem.start,
                          MotionOptions(planner=lattice, position_margin_rad=margin))
     assert motion.solved and motion.verification is not None and motion.timed is not None
