@@ -31,8 +31,15 @@ from core.errors import InvalidInputError
 __all__ = ["CollisionWorld"]
 
 
+def _coarse_to_fine(n: int) -> list[int]:
+    """The points ``1 .. n - 1`` that cut a stretch into ``n`` equal parts, coarse to fine:
+    those whose index has the most factors of two first (4, 2, 6, then the odd ones, for
+    ``n = 8``), in order among equals."""
+    return sorted(range(1, n), key=lambda i: -(i & -i))
+
+
 #: Where a path's plain probes go (:meth:`CollisionWorld._probe`), in eighths of its length.
-_PROBES = (4, 2, 6, 1, 3, 5, 7)
+_PROBES = tuple(_coarse_to_fine(8))
 
 
 def _check_resolution(resolution_m: float) -> None:
@@ -204,20 +211,16 @@ class CollisionWorld(StateQueries):
         per-joint measure (:attr:`motion_radii`), coarse to fine; a point the spheres hold
         clear needs no check. False at the first point in collision. Not a certificate:
         between the points the motion is not looked at (:meth:`path_is_free` certifies)."""
-        d = b - a
-        length = float(np.abs(d) @ self._motion_radii)
         if self.static_collisions:
             return False
+        d = b - a
+        length = float(np.abs(d) @ self._motion_radii)
         if length <= spacing_m:
             return True
         n = 1 << max(1, math.ceil(math.log2(length / spacing_m)))
-        order = [k for step in (n >> m for m in range(1, n.bit_length()))
-                 for k in range(step, n, 2 * step)]
-        X = a + (np.array(order, dtype=float) / n)[:, None] * d
-        if self._bound_arrays is not None:
-            bounds = self.clearance_bounds(X, 1e-6, floor=1e-6).tolist()
-        else:
-            bounds = [-math.inf] * len(X)
+        X = a + (np.array(_coarse_to_fine(n), dtype=float) / n)[:, None] * d
+        # (-inf where the spheres' bound is not derived: every point then a check.)
+        bounds = self.clearance_bounds(X, 1e-6, floor=1e-6).tolist()
         for x, bound in zip(X, bounds, strict=True):
             if bound < 1e-6 and not self.is_free(x, validate=False):
                 return False
@@ -486,11 +489,10 @@ class CollisionWorld(StateQueries):
     def _pair_checks(self, pair: int, at: Callable[[float], tuple[float, np.ndarray]],
                      a: float, b: float, n: int) -> float | None:
         """Check self pair ``pair``'s meshes at the ``n - 1`` points that cut ``[a, b]`` into
-        ``n`` equal stretches, coarse to fine (the points whose index has the most factors of
-        two first: 4, 2, 6, then the odd ones, for ``n = 8``): where it is in contact, the
-        fractional row index of the first point found; else None."""
+        ``n`` equal stretches, coarse to fine (:func:`_coarse_to_fine`): where it is in
+        contact, the fractional row index of the first point found; else None."""
         width = (b - a) / n
-        for i in sorted(range(1, n), key=lambda i: -(i & -i)):
+        for i in _coarse_to_fine(n):
             row, x = at(a + i * width)
             if self._pair_touches(pair, self.robot.to_q(x)):
                 return row
