@@ -213,7 +213,8 @@ def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: Mo
 T = TypeVar("T")
 
 
-def _curve_is_free(world: CollisionWorld, path: SmoothPath, per_node: int = 8) -> bool:
+def _curve_is_free(world: CollisionWorld, path: SmoothPath, per_node: int = 8, *,
+                   self_pairs: bool = False) -> bool:
     """Does the smoothed curve keep clear at ``per_node`` points per node interval? A quick
     screen before timing, not a certificate: the timed table's own rows are certified by the
     verification, which alone decides; the screen only keeps a curve that cuts into an
@@ -223,10 +224,12 @@ def _curve_is_free(world: CollisionWorld, path: SmoothPath, per_node: int = 8) -
     nodes, and on arms whose near self pairs the spheres never hold apart (a UR5's base and
     upper arm, the UR10's forearm and wrist) every point would otherwise be a full check.
     Certifying the curve here as well cost as much as the verification itself, twice over
-    on every plan, to save a timing on the few curves that collide."""
+    on every plan, to save a timing on the few curves that collide. ``self_pairs``: a full
+    check wherever the spheres do not hold every pair apart, self pairs too (once a table of
+    this plan failed its dense check: the tighter curves that follow pass the same place)."""
     u = np.linspace(0.0, path.length_u, max(2, per_node * round(path.length_u) + 1))
     X = path.evaluate(u)
-    near = world.clearance_bounds(X, 1e-6, floor=1e-6, obstacles_only=True) < 1e-6
+    near = world.clearance_bounds(X, 1e-6, floor=1e-6, obstacles_only=not self_pairs) < 1e-6
     return all(world.is_free(x, validate=False) for x in X[near])
 
 
@@ -263,11 +266,12 @@ def _stop_at_nodes(nodes: np.ndarray, limits: MotionLimits, acceleration: np.nda
 
 
 def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: MotionLimits,
-             acceleration: np.ndarray, options: MotionOptions, chunk: int = 8
-             ) -> tuple[list[TimedPath], int]:
+             acceleration: np.ndarray, options: MotionOptions, chunk: int = 8, *,
+             self_pairs: bool = False) -> tuple[list[TimedPath], int]:
     """The fallback: the plan cut into chunks of ``chunk`` transitions, each smoothed and
     timed rest to rest and kept if it passes the dense check on its own, else timed node to
-    node. Returns the parts and how many chunks went node to node."""
+    node. Returns the parts and how many chunks went node to node. ``self_pairs``: as for
+    :func:`_curve_is_free`."""
     parts: list[TimedPath] = []
     stopped = 0
     robot = world.robot
@@ -278,7 +282,9 @@ def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Moti
         # position limits is not timed.
         timed = (_time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
                                                    acceleration))
-                 if not curve.limit_excess and _curve_is_free(world, curve) else None)
+                 if not curve.limit_excess
+                 and _curve_is_free(world, curve, self_pairs=self_pairs)
+                 else None)
         if timed is not None:
             tau = torques(robot, timed.q, timed.qd, timed.qdd)
             check = _verify(world, timed, tau, limits, options)
@@ -353,6 +359,9 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     ok = False
     # The degrees the fits reached, handed from each smoothing to the tighter next one.
     reached: dict[tuple[int, int], int] = {}
+    # Once a table fails its dense check (most often where a self pair of the smoothed
+    # curve touches, which the screen leaves out), the screen looks at the self pairs too.
+    grazed = False
     while True:
         path = limits.smooth(nodes, step * 0.5**tightened, reached)
 
@@ -362,13 +371,15 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
         # The curve's geometry first: timing it under the torque limits costs far more than
         # checking it, and a curve that cuts into an obstacle is tightened whatever its timing.
         timed_tau = (_time_or_none(lambda: _within_torque(robot, timer, limits.acceleration))
-                     if not path.limit_excess and _curve_is_free(world, path)
+                     if not path.limit_excess
+                     and _curve_is_free(world, path, self_pairs=grazed)
                      else None)
         timed = None
         if timed_tau is not None:
             timed, tau = timed_tau
             check = _verify(world, timed, tau, limits, options)
             ok = check.collision_free and check.limits_ok
+            grazed = grazed or not check.collision_free
         if ok or tightened >= options.tighten_steps:
             break
         tightened += 1
@@ -377,7 +388,7 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
                       fallback=False)
 
     def chunked(acc: np.ndarray) -> TimedPath:
-        parts, _ = _chunked(world, nodes, step, limits, acc, options)
+        parts, _ = _chunked(world, nodes, step, limits, acc, options, self_pairs=grazed)
         return _concatenate(parts, nodes[0])
 
     timed, tau = _within_torque(robot, chunked, limits.acceleration)

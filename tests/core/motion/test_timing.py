@@ -322,3 +322,22 @@ def test_the_speed_bound_is_the_largest_the_limits_leave_room_for(seed: int) -> 
         assert _room_for_acceleration(d1[k], d2[k], x[k] * (1 - 1e-9), a)
         if x[k] < velocity_bound * (1 - 1e-6):
             assert not _room_for_acceleration(d1[k], d2[k], x[k] * (1 + 1e-6), a)
+
+
+def test_the_curve_screen_looks_at_the_self_pairs_only_when_asked(panda: Robot) -> None:
+    """The screen leaves the self pairs to the verification unless asked (once a table of the
+    plan failed its dense check): a curve through a posture where the Panda touches itself
+    passes the plain screen among no obstacles and fails the one that looks."""
+    from core.pipeline import _curve_is_free
+
+    world = CollisionWorld(panda)
+    rng = np.random.default_rng(3)
+    lo, hi = panda.lower, panda.upper
+    touching = next(x for x in rng.uniform(lo, hi, size=(500, panda.dof))
+                    if not world.is_free(x))
+    assert world.colliding_pairs(touching)  # a self pair: there is nothing else
+    nodes = np.array([touching - 1e-3, touching, touching + 1e-3])
+    nodes = np.clip(nodes, lo, hi)
+    curve = smooth(nodes, 1e-3)
+    assert _curve_is_free(world, curve)
+    assert not _curve_is_free(world, curve, self_pairs=True)
