@@ -206,7 +206,7 @@ def _report(rows: list[tuple[str, int, dict[str, Any], dict[str, Any]]], rev: st
              "inside the joint position limits (1e-9 rad); *worst beyond*: the farthest a "
              "table went past a limit; *duration*, *energy*: this "
              "version's over the base's, median over the problems whose tables differ (both "
-             "solved); *fallback*: tables timed in chunks.", "",
+             "solved); *fallback*: tables timed in parts that stop between them.", "",
              "| scene | problems | solved (base / here) | same plan | same table "
              "| Coal checks (base / here) | same counts | search ratio | total ratio "
              "| in limits (base / here) | worst beyond, rad (base / here) | duration | energy "

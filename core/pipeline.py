@@ -5,17 +5,17 @@ smoothing (``core.motion.smoothing``), timing (``core.motion.timing``), dynamics
 (``core.motion.dynamics``) and verification (``core.motion.verification``). A smoothed motion that
 fails the dense collision check is smoothed again with a tighter deviation bound (half the step, up
 to ``tighten_steps`` times; a curve is screened for collisions before it is timed, so a curve that
-cuts into an obstacle costs no timing); if it still fails, the discrete plan is cut into chunks of
-a few transitions, each smoothed and timed from rest to rest, and a chunk whose curve still
-collides is timed node to node (each straight transition was checked by the planner). A motion is
-never returned unverified.
+cuts into an obstacle costs no timing); if it still fails, the discrete plan is timed in parts from
+rest to rest, cut at the node nearest where a part's curve collides and each part smoothed again,
+down to single straight transitions (each checked by the planner), so that the arm stops only near
+where a curve would not hold. A motion is never returned unverified.
 
 Position limits hold for the whole motion like velocity and acceleration limits: the smoother
 takes only curves that stay inside them (``position_margin_rad`` inside, where asked; the
 planner then keeps to the same narrowed limits), a curve it cannot keep inside is tightened
-and then falls back as a colliding one does (chunks, node to node: the straight lines between
-nodes stay inside, since the limits are a box), and the verification checks every row. A table
-that still breaks a limit is never a success: the answer is ``limits_unmet``.
+and then falls back as a colliding one does (parts, down to straight transitions: the straight
+lines between nodes stay inside, since the limits are a box), and the verification checks every
+row. A table that still breaks a limit is never a success: the answer is ``limits_unmet``.
 
 The search certifies its transitions at ``motion_resolution_m`` (1 cm), the dense check at
 ``verify_resolution_m`` (5 mm): where even the node-to-node table fails the finer check, the
@@ -33,7 +33,6 @@ collides, saturates, leaves the position limits or misses the goal, the plan is 
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 import time
 from collections.abc import Callable
@@ -130,7 +129,7 @@ class MotionPlan:
     smoothed: SmoothPath | None = None
     smoothing_bound: float = 0.0
     tightened: int = 0  # how many times the smoothing bound was halved
-    fallback: bool = False  # timed in chunks (and node to node where needed), not as one curve
+    fallback: bool = False  # timed in parts that stop between them, not as one curve
     energy_j: float = 0.0
     verification: Verification | None = None
     control: ControlOutcome | None = None
@@ -227,10 +226,19 @@ def _curve_is_free(world: CollisionWorld, path: SmoothPath, per_node: int = 8, *
     on every plan, to save a timing on the few curves that collide. ``self_pairs``: a full
     check wherever the spheres do not hold every pair apart, self pairs too (once a table of
     this plan failed its dense check: the tighter curves that follow pass the same place)."""
+    return _curve_collision(world, path, per_node, self_pairs=self_pairs) is None
+
+
+def _curve_collision(world: CollisionWorld, path: SmoothPath, per_node: int = 8, *,
+                     self_pairs: bool = False) -> float | None:
+    """:func:`_curve_is_free`'s screen: the curve parameter (node index) of the first
+    screened point in collision, or None."""
     u = np.linspace(0.0, path.length_u, max(2, per_node * round(path.length_u) + 1))
     X = path.evaluate(u)
-    near = world.clearance_bounds(X, 1e-6, floor=1e-6, obstacles_only=not self_pairs) < 1e-6
-    return all(world.is_free(x, validate=False) for x in X[near])
+    near = np.flatnonzero(
+        world.clearance_bounds(X, 1e-6, floor=1e-6, obstacles_only=not self_pairs) < 1e-6)
+    return next((float(u[k]) for k in near.tolist() if not world.is_free(X[k], validate=False)),
+                None)
 
 
 def _time_or_none(make: Callable[[], T]) -> T | None:
@@ -258,42 +266,51 @@ def _concatenate(parts: list[TimedPath], first: np.ndarray) -> TimedPath:
                      qdd=np.vstack(qdd), duration_s=offset)
 
 
-def _stop_at_nodes(nodes: np.ndarray, limits: MotionLimits, acceleration: np.ndarray,
-                   period: float) -> list[TimedPath]:
-    """Each straight transition timed rest to rest."""
-    return [limits.time(smooth(np.array([a, b]), 1.0), period, acceleration)
-            for a, b in itertools.pairwise(nodes) if not np.allclose(a, b)]
-
-
-def _chunked(world: CollisionWorld, nodes: np.ndarray, step: float, limits: MotionLimits,
-             acceleration: np.ndarray, options: MotionOptions, chunk: int = 8, *,
-             self_pairs: bool = False) -> tuple[list[TimedPath], int]:
-    """The fallback: the plan cut into chunks of ``chunk`` transitions, each smoothed and
-    timed rest to rest and kept if it passes the dense check on its own, else timed node to
-    node. Returns the parts and how many chunks went node to node. ``self_pairs``: as for
-    :func:`_curve_is_free`."""
+def _in_parts(world: CollisionWorld, nodes: np.ndarray, step: float, limits: MotionLimits,
+              acceleration: np.ndarray, options: MotionOptions, *, self_pairs: bool = False,
+              whole: SmoothPath | None = None) -> tuple[list[TimedPath], int]:
+    """The fallback: the plan ``nodes`` timed from rest to rest in parts, each smoothed on its
+    own (bound from ``step``) and kept where it holds. A part whose curve collides at a
+    screened point (:func:`_curve_collision`) is cut at the node nearest the first such
+    point, one whose table meets a collision in its dense check at the node nearest that,
+    one that leaves the position bounds or cannot be timed in the middle; each side is tried
+    again, down to single transitions timed straight (each checked by the planner). So the
+    arm stops only near where a curve would not hold, not every few nodes. ``whole``: the
+    curve of all of ``nodes``, where made already; ``self_pairs``: as for
+    :func:`_curve_is_free`. Returns the parts in order and how many cuts were made."""
     parts: list[TimedPath] = []
-    stopped = 0
+    cuts = 0
     robot = world.robot
-    for a in range(0, len(nodes) - 1, chunk):
-        sub = nodes[a:min(a + chunk, len(nodes) - 1) + 1]
-        curve = limits.smooth(sub, step)
-        # Screened first, as in plan_motion: a chunk whose curve collides or leaves the
-        # position limits is not timed.
-        timed = (_time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
-                                                   acceleration))
-                 if not curve.limit_excess
-                 and _curve_is_free(world, curve, self_pairs=self_pairs)
-                 else None)
-        if timed is not None:
-            tau = torques(robot, timed.q, timed.qd, timed.qdd)
-            check = _verify(world, timed, tau, limits, options)
-            if check.collision_free and check.position_ok:
-                parts.append(timed)
-                continue
-        stopped += 1
-        parts.extend(_stop_at_nodes(sub, limits, acceleration, options.sample_period_s))
-    return parts, stopped
+    todo: list[tuple[int, int, SmoothPath | None]] = [(0, len(nodes) - 1, whole)]
+    while todo:
+        a, b, curve = todo.pop()
+        sub = nodes[a:b + 1]
+        if b - a == 1:
+            if not np.allclose(sub[0], sub[1]):
+                parts.append(limits.time(smooth(sub, 1.0), options.sample_period_s,
+                                         acceleration))
+            continue
+        if curve is None:
+            curve = limits.smooth(sub, step)
+        at = (None if curve.limit_excess
+              else _curve_collision(world, curve, self_pairs=self_pairs))
+        if not curve.limit_excess and at is None:
+            timed = _time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
+                                                      acceleration))
+            if timed is not None:
+                tau = torques(robot, timed.q, timed.qd, timed.qdd)
+                check = _verify(world, timed, tau, limits, options)
+                if check.collision_free and check.position_ok:
+                    parts.append(timed)
+                    continue
+                if check.collision_at_s is not None:
+                    row = min(int(np.searchsorted(timed.t, check.collision_at_s)),
+                              len(timed.t) - 1)
+                    at = float(np.argmin(np.linalg.norm(sub - timed.q[row], axis=1)))
+        cut = (b - a) // 2 if at is None else min(max(1, round(at)), b - a - 1)
+        cuts += 1
+        todo.extend([(a + cut, b, None), (a, a + cut, None)])  # the first side next
+    return parts, cuts
 
 
 def _within_torque(robot: Robot, timer: Callable[[np.ndarray], TimedPath], acceleration: np.ndarray,
@@ -336,7 +353,7 @@ def _margin_world(world: CollisionWorld, start: np.ndarray, margin: float) -> Co
 @dataclass(frozen=True)
 class Timing:
     """A discrete plan timed: the table, its torques and check, the curve it follows (None
-    where it was timed in chunks), how often the bound was halved, and whether it fell back."""
+    where it was timed in parts), how often the bound was halved, and whether it fell back."""
 
     timed: TimedPath
     tau: np.ndarray
@@ -349,7 +366,7 @@ class Timing:
 def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: MotionLimits,
                options: MotionOptions) -> Timing:
     """The discrete plan ``nodes`` (lattice step ``step``) smoothed, timed, given torques and
-    checked; tightened and then timed in chunks where the curve collides, leaves the position
+    checked; tightened and then timed in parts where the curve collides, leaves the position
     bounds or breaks a limit (see the module docstring). The answer's check says whether the
     table holds; the caller decides what a failed one means."""
     robot = world.robot
@@ -364,6 +381,8 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     grazed = False
     while True:
         path = limits.smooth(nodes, step * 0.5**tightened, reached)
+        if not tightened:
+            whole = path  # the fallback's first curve
 
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
             return limits.time(path, options.sample_period_s, acc)
@@ -387,11 +406,12 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
         return Timing(timed=timed, tau=tau, check=check, smoothed=path, tightened=tightened,
                       fallback=False)
 
-    def chunked(acc: np.ndarray) -> TimedPath:
-        parts, _ = _chunked(world, nodes, step, limits, acc, options, self_pairs=grazed)
+    def in_parts(acc: np.ndarray) -> TimedPath:
+        parts, _ = _in_parts(world, nodes, step, limits, acc, options, self_pairs=grazed,
+                             whole=whole)
         return _concatenate(parts, nodes[0])
 
-    timed, tau = _within_torque(robot, chunked, limits.acceleration)
+    timed, tau = _within_torque(robot, in_parts, limits.acceleration)
     return Timing(timed=timed, tau=tau, check=_verify(world, timed, tau, limits, options),
                   smoothed=None, tightened=tightened, fallback=True)
 
@@ -493,8 +513,8 @@ def plan_motion(world: CollisionWorld, goal: np.ndarray, start: np.ndarray,
     check = dataclasses.replace(check, min_clearance_m=table_clearance(world, timed.q))
     energy = mechanical_energy(timed.t, timed.qd, tau)
     message = plan.message + ("; no smoothed path passed the collision check: the plan is "
-                              "timed in chunks that stop between them, node to node where "
-                              "a chunk's curve collides" if fallback else "")
+                              "timed in parts that stop between them, cut where a part's "
+                              "curve collides" if fallback else "")
     if control is not None and control.retimed:
         message += (f"; timed at {100 * 0.5**control.retimed:g}% of the velocity and "
                     "acceleration limits, where the simulated control loop passed")

@@ -565,7 +565,8 @@ class Smoothing(BaseModel):
     max_deviation_rad: float | None
     bound_rad: float = Field(description="half the lattice cell's diagonal (after tightening)")
     tightened: int
-    fallback: bool = Field(description="timed in chunks that stop between them")
+    fallback: bool = Field(description="timed in parts that stop between them, cut where a "
+                           "curve would not hold")
 
 
 class PlanVerification(BaseModel):

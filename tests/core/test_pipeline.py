@@ -15,7 +15,7 @@ from core.collision import CollisionWorld
 from core.errors import InvalidInputError
 from core.model.robot import Robot
 from core.motion.smoothing import LIMIT_TOLERANCE
-from core.pipeline import MotionOptions, motion_limits, plan_motion, time_nodes
+from core.pipeline import MotionOptions, _margin_world, motion_limits, plan_motion, time_nodes
 from core.search import PlannerOptions, PlanStatus, plan_path
 from robots.build import build_robot
 from tests.core.motion.paths import ROBOTS, fetch_problem, path_into_limits, robot_named
@@ -153,7 +153,7 @@ def test_a_goal_gravity_holds_beyond_the_limit_is_not_planned_to() -> None:
 @given(seed=st.integers(0, 2**32 - 1))
 def test_random_paths_along_the_limits_give_tables_inside_them(name: str, seed: int) -> None:
     """The whole way from discrete plan to table (smoothing held within the limits, the
-    tightening, the chunks and the node-to-node fall-back) on random paths pressed into the
+    tightening, the fall-back's parts and straight transitions) on random paths pressed into the
     limits: every row inside (so the straight motion between rows too), the ends exact, the
     deviation within its bound."""
     robot = robot_named(name)
@@ -171,30 +171,27 @@ def test_random_paths_along_the_limits_give_tables_inside_them(name: str, seed: 
         assert timing.smoothed.max_deviation <= timing.smoothed.bound
 
 
-@pytest.mark.parametrize(("scene", "index", "margin"), [("bookshelf_small", 88, 0.0),
-                                                        ("table_pick", 9, 0.1)])
 def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
-        panda: Robot, mbm: dict[str, list[MbmProblem]], scene: str, index: int,
-        margin: float) -> None:
+        panda: Robot, mbm: dict[str, list[MbmProblem]]) -> None:
     """The search certifies its transitions at 1 cm, the dense check at 5 mm, each covering
-    the motion its own way: on these two the dense check met a graze (shallower than the
-    search's resolution) even in the node-to-node table of the first plan, and the answer was
-    no_path. The search at the check's resolution finds a plan that holds. (The lattice alone,
-    its first attempt 500 expansions as when these were found: with the trees, or with the
-    lattice restarting after 250, bookshelf_small #88 is planned another way that holds at
-    once.)"""
-    problem = _problem(mbm, scene, index)
+    the motion its own way: on table_pick #9 (with a 0.1 rad position margin) the dense check
+    meets a graze, shallower than the search's resolution, in every table of the first plan,
+    down to the fall-back's straight transitions. The search at the check's resolution finds
+    a plan that holds. (The lattice alone, its first attempt 500 expansions as when this was
+    found. Bookshelf_small #88 grazed so too until the fall-back cut its plan only where a
+    curve would not hold: its first plan's table now holds.)"""
+    problem = _problem(mbm, "table_pick", 9)
     world = CollisionWorld(panda, problem.obstacles)
     lattice = PlannerOptions(connect_after=-1, restart_expansions=500)
-    motion = plan_motion(world, problem.goal_point, problem.start,
-                         MotionOptions(planner=lattice, position_margin_rad=margin))
+    options = MotionOptions(planner=lattice, position_margin_rad=0.1)
+    motion = plan_motion(world, problem.goal_point, problem.start, options)
     assert motion.solved and motion.verification is not None and motion.timed is not None
     assert motion.verification.collision_free and motion.verification.limits_ok
-    # Searched at the check's resolution: the first plan (the default search) is not it.
-    first = plan_path(world, problem.goal_point, problem.start,
-                      lattice) if margin == 0.0 else None
-    if first is not None:
-        assert not np.array_equal(first.waypoints, motion.plan.waypoints)
+    # Searched at the check's resolution: the first plan (the default search, in the world
+    # of the narrowed limits) is not it.
+    narrowed = _margin_world(world, problem.start, options.position_margin_rad)
+    first = plan_path(narrowed, problem.goal_point, problem.start, lattice)
+    assert first.solved and not np.array_equal(first.waypoints, motion.plan.waypoints)
 
 
 def test_the_fetch_reaches_a_goal_its_torso_lift_brings_within_reach() -> None:

@@ -239,25 +239,36 @@ def test_a_robot_without_acceleration_limits_needs_them_in_the_request() -> None
     assert err.value.field == "acceleration_limit"
 
 
-def test_the_fallback_times_a_colliding_chunk_node_to_node() -> None:
-    from core.pipeline import MotionLimits, _chunked, _concatenate
+@pytest.mark.parametrize("per_leg", [3, 9])
+def test_the_fallback_cuts_the_plan_where_its_curve_collides_and_nowhere_else(
+        per_leg: int) -> None:
+    """The two-link arm turns its second joint, then its first, round a post that the
+    straight line between the plan's ends runs into. Timed in parts, the table keeps clear
+    of the post, stops only at nodes (each part from rest to rest), and in fewer parts than
+    the plan has transitions: node to node only where a curve would not hold."""
+    from core.pipeline import MotionLimits, _concatenate, _curve_collision, _in_parts
 
     arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
-    nodes = np.array([[0.0, 0.0], [0.0, 0.6], [0.0, 1.2], [0.6, 1.2], [1.2, 1.2]])
+    leg = np.linspace(0.0, 1.2, per_leg)
+    nodes = np.vstack([np.c_[np.zeros(per_leg), leg], np.c_[leg[1:], np.full(per_leg - 1, 1.2)]])
     post = Box(name="post", pose=Pose(position=np.array([0.0, 0.9, 0.0])),
                size=np.array([0.06, 0.06, 0.3]))
     world = CollisionWorld(arm, [post])
+    assert world.path_is_free(nodes, resolution_m=0.005)  # the plan itself keeps clear
     velocity, acceleration = arm.velocity_limit, np.array([4.0, 4.0])
-    # A bound so loose that the chunk's curve is the straight line, which hits the post.
-    limits = MotionLimits(velocity=velocity, acceleration=acceleration, jerk=None, lower=arm.lower,
-                     upper=arm.upper, bounds=(arm.lower, arm.upper))
-    parts, stopped = _chunked(world, nodes, 2.0, limits, acceleration, MotionOptions())
-    assert stopped == 1 and len(parts) == len(nodes) - 1
+    # A bound so loose that each part's curve is the straight line between its ends.
+    limits = MotionLimits(velocity=velocity, acceleration=acceleration, jerk=None,
+                          lower=arm.lower, upper=arm.upper, bounds=(arm.lower, arm.upper))
+    assert _curve_collision(world, limits.smooth(nodes, 2.0)) is not None
+    parts, cuts = _in_parts(world, nodes, 2.0, limits, acceleration, MotionOptions())
+    assert cuts >= 1 and len(parts) == cuts + 1 <= len(nodes) - 2
+    ends = [p.q[0] for p in parts] + [parts[-1].q[-1]]
+    for end in ends:  # every part starts and ends at a node, at rest
+        assert np.min(np.linalg.norm(nodes - end, axis=1)) < 1e-9
+    for part in parts:
+        assert np.allclose(part.qd[0], 0.0) and np.allclose(part.qd[-1], 0.0)
     timed = _concatenate(parts, nodes[0])
     check_table(timed, nodes, velocity, acceleration)
-    for node in nodes:  # it stops at every node
-        k = int(np.argmin(np.linalg.norm(timed.q - node, axis=1)))
-        assert np.allclose(timed.q[k], node) and np.allclose(timed.qd[k], 0.0)
     tau = torques(arm, timed.q, timed.qd, timed.qdd)
     assert verify(world, timed.t, timed.q, timed.qd, timed.qdd, tau, velocity=velocity,
                   acceleration=acceleration, effort=arm.effort_limit).collision_free
