@@ -77,7 +77,9 @@ class MotionOptions:
     jerk_limit: tuple[float, ...] | None = None  # rad/s^3 per joint
     sample_period_s: float = 0.01
     verify_resolution_m: float = 0.005
-    tighten_steps: int = 3
+    # How often the smoothing bound is halved before the plan is timed in parts: the
+    # tighter curves were often slower than parts stopping where a curve would not hold.
+    tighten_steps: int = 1
     position_margin_rad: float = 0.0  # rad (m for sliding joints) kept inside every limit
     control: ControlOptions | None = None  # synthesise a control law and simulate the loop
 
