@@ -319,15 +319,30 @@ def _within_torque(robot: Robot, timer: Callable[[np.ndarray], TimedPath], accel
                    tries: int = 4) -> tuple[TimedPath, np.ndarray]:
     """Time with ``timer(acceleration)``, then lower the acceleration limits while the torques
     (RNEA) exceed the effort limits. The timing knows velocities and accelerations only; the
-    torque that acceleration causes shrinks with it (gravity's share does not)."""
+    torque that acceleration causes shrinks with it (gravity's share does not): each retry
+    scales the limits so that, where a torque exceeds its limit, the share above what gravity
+    alone needs there would fit (3% to spare), and never by less than the worst ratio. (By
+    the ratio alone, a joint that holds most of its limit against gravity took more than the
+    tries: 1.002 times the limit after the fourth.)"""
     acc = np.asarray(acceleration, dtype=float)
+    effort = robot.effort_limit
     for _ in range(tries):
         timed = timer(acc)
         tau = torques(robot, timed.q, timed.qd, timed.qdd)
-        worst = float(np.max(np.abs(tau) / robot.effort_limit))
+        ratio = np.abs(tau) / effort
+        worst = float(np.max(ratio))
         if worst <= 1.0:
             break
-        acc = acc * 0.97 / worst
+        rows = np.flatnonzero(np.any(ratio > 1.0, axis=1))
+        still = np.zeros((len(rows), robot.dof))
+        gravity = torques(robot, timed.q[rows], still, still)
+        over = ratio[rows] > 1.0
+        moving = np.abs(tau[rows] - gravity)[over]
+        room = (effort - np.abs(gravity))[over]
+        scale = min(1.0 / worst, float(np.min(room / np.maximum(moving, 1e-12))))
+        if scale <= 0.0:
+            break  # gravity alone needs more than the limit there: no timing helps
+        acc = acc * 0.97 * scale
     return timed, tau
 
 

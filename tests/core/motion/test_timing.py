@@ -17,7 +17,7 @@ from core.model.robot import Robot
 from core.model.scene import Box, Pose
 from core.motion.dynamics import mechanical_energy, torques
 from core.motion.smoothing import smooth
-from core.motion.timing import table_jerk, time_path
+from core.motion.timing import TimedPath, table_jerk, time_path
 from core.motion.verification import verify
 from core.pipeline import MotionOptions, plan_motion
 from robots.build import build_robot
@@ -230,6 +230,26 @@ def test_torque_limits_hold_by_lowering_the_acceleration() -> None:
     assert motion.solved, motion.message
     assert motion.verification.limits_ok
     assert np.max(motion.verification.worst_torque) <= 1.0
+
+
+def test_torque_limits_hold_where_gravity_takes_most_of_the_drive() -> None:
+    """5.5 kg at 0.5 m held near horizontal: gravity needs 27 of the drive's 30 N m, so only
+    the share above it shrinks with the acceleration; the lowered limits must make room for
+    that share within the tries (by the worst ratio alone they did not)."""
+    from core.pipeline import _within_torque
+
+    robot = build_robot(pendulum_urdf(mass=5.5, length=0.5), name="p", ee_frame="tip")
+    curve = smooth(np.array([[0.0], [-0.15], [-0.3]]), 0.1)
+
+    def timer(acc: np.ndarray) -> TimedPath:
+        return time_path(curve, velocity=robot.velocity_limit, acceleration=acc)
+
+    fast = timer(np.array([100.0]))
+    tau = torques(robot, fast.q, fast.qd, fast.qdd)
+    assert np.max(np.abs(tau)) / 30.0 > 4.0  # premise: far above the limit at first
+    timed, tau = _within_torque(robot, timer, np.array([100.0]))
+    assert np.max(np.abs(tau)) <= 30.0
+    np.testing.assert_allclose(tau, torques(robot, timed.q, timed.qd, timed.qdd))
 
 
 def test_a_robot_without_acceleration_limits_needs_them_in_the_request() -> None:
