@@ -77,9 +77,9 @@ class MotionOptions:
     jerk_limit: tuple[float, ...] | None = None  # rad/s^3 per joint
     sample_period_s: float = 0.01
     verify_resolution_m: float = 0.005
-    # How often the smoothing bound is halved before the plan is timed in parts: the
-    # tighter curves were often slower than parts stopping where a curve would not hold.
-    tighten_steps: int = 1
+    # How often the smoothing bound is halved before the plan is timed in parts (from
+    # PARTS_FROM halvings on, a curve that holds is compared with the parts).
+    tighten_steps: int = 3
     position_margin_rad: float = 0.0  # rad (m for sliding joints) kept inside every limit
     control: ControlOptions | None = None  # synthesise a control law and simulate the loop
 
@@ -419,18 +419,30 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
         if ok or tightened >= options.tighten_steps:
             break
         tightened += 1
-    if ok and timed is not None:
-        return Timing(timed=timed, tau=tau, check=check, smoothed=path, tightened=tightened,
-                      fallback=False)
 
     def in_parts(acc: np.ndarray) -> TimedPath:
         parts, _ = _in_parts(world, nodes, step, limits, acc, options, self_pairs=grazed,
                              whole=whole)
         return _concatenate(parts, nodes[0])
 
+    curve = (Timing(timed=timed, tau=tau, check=check, smoothed=path, tightened=tightened,
+                    fallback=False) if ok and timed is not None else None)
+    if curve is not None and tightened < PARTS_FROM:
+        return curve
+    # A curve this tight follows the lattice's corners and is often slower than the plan
+    # in parts: the shorter table of the two is kept.
     timed, tau = _within_torque(robot, in_parts, limits.acceleration)
-    return Timing(timed=timed, tau=tau, check=_verify(world, timed, tau, limits, options),
-                  smoothed=None, tightened=tightened, fallback=True)
+    split = Timing(timed=timed, tau=tau, check=_verify(world, timed, tau, limits, options),
+                   smoothed=None, tightened=tightened, fallback=True)
+    if curve is not None and not (split.check.collision_free and split.check.limits_ok
+                                  and split.timed.duration_s < curve.timed.duration_s):
+        return curve
+    return split
+
+
+#: From this many halvings of the smoothing bound on, a curve that holds is compared with the
+#: plan timed in parts (:func:`_in_parts`), and the shorter table kept.
+PARTS_FROM = 2
 
 
 def _closed_loop(world: CollisionWorld, timing: Timing, limits: MotionLimits, goal: np.ndarray,

@@ -194,6 +194,32 @@ def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
     assert first.solved and not np.array_equal(first.waypoints, motion.plan.waypoints)
 
 
+def test_a_curve_held_only_after_halvings_gives_way_to_the_parts_where_they_are_shorter(
+        panda: Robot, mbm: dict[str, list[MbmProblem]], monkeypatch: pytest.MonkeyPatch
+        ) -> None:
+    """Table_under_pick #9's curve holds only after the bound is halved twice or more; the
+    plan timed in parts is then compared with it and the shorter table kept (here the curve:
+    the parts stop where the curve halved once collides)."""
+    import core.pipeline as pipeline
+
+    problem = _problem(mbm, "table_under_pick", 9)
+    world = CollisionWorld(panda, problem.obstacles)
+    plan = plan_path(world, problem.goal_point, problem.start, PlannerOptions())
+    limits = motion_limits(panda, MotionOptions())
+
+    def timing(options: MotionOptions) -> pipeline.Timing:
+        return time_nodes(world, plan.waypoints, plan.step_rad, limits, options)
+
+    kept = timing(MotionOptions())
+    parts = timing(MotionOptions(tighten_steps=1))  # the parts after one halving
+    monkeypatch.setattr(pipeline, "PARTS_FROM", 99)
+    curve = timing(MotionOptions())  # the tightest curve that holds, not compared
+    assert parts.fallback and not curve.fallback and curve.tightened >= 2
+    for t in (kept, parts, curve):
+        assert t.check.collision_free and t.check.limits_ok
+    assert kept.timed.duration_s == min(parts.timed.duration_s, curve.timed.duration_s)
+
+
 def test_the_fetch_reaches_a_goal_its_torso_lift_brings_within_reach() -> None:
     """Fetch table_pick #2 was answered goal_unreachable (1.07 m from the first joint, beyond
     a reach of 1.0 m) though MotionBenchMaker's own goal configuration puts the gripper there:
