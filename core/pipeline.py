@@ -18,7 +18,7 @@ lines between nodes stay inside, since the limits are a box), and the verificati
 row. A table that still breaks a limit is never a success: the answer is ``limits_unmet``.
 
 The search certifies its transitions at ``motion_resolution_m`` (1 cm), the dense check at
-``verify_resolution_m`` (5 mm): where even the node-to-node table fails the finer check, the
+``verify_resolution_m`` (5 mm): where even the fall-back's table fails the finer check, the
 search runs again at the check's resolution, and where that plan grazes too, once more with the
 obstacles kept half that resolution further away (``margin_m``): between two checks no robot
 point moves more than the resolution, so every point of such a plan's straight transitions
