@@ -270,30 +270,34 @@ def _concatenate(parts: list[TimedPath], first: np.ndarray) -> TimedPath:
 
 def _in_parts(world: CollisionWorld, nodes: np.ndarray, step: float, limits: MotionLimits,
               acceleration: np.ndarray, options: MotionOptions, *, self_pairs: bool = False,
-              whole: SmoothPath | None = None) -> tuple[list[TimedPath], int]:
+              curves: dict[tuple[int, int], SmoothPath] | None = None
+              ) -> tuple[list[TimedPath], int]:
     """The fallback: the plan ``nodes`` timed from rest to rest in parts, each smoothed on its
     own (bound from ``step``) and kept where it holds. A part whose curve collides at a
     screened point (:func:`_curve_collision`) is cut at the node nearest the first such
     point, one whose table meets a collision in its dense check at the node nearest that,
     one that leaves the position bounds or cannot be timed in the middle; each side is tried
     again, down to single transitions timed straight (each checked by the planner). So the
-    arm stops only near where a curve would not hold, not every few nodes. ``whole``: the
-    curve of all of ``nodes``, where made already; ``self_pairs``: as for
-    :func:`_curve_is_free`. Returns the parts in order and how many cuts were made."""
+    arm stops only near where a curve would not hold, not every few nodes. ``curves``: the
+    curves made so far, by first and last node (filled in here: a retry at lower
+    accelerations smooths nothing again); ``self_pairs``: as for :func:`_curve_is_free`.
+    Returns the parts in order and how many cuts were made."""
     parts: list[TimedPath] = []
     cuts = 0
     robot = world.robot
-    todo: list[tuple[int, int, SmoothPath | None]] = [(0, len(nodes) - 1, whole)]
+    curves = {} if curves is None else curves
+    todo = [(0, len(nodes) - 1)]
     while todo:
-        a, b, curve = todo.pop()
+        a, b = todo.pop()
         sub = nodes[a:b + 1]
         if b - a == 1:
             if not np.allclose(sub[0], sub[1]):
                 parts.append(limits.time(smooth(sub, 1.0), options.sample_period_s,
                                          acceleration))
             continue
+        curve = curves.get((a, b))
         if curve is None:
-            curve = limits.smooth(sub, step)
+            curve = curves[(a, b)] = limits.smooth(sub, step)
         at = (None if curve.limit_excess
               else _curve_collision(world, curve, self_pairs=self_pairs))
         if not curve.limit_excess and at is None:
@@ -311,7 +315,7 @@ def _in_parts(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mot
                     at = float(np.argmin(np.linalg.norm(sub - timed.q[row], axis=1)))
         cut = (b - a) // 2 if at is None else min(max(1, round(at)), b - a - 1)
         cuts += 1
-        todo.extend([(a + cut, b, None), (a, a + cut, None)])  # the first side next
+        todo.extend([(a + cut, b), (a, a + cut)])  # the first side next
     return parts, cuts
 
 
@@ -399,7 +403,7 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     while True:
         path = limits.smooth(nodes, step * 0.5**tightened, reached)
         if not tightened:
-            whole = path  # the fallback's first curve
+            curves = {(0, len(nodes) - 1): path}  # the fallback's first curve
 
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
             return limits.time(path, options.sample_period_s, acc)
@@ -422,7 +426,7 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
 
     def in_parts(acc: np.ndarray) -> TimedPath:
         parts, _ = _in_parts(world, nodes, step, limits, acc, options, self_pairs=grazed,
-                             whole=whole)
+                             curves=curves)
         return _concatenate(parts, nodes[0])
 
     curve = (Timing(timed=timed, tau=tau, check=check, smoothed=path, tightened=tightened,
