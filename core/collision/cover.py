@@ -25,6 +25,7 @@ from core.collision._kernels import (
     chain_speed_bounds,
     pair_weights,
 )
+from core.collision.revolved import RevolvedPair
 from core.collision.state import StateQueries
 from core.errors import InvalidInputError
 
@@ -322,7 +323,7 @@ class CollisionWorld(StateQueries):
             own = np.abs(steps) @ self._pair_radii[:, list(self._own_pairs)]
         return self._cover(float(s[-1]), at, resolution_m, max_margin_m,
                            scales=self._pair_scales(steps, np.diff(s)), own_measure=own,
-                           marks=marks)
+                           marks=marks, rows=X)
 
     def _segment_cover(self, a: np.ndarray, d: np.ndarray, total: float, resolution_m: float,
                        max_margin_m: float, clear_ends: tuple[float, float] = (0.0, 0.0),
@@ -348,7 +349,7 @@ class CollisionWorld(StateQueries):
                resolution_m: float, max_margin_m: float, lo: float = 0.0,
                hi: float | None = None, scales: np.ndarray | None = None,
                own_measure: np.ndarray | None = None, marks: list[float] | None = None,
-               moved: int | None = None) -> float | None:
+               moved: int | None = None, rows: np.ndarray | None = None) -> float | None:
         """The covering of :meth:`path_collision`: ``at(u)`` gives the fractional row index
         and the configuration at measure ``u`` in ``[0, length]``; only ``[lo, hi]`` needs
         covering (the rest is known clear; by default the whole path). ``scales``: the self
@@ -421,8 +422,10 @@ class CollisionWorld(StateQueries):
         for j, pair in enumerate(own):
             if own_measure is not None and marks is not None:
                 # A polyline (``marks``: its rows' measure): the pair covered in its own.
+                knots = np.concatenate([[0.0], np.cumsum(own_measure[:, j])])
                 hit = self._pair_cover(pair, 1.0, _remeasured(at, marks, own_measure[:, j]),
-                                       resolution_m, 0.0, float(np.sum(own_measure[:, j])))
+                                       resolution_m, 0.0, float(knots[-1]),
+                                       knots=knots.tolist(), rows=rows)
             elif math.isfinite(own_weights[j]):
                 hit = self._pair_cover(pair, own_weights[j], at, resolution_m, lo,
                                        length if hi is None else hi)
@@ -434,21 +437,103 @@ class CollisionWorld(StateQueries):
 
     def _pair_cover(self, pair: int, weight: float,
                     at: Callable[[float], tuple[float, np.ndarray]], resolution_m: float,
-                    lo: float, hi: float) -> float | None:
+                    lo: float, hi: float, knots: list[float] | None = None,
+                    rows: np.ndarray | None = None) -> float | None:
         """:meth:`_cover` of ``[lo, hi]`` for the self pair ``pair`` alone, whose distance
-        counts ``weight`` times in the path's measure (:meth:`_pair_scales`): where the pair's
-        distance geometry keeps it apart (hulls or pieces, never more than the meshes'
-        distance), that distance certifies its stretch; the rest is halved, the pair's meshes
-        checked at each midpoint, and once a distance there certified nothing, checked at even
-        points (:meth:`_pair_checks`), until no stretch between two checked points moves the
-        pair by more than ``resolution_m`` (a measure of ``resolution_m`` times the weight). The
-        same guarantee as the whole robot's cover, for this pair, at the cost of its own
-        queries: a pair whose hulls or pieces overlap while its meshes keep a few millimetres
-        apart (a UR5's base and upper arm) would otherwise bring the whole robot's cover down
-        to the resolution, each point a check of every pair."""
+        counts ``weight`` times in the path's measure (:meth:`_pair_scales`): see
+        :meth:`_stretch_cover`. ``knots``: the measures at which ``at`` reaches the rows of
+        a polyline, ``rows`` ``(K, dof)``, from the first (``lo = 0``) to the last (``hi``);
+        by default ``at`` runs straight from ``lo`` to ``hi``.
+
+        A pair mapped over one joint (:mod:`core.collision.revolved`) is certified by its map
+        on every segment whose two ends lie inside the same interval of the map (the joint's
+        angle moves straight between them, so it stays inside): only its rest, where it has
+        one, is covered there; the other segments are covered as any pair's."""
+        mapped = self._revolved_of.get(pair)
+        if mapped is None:
+            return self._stretch_cover(weight, at, resolution_m, lo, hi,
+                                       *self._pair_queries(pair))
+        if knots is None or rows is None:
+            marks = [lo, hi]
+            angles = [float(at(u)[1][mapped.column]) for u in marks]
+        else:
+            marks, angles = knots, rows[:, mapped.column].tolist()
+        side = [self._inside(mapped, angle) for angle in angles]
+        pieces: list[tuple[float, float, bool]] = []
+        for n in range(len(marks) - 1):
+            held = side[n] is not None and side[n] == side[n + 1]
+            if pieces and pieces[-1][2] == held:
+                pieces[-1] = (pieces[-1][0], marks[n + 1], held)
+            else:
+                pieces.append((marks[n], marks[n + 1], held))
+        for a, b, held in pieces:
+            if held and mapped.rest is None:
+                continue
+            queries = self._rest_queries(pair, mapped) if held else self._pair_queries(pair)
+            hit = self._stretch_cover(weight, at, resolution_m, a, b, *queries)
+            if hit is not None:
+                return hit
+        return None
+
+    @staticmethod
+    def _inside(mapped: RevolvedPair, angle: float) -> int | None:
+        """The index of the map's interval that holds ``angle`` inside it, or None."""
+        if mapped.slack(angle) <= 0.0:
+            return None
+        return bisect.bisect_right(mapped.starts, angle) - 1
+
+    def _pair_queries(self, pair: int) -> tuple[Callable[[np.ndarray], float],
+                                                 Callable[[np.ndarray], bool]]:
+        """A self pair's distance (as the distance model bounds it, placements updated at
+        Pinocchio's ``q``) and its meshes' check, for :meth:`_stretch_cover`."""
+        gm, gdata = self._distance_model, self._distance_data
+
+        def distance(q: np.ndarray) -> float:
+            pin.updateGeometryPlacements(self.model, self.data, gm, gdata, q)
+            return self._bounding_distance(pair)
+
+        return distance, lambda q: self._pair_touches(pair, q)
+
+    def _rest_queries(self, pair: int, mapped: RevolvedPair
+                      ) -> tuple[Callable[[np.ndarray], float], Callable[[np.ndarray], bool]]:
+        """:meth:`_pair_queries` for a mapped pair's rest against the pair's other geometry:
+        the rest's hull against the other's distance geometry (no distance where the rest
+        has no hull), and the rest's triangles checked."""
+        tiny = self._rest_distance.get(pair)
+
+        def distance(q: np.ndarray) -> float:
+            if tiny is None:
+                return -math.inf
+            pin.updateGeometryPlacements(self.model, self.data, tiny[0], tiny[1], q)
+            return pin.computeDistance(tiny[0], tiny[1], 0).min_distance
+
+        rest = self._rest_pairs[pair]
+
+        def touches(q: np.ndarray) -> bool:
+            self.checks += 1
+            pin.updateGeometryPlacements(self.model, self.data, self._mapped_model,
+                                         self._mapped_data, q)
+            return bool(pin.computeCollision(self._mapped_model, self._mapped_data, rest))
+
+        return distance, touches
+
+    def _stretch_cover(self, weight: float, at: Callable[[float], tuple[float, np.ndarray]],
+                       resolution_m: float, lo: float, hi: float,
+                       distance: Callable[[np.ndarray], float],
+                       touches: Callable[[np.ndarray], bool]) -> float | None:
+        """:meth:`_cover` of ``[lo, hi]`` for one self pair (or a mapped pair's rest),
+        through its ``distance`` (a lower bound, never more than the meshes' distance) and
+        its meshes' check ``touches`` (both at Pinocchio's coordinates): where the distance
+        keeps the pair apart, it certifies its stretch; the rest is halved, the meshes
+        checked at each midpoint, and once a distance there certified nothing, checked at
+        even points (:meth:`_pair_checks`), until no stretch between two checked points moves
+        the pair by more than ``resolution_m`` (a measure of ``resolution_m`` times the
+        weight). The same guarantee as the whole robot's cover, for this pair, at the cost of
+        its own queries: a pair whose hulls or pieces overlap while its meshes keep a few
+        millimetres apart (a UR5's base and upper arm) would otherwise bring the whole
+        robot's cover down to the resolution, each point a check of every pair."""
         step = resolution_m * max(1.0, weight)
         slack = max(1.0, weight) * self.DISTANCE_SLACK_M
-        gm, gdata = self._distance_model, self._distance_data
         # Each interval says whether its distance is worth asking: not next to a point
         # whose distance certified nothing (the pair is kept on its own where that is common).
         level = [(lo, hi, self.exact)]
@@ -460,7 +545,7 @@ class CollisionWorld(StateQueries):
                 if not measure:
                     # Checks alone from here: evenly spaced, no two more than ``step`` apart
                     # (halving would leave up to twice as many), coarse to fine.
-                    hit = self._pair_checks(pair, at, a, b, math.ceil((b - a) / step))
+                    hit = self._pair_checks(touches, at, a, b, math.ceil((b - a) / step))
                     if hit is not None:
                         return hit
                     continue
@@ -471,10 +556,9 @@ class CollisionWorld(StateQueries):
                 cover = 0.0
                 if need > 0.5 * step:
                     self.distances += 1
-                    pin.updateGeometryPlacements(self.model, self.data, gm, gdata, q)
-                    cover = max(0.0, weight * self._bounding_distance(pair) - slack)
+                    cover = max(0.0, weight * distance(q) - slack)
                     measure = cover > 0.0
-                if cover <= 0.0 and self._pair_touches(pair, q):
+                if cover <= 0.0 and touches(q):
                     return row
                 if cover >= need:
                     continue
@@ -486,15 +570,17 @@ class CollisionWorld(StateQueries):
             level = following
         return None
 
-    def _pair_checks(self, pair: int, at: Callable[[float], tuple[float, np.ndarray]],
+    def _pair_checks(self, touches: Callable[[np.ndarray], bool],
+                     at: Callable[[float], tuple[float, np.ndarray]],
                      a: float, b: float, n: int) -> float | None:
-        """Check self pair ``pair``'s meshes at the ``n - 1`` points that cut ``[a, b]`` into
-        ``n`` equal stretches, coarse to fine (:func:`_coarse_to_fine`): where it is in
-        contact, the fractional row index of the first point found; else None."""
+        """Check a self pair's meshes (``touches``) at the ``n - 1`` points that cut
+        ``[a, b]`` into ``n`` equal stretches, coarse to fine (:func:`_coarse_to_fine`):
+        where it is in contact, the fractional row index of the first point found; else
+        None."""
         width = (b - a) / n
         for i in _coarse_to_fine(n):
             row, x = at(a + i * width)
-            if self._pair_touches(pair, self.robot.to_q(x)):
+            if touches(self.robot.to_q(x)):
                 return row
         return None
 

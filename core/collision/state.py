@@ -17,6 +17,7 @@ The world owns its ``pin.Data``/``pin.GeometryData``: make one world per request
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import math
 from collections.abc import Sequence
@@ -51,6 +52,7 @@ from core.collision.pairs import (
     plain_geometry_data,
     static_contacts,
 )
+from core.collision.revolved import RevolvedPair, revolved_pairs
 from core.errors import InvalidInputError
 from core.model.kinematics import Chain, cross
 from core.model.robot import Robot
@@ -72,6 +74,9 @@ class StateQueries:
         sphere_bounds: let the spheres' clearance bound (:meth:`clearance_bounds`) certify
             what it can in the motion checks before Coal is asked (chains only); off, every
             certified stretch comes from Coal's checks. The verdicts agree either way.
+        revolved: let the maps of :mod:`core.collision.revolved` stand in for the meshes of
+            the self pairs they certify (chains whose states are checked on the meshes);
+            off, those pairs' meshes are checked everywhere. The verdicts agree either way.
 
     ``checks`` counts the configurations Coal checked so far (plain and with a margin),
     ``bounds`` those given a clearance bound by spheres (:meth:`clearance_bounds`),
@@ -79,7 +84,8 @@ class StateQueries:
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), *,
-                 margin_m: float = 0.0, n_threads: int = 1, sphere_bounds: bool = True):
+                 margin_m: float = 0.0, n_threads: int = 1, sphere_bounds: bool = True,
+                 revolved: bool = True):
         if not (math.isfinite(margin_m) and 0.0 <= margin_m <= 1.0):
             raise InvalidInputError("must lie in [0, 1] m", field="margin_m")
         if n_threads < 1:
@@ -89,6 +95,7 @@ class StateQueries:
         self.margin_m = float(margin_m)
         self.n_threads = int(n_threads)
         self.sphere_bounds = bool(sphere_bounds)
+        self.revolved = bool(revolved)
         self.model = robot.model
         geom = robot.collision_model.copy()
         # Self pairs proved to keep apart everywhere within the limits are not checked
@@ -214,6 +221,19 @@ class StateQueries:
         self._own_pairs = tuple(
             k for k in range(self._n_self)
             if (geom.collisionPairs[k].first, geom.collisionPairs[k].second) in own)
+        # Those of them two turning joints apart, mapped over one joint where a proof says
+        # their meshes keep apart (core.collision.revolved): the state checks skip their
+        # meshes there and check the rest of the turned geometry instead.
+        self._revolved: tuple[tuple[int, RevolvedPair], ...] = ()
+        self._revolved_of: dict[int, RevolvedPair] = {}
+        if self.revolved and self._own_pairs and not self._pieces_first:
+            wanted = {k: (geom.collisionPairs[k].first, geom.collisionPairs[k].second)
+                      for k in self._own_pairs}
+            maps = revolved_pairs(robot, wanted.values())
+            self._revolved = tuple((k, maps[p]) for k, p in wanted.items() if p in maps)
+            self._revolved_of = dict(self._revolved)
+        if self._revolved:
+            self._make_mapped_checks(n_robot)
         # Per joint, the state check that leaves out the self pairs it cannot move
         # (is_free_moved), made when first asked; None where no pair is certified on its own.
         self._moved: dict[int, tuple[pin.GeometryData, Any,
@@ -237,7 +257,7 @@ class StateQueries:
 
     def _like(self, robot: Robot, margin_m: float) -> Self:
         return type(self)(robot, self.obstacles, margin_m=margin_m, n_threads=self.n_threads,
-                          sphere_bounds=self.sphere_bounds)
+                          sphere_bounds=self.sphere_bounds, revolved=self.revolved)
 
     def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
                          floor: float = -math.inf, self_scales: np.ndarray | None = None,
@@ -414,6 +434,82 @@ class StateQueries:
                                      True, True)
         return gdata
 
+    def _make_mapped_checks(self, n_robot: int) -> None:
+        """The state check of a world with mapped pairs (:attr:`_revolved`): the checks'
+        model with each map's rest (the turned geometry's triangles outside its stack) as a
+        geometry of its own, paired with the other geometry; the mapped pairs left out of
+        its broad phase (:meth:`_free_mapped` asks their meshes where the map does not
+        certify). Self pairs keep no margin, the rests' included."""
+        model = self._check_model.copy()
+        self._rest_pairs: dict[int, int] = {}
+        rests = []
+        for k, mapped in self._revolved:
+            if mapped.rest is None:
+                continue
+            turned = model.geometryObjects[mapped.turned]
+            rest = model.addGeometryObject(pin.GeometryObject(
+                f"{turned.name}#rest", turned.parentJoint, turned.parentFrame,
+                turned.placement, mapped.rest))
+            rests.append(rest)
+            model.addCollisionPair(pin.CollisionPair(mapped.other, rest))
+            self._rest_pairs[k] = len(model.collisionPairs) - 1
+        gdata = plain_geometry_data(model)
+        if self.margin_m > 0.0:
+            margins = margin_map(model.ngeoms, n_robot, self.margin_m, 0.0)
+            margins[rests, :] = 0.0
+            margins[:, rests] = 0.0
+            gdata.setSecurityMargins(model, margins, True, True)
+        for k, _ in self._revolved:
+            gdata.deactivateCollisionPair(k)
+        self._mapped_model, self._mapped_data = model, gdata
+        # Per mapped pair: its index, the joint of its map, the map's intervals and per joint
+        # whether it moves the pair (all joints where the pair radii are not derived).
+        self._map_checks = tuple(
+            (k, mapped.column, mapped.starts, mapped.ends,
+             tuple(True for _ in range(self.robot.dof)) if self._pair_radii is None
+             else tuple(bool(v > 0.0) for v in self._pair_radii[:, k].tolist()))
+            for k, mapped in self._revolved)
+        # Per mapped pair with a rest that has a hull: that hull and the other geometry's
+        # hull (or the geometry itself, a primitive), a model of their own (its two
+        # placements cost a fraction of the whole distance model's).
+        self._rest_distance: dict[int, tuple[pin.GeometryModel, pin.GeometryData]] = {}
+        hulls = robot_hulls(self.robot)
+        for k, mapped in self._revolved:
+            if mapped.rest_hull is None:
+                continue
+            pair = pin.GeometryModel()
+            other = hulls.get(mapped.other,
+                              self.geometry_model.geometryObjects[mapped.other].geometry)
+            for g, shape in ((mapped.turned, mapped.rest_hull), (mapped.other, other)):
+                obj = self.geometry_model.geometryObjects[g]
+                pair.addGeometryObject(pin.GeometryObject(
+                    obj.name, obj.parentJoint, obj.parentFrame, obj.placement, shape))
+            pair.addCollisionPair(pin.CollisionPair(0, 1))
+            self._rest_distance[k] = (pair, plain_geometry_data(pair))
+        self._mapped_broadphase = self._manager(gdata, model)
+        self._mapped_callback = pin.CollisionCallBackDefault(model, gdata, True)
+
+    def _free_mapped(self, x: np.ndarray, q: np.ndarray, gdata: pin.GeometryData,
+                     broadphase: Any, callback: pin.CollisionCallBackDefault,
+                     moved: int | None = None) -> bool:
+        """:meth:`is_free` of a world with mapped pairs, at ``x`` (``q`` Pinocchio's): the
+        broad phase over every pair but the mapped ones (their rests in), then each mapped
+        pair's meshes where its angle lies outside the map's intervals. ``moved``: the one
+        joint turned from a free configuration (:meth:`is_free_moved`): pairs it does not
+        move keep their verdict."""
+        if pin.computeCollisions(self.model, self.data, broadphase, callback, q):
+            return False
+        # (RevolvedPair.slack's test, unrolled: this runs on every check.)
+        for k, column, starts, ends, movers in self._map_checks:
+            if moved is not None and not movers[moved]:
+                continue
+            angle = x[column]
+            i = bisect.bisect_right(starts, angle) - 1
+            if i >= 0 and starts[i] < angle < ends[i]:
+                continue
+            if pin.computeCollision(self._mapped_model, gdata, k):
+                return False
+        return True
 
     # ------------------------------------------------------------------------ queries
     @property
@@ -468,10 +564,14 @@ class StateQueries:
         """
         if self.static_collisions:
             return False
-        q = self.robot.to_q(self._check_dof(x) if validate else x)
+        x = self._check_dof(x) if validate else x
+        q = self.robot.to_q(x)
         self.checks += 1
         if self._pieces_first:
             return self._free_on_pieces(q)
+        if self._revolved:
+            return self._free_mapped(x, q, self._mapped_data, self._mapped_broadphase,
+                                     self._mapped_callback)
         return not pin.computeCollisions(self.model, self.data, self._broadphase,
                                          self._callback, q)
 
@@ -495,6 +595,8 @@ class StateQueries:
         self.checks += 1
         if self._pieces_first:
             return self._free_on_pieces(q, *checker)
+        if self._revolved:
+            return self._free_mapped(x, q, *checker, moved=joint)
         return not pin.computeCollisions(self.model, self.data, checker[1], checker[2], q)
 
     def _moved_checker(self, joint: int) -> tuple[pin.GeometryData, Any,
@@ -515,6 +617,10 @@ class StateQueries:
                 assert self._pieces is not None
                 geom, gdata = self._pieces.model, self._distance_data.copy()
                 off = [n for k in still for n in self._pieces.pairs[k]]
+            elif self._revolved:
+                # (The rests of the mapped pairs the joint does not move go too.)
+                geom, gdata = self._mapped_model, self._mapped_data.copy()
+                off = still + [self._rest_pairs[k] for k in still if k in self._rest_pairs]
             else:
                 geom, gdata, off = self._check_model, self._check_data.copy(), still
             for n in off:
