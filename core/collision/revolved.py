@@ -48,7 +48,9 @@ import pinocchio as pin
 
 from core.collision.apart import _ancestors, _from_axis, _points
 from core.collision.hulls import (
+    SAMPLES,
     _obb_mesh,
+    distance_model,
     mesh_hull,
     mesh_triangles,
     per_collision_model,
@@ -60,7 +62,7 @@ from core.model.kinematics import Chain
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["RevolvedPair", "revolved_pairs"]
+__all__ = ["RevolvedPair", "near_pairs", "revolved_pairs"]
 
 #: Slabs of the stack of cylinders along the axis.
 SLABS = 12
@@ -84,6 +86,10 @@ REST_WEIGHT = 0.5
 MAX_SWELL = 3.0
 #: Taken off Coal's distances before they certify (m), as in the world's cover.
 _SLACK_M = 1e-5
+#: A self pair is near (:func:`near_pairs`) where its hulls come within this distance (m)
+#: of each other at more than :data:`NEAR_SHARE` of the seeded configurations.
+NEAR_M = 0.02
+NEAR_SHARE = 0.5
 
 #: Guards the maps kept per collision model.
 _lock = threading.Lock()
@@ -359,6 +365,33 @@ def _mapped(robot: Robot, chain: Chain, first: int, second: int) -> RevolvedPair
     return RevolvedPair(first=first, second=second, turned=sweep.geometry,
                         column=sweep.remaining - 1, starts=tuple(starts), ends=tuple(ends),
                         covered=covered, rest=rest, rest_hull=rest_hull)
+
+
+def near_pairs(robot: Robot) -> frozenset[tuple[int, int]]:
+    """The self pairs (geometry indices of the robot's collision model) whose hulls (the
+    geometries themselves where they are not meshes) come within :data:`NEAR_M` of each other
+    at more than :data:`NEAR_SHARE` of :data:`~core.collision.hulls.SAMPLES` configurations
+    drawn (seeded) within the limits: those whose check costs every state check a narrow
+    phase (a UR arm's forearm and second wrist, 1-2 cm apart at every posture). Found once
+    per collision model."""
+    geom = robot.collision_model
+
+    def make() -> frozenset[tuple[int, int]]:
+        if not len(geom.collisionPairs):
+            return frozenset()
+        hulls = distance_model(geom, robot_hulls(robot))
+        model, data, gdata = robot.model, robot.model.createData(), plain_geometry_data(hulls)
+        lower, upper = robot.limits_around(robot.reference)
+        near = np.zeros(len(geom.collisionPairs))
+        for x in np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof)):
+            pin.updateGeometryPlacements(model, data, hulls, gdata, robot.to_q(x))
+            near += [pin.computeDistance(hulls, gdata, k).min_distance < NEAR_M
+                     for k in range(len(geom.collisionPairs))]
+        return frozenset((p.first, p.second) for p, n in zip(geom.collisionPairs,
+                                                             near.tolist(), strict=True)
+                         if n > NEAR_SHARE * SAMPLES)
+
+    return per_collision_model(geom, "near pairs", make)
 
 
 def revolved_pairs(robot: Robot, pairs: Iterable[tuple[int, int]]

@@ -52,7 +52,7 @@ from core.collision.pairs import (
     plain_geometry_data,
     static_contacts,
 )
-from core.collision.revolved import RevolvedPair, revolved_pairs
+from core.collision.revolved import RevolvedPair, near_pairs, revolved_pairs
 from core.errors import InvalidInputError
 from core.model.kinematics import Chain, cross
 from core.model.robot import Robot
@@ -221,16 +221,22 @@ class StateQueries:
         self._own_pairs = tuple(
             k for k in range(self._n_self)
             if (geom.collisionPairs[k].first, geom.collisionPairs[k].second) in own)
-        # Those of them two turning joints apart, mapped over one joint where a proof says
+        # Those of them, and the self pairs near at most postures (core.collision.revolved:
+        # near_pairs), two turning joints apart, mapped over one joint where a proof says
         # their meshes keep apart (core.collision.revolved): the state checks skip their
-        # meshes there and check the rest of the turned geometry instead.
+        # meshes there (checking the rest of the turned geometry instead, where the meshes
+        # are checked; on pieces, only maps without a rest are taken).
         self._revolved: tuple[tuple[int, RevolvedPair], ...] = ()
         self._revolved_of: dict[int, RevolvedPair] = {}
-        if self.revolved and self._own_pairs and not self._pieces_first:
-            wanted = {k: (geom.collisionPairs[k].first, geom.collisionPairs[k].second)
-                      for k in self._own_pairs}
-            maps = revolved_pairs(robot, wanted.values())
-            self._revolved = tuple((k, maps[p]) for k, p in wanted.items() if p in maps)
+        if self.revolved and layout.chain is not None and self._n_self:
+            candidates = own | near_pairs(robot)
+            wanted = {k: (pair.first, pair.second)
+                      for k, pair in enumerate(geom.collisionPairs[:self._n_self])
+                      if (pair.first, pair.second) in candidates}
+            maps = revolved_pairs(robot, wanted.values()) if wanted else {}
+            self._revolved = tuple(
+                (k, maps[p]) for k, p in wanted.items()
+                if p in maps and not (self._pieces_first and maps[p].rest is not None))
             self._revolved_of = dict(self._revolved)
         if self._revolved:
             self._make_mapped_checks(n_robot)
@@ -439,9 +445,25 @@ class StateQueries:
         model with each map's rest (the turned geometry's triangles outside its stack) as a
         geometry of its own, paired with the other geometry; the mapped pairs left out of
         its broad phase (:meth:`_free_mapped` asks their meshes where the map does not
-        certify). Self pairs keep no margin, the rests' included."""
-        model = self._check_model.copy()
+        certify). Self pairs keep no margin, the rests' included. Where states are checked on
+        pieces first, the mapped pairs' pieces are left out of the pieces' check instead
+        (those maps have no rest)."""
+        # Per mapped pair: its index, the joint of its map, the map's intervals and per joint
+        # whether it moves the pair (all joints where the pair radii are not derived).
+        self._map_checks = tuple(
+            (k, mapped.column, mapped.starts, mapped.ends,
+             tuple(True for _ in range(self.robot.dof)) if self._pair_radii is None
+             else tuple(bool(v > 0.0) for v in self._pair_radii[:, k].tolist()))
+            for k, mapped in self._revolved)
         self._rest_pairs: dict[int, int] = {}
+        self._rest_distance: dict[int, tuple[pin.GeometryModel, pin.GeometryData]] = {}
+        if self._pieces_first:
+            assert self._pieces is not None
+            for k, _ in self._revolved:
+                for n in self._pieces.pairs[k]:
+                    self._distance_data.deactivateCollisionPair(n)
+            return
+        model = self._check_model.copy()
         rests = []
         for k, mapped in self._revolved:
             if mapped.rest is None:
@@ -462,17 +484,9 @@ class StateQueries:
         for k, _ in self._revolved:
             gdata.deactivateCollisionPair(k)
         self._mapped_model, self._mapped_data = model, gdata
-        # Per mapped pair: its index, the joint of its map, the map's intervals and per joint
-        # whether it moves the pair (all joints where the pair radii are not derived).
-        self._map_checks = tuple(
-            (k, mapped.column, mapped.starts, mapped.ends,
-             tuple(True for _ in range(self.robot.dof)) if self._pair_radii is None
-             else tuple(bool(v > 0.0) for v in self._pair_radii[:, k].tolist()))
-            for k, mapped in self._revolved)
         # Per mapped pair with a rest that has a hull: that hull and the other geometry's
         # hull (or the geometry itself, a primitive), a model of their own (its two
         # placements cost a fraction of the whole distance model's).
-        self._rest_distance: dict[int, tuple[pin.GeometryModel, pin.GeometryData]] = {}
         hulls = robot_hulls(self.robot)
         for k, mapped in self._revolved:
             if mapped.rest_hull is None:
@@ -488,6 +502,26 @@ class StateQueries:
             self._rest_distance[k] = (pair, plain_geometry_data(pair))
         self._mapped_broadphase = self._manager(gdata, model)
         self._mapped_callback = pin.CollisionCallBackDefault(model, gdata, True)
+
+    def _mapped_free_on_pieces(self, x: np.ndarray, moved: int | None = None) -> bool:
+        """After the pieces' check (placements made at ``x``) found every other pair free:
+        are the mapped pairs free, each certified by its map or its meshes checked?
+        ``moved``: as for :meth:`_free_mapped`."""
+        placed = False
+        for k, column, starts, ends, movers in self._map_checks:
+            if moved is not None and not movers[moved]:
+                continue
+            angle = x[column]
+            i = bisect.bisect_right(starts, angle) - 1
+            if i >= 0 and starts[i] < angle < ends[i]:
+                continue
+            if not placed:  # the joints' placements are the pieces' check's
+                pin.updateGeometryPlacements(self.model, self.data, self._check_model,
+                                             self._check_data)
+                placed = True
+            if pin.computeCollision(self._check_model, self._check_data, k):
+                return False
+        return True
 
     def _free_mapped(self, x: np.ndarray, q: np.ndarray, gdata: pin.GeometryData,
                      broadphase: Any, callback: pin.CollisionCallBackDefault,
@@ -568,7 +602,8 @@ class StateQueries:
         q = self.robot.to_q(x)
         self.checks += 1
         if self._pieces_first:
-            return self._free_on_pieces(q)
+            return self._free_on_pieces(q) and (not self._revolved
+                                                or self._mapped_free_on_pieces(x))
         if self._revolved:
             return self._free_mapped(x, q, self._mapped_data, self._mapped_broadphase,
                                      self._mapped_callback)
@@ -594,7 +629,8 @@ class StateQueries:
         q = self.robot.to_q(x)
         self.checks += 1
         if self._pieces_first:
-            return self._free_on_pieces(q, *checker)
+            return self._free_on_pieces(q, *checker) and (
+                not self._revolved or self._mapped_free_on_pieces(x, joint))
         if self._revolved:
             return self._free_mapped(x, q, *checker, moved=joint)
         return not pin.computeCollisions(self.model, self.data, checker[1], checker[2], q)

@@ -125,12 +125,15 @@ def test_state_checks_on_the_pieces_give_the_meshes_verdicts() -> None:
 def test_pairs_left_out_of_a_check_are_put_back() -> None:
     """Where a pair's pieces touch but its meshes keep apart, the check leaves that pair out
     and asks the pieces again; afterwards every pair of the pieces is checked again (the
-    next configuration's verdict is still the meshes')."""
+    next configuration's verdict is still the meshes'). (The pieces of the pairs mapped over
+    a joint, :mod:`core.collision.revolved`, stay out: their own check follows.)"""
     robot = load_builtin("ur10")
     world = CollisionWorld(robot, _scene())
     pieces = world._pieces
     assert pieces is not None
     gdata = world._distance_data
+    mapped = sorted(n for k, _ in world._revolved for n in pieces.pairs[k])
+    assert mapped
     gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
     rng = np.random.default_rng(9)
     lower, upper = robot.limits_around(robot.reference)
@@ -140,7 +143,7 @@ def test_pairs_left_out_of_a_check_are_put_back() -> None:
         touching = pin.computeCollisions(robot.model, world.data, world._pieces_broadphase,
                                          world._pieces_callback, q)
         free = world.is_free(x)
-        assert all(gdata.activeCollisionPairs)
+        assert [n for n, on in enumerate(gdata.activeCollisionPairs) if not on] == mapped
         pin.computeCollisions(robot.model, robot.model.createData(), gm, gd, q, False)
         assert free == (not any(r.isCollision() for r in gd.collisionResults))
         passed += touching and free  # the pieces touched, the meshes did not
@@ -149,9 +152,10 @@ def test_pairs_left_out_of_a_check_are_put_back() -> None:
 
 def test_the_pieces_keep_the_safety_margin() -> None:
     """With a safety margin the pieces carry it too: the verdicts of a UR10 world asking the
-    pieces first are those of the same world asking the meshes only."""
+    pieces first are those of the same world asking the meshes only (without the maps of
+    :mod:`core.collision.revolved`, which differ between the two)."""
     robot = load_builtin("ur10")
-    world = CollisionWorld(robot, _scene(), margin_m=0.03)
+    world = CollisionWorld(robot, _scene(), margin_m=0.03, revolved=False)
     pieces = world._pieces
     assert pieces is not None
     X = np.random.default_rng(3).uniform(*robot.limits_around(robot.reference),

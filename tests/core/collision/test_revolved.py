@@ -27,10 +27,11 @@ def _name(robot, g: int) -> str:
     return robot.collision_model.geometryObjects[g].name
 
 
-def test_the_ur5s_close_pairs_are_mapped_and_the_other_arms_are_not() -> None:
+def test_the_ur_arms_close_pairs_are_mapped_and_the_other_arms_are_not() -> None:
     """The UR5's base is swept about its first joint (its cable outlet left out as a rest)
     and mapped over the shoulder's lift; its second wrist about its own joint, over the first
-    wrist. The Panda, UR10 and xArm7 have no pair their worlds certify on its own."""
+    wrist; the UR10's second wrist too (checked on pieces: a map without a rest). The Panda
+    and the xArm7 have no pair near at most postures."""
     robot = load_builtin("ur5")
     maps = revolved.revolved_pairs(robot, loose_pairs(robot))
     turned = {_name(robot, m.turned): m for m in maps.values()}
@@ -42,7 +43,12 @@ def test_the_ur5s_close_pairs_are_mapped_and_the_other_arms_are_not() -> None:
     assert base.covered > 0.9 and wrist.covered > 0.5
     world = CollisionWorld(robot)
     assert len(world._revolved) == 2
-    for name in ("panda", "ur10", "xarm7"):
+    ur10 = load_builtin("ur10")
+    world = CollisionWorld(ur10)
+    assert world._pieces_first
+    assert [(_name(ur10, m.turned), ur10.joint_names[m.column], m.rest)
+            for _, m in world._revolved] == [("wrist_2_link_0", "wrist_1_joint", None)]
+    for name in ("panda", "xarm7"):
         assert CollisionWorld(load_builtin(name))._revolved == (), name
 
 
@@ -81,11 +87,12 @@ def test_where_a_map_certifies_the_pairs_meshes_touch_only_through_the_rest() ->
     assert touched > 0
 
 
-def test_worlds_with_maps_give_the_meshes_verdicts() -> None:
+@pytest.mark.parametrize("name", ["ur5", "ur10"])
+def test_worlds_with_maps_give_the_meshes_verdicts(name: str) -> None:
     """Among obstacles, with and without a safety margin: the same verdicts with the maps as
     without, at random postures (free and colliding) and a lattice step away from free ones
-    (:meth:`is_free_moved`)."""
-    robot = load_builtin("ur5")
+    (:meth:`is_free_moved`), on the meshes (UR5) and on pieces first (UR10)."""
+    robot = load_builtin(name)
     rng = np.random.default_rng(11)
     lower, upper = robot.limits_around(robot.reference)
     for margin in (0.0, 0.02):
@@ -105,10 +112,11 @@ def test_worlds_with_maps_give_the_meshes_verdicts() -> None:
         assert 80 < sum(verdicts) < 720
 
 
-def test_certified_motions_with_maps_agree_and_keep_clear() -> None:
+@pytest.mark.parametrize("name", ["ur5", "ur10"])
+def test_certified_motions_with_maps_agree_and_keep_clear(name: str) -> None:
     """Straight motions and polylines: the same verdicts with the maps as without, and every
     motion the mapped world certifies keeps clear at samples 2 mm apart."""
-    robot = load_builtin("ur5")
+    robot = load_builtin(name)
     mapped = CollisionWorld(robot, _scene())
     plain = CollisionWorld(robot, _scene(), revolved=False)
     rng = np.random.default_rng(3)
@@ -196,3 +204,46 @@ def test_a_motion_the_map_holds_is_still_refused_where_the_rest_touches() -> Non
         if found == 3:
             break
     assert found == 3
+
+
+@pytest.mark.parametrize("name", ["ur5", "ur10"])
+def test_outside_its_intervals_a_mapped_pair_is_still_checked(name: str) -> None:
+    """Postures where a mapped pair touches, its angle outside the map's intervals: refused.
+    The UR10's forearm never touches its second wrist without touching its third too, so
+    the robot is taken with the pairs that touch with the mapped one left unchecked (as an
+    SRDF may leave them): the mapped pair's own check decides, as a state and a lattice step
+    into it (on the meshes for the UR5, after the pieces for the UR10)."""
+    robot = load_builtin(name)
+    rng = np.random.default_rng(4)
+    lower, upper = robot.limits_around(robot.reference)
+    model, geom = robot.model, robot.collision_model
+    data, gdata = model.createData(), pin.GeometryData(geom)
+    for _, mapped in CollisionWorld(robot)._revolved:
+        pair = next(n for n, p in enumerate(geom.collisionPairs)
+                    if {p.first, p.second} == {mapped.first, mapped.second})
+        gaps = [(a, b) for a, b in zip((lower[mapped.column], *mapped.ends),
+                                       (*mapped.starts, upper[mapped.column]), strict=True)
+                if b > a]
+        if not gaps:
+            continue  # (the UR5's base: its whole range certified)
+        touching = []
+        for x in rng.uniform(lower, upper, size=(20000, robot.dof)):
+            a, b = gaps[int(rng.integers(len(gaps)))]
+            x[mapped.column] = rng.uniform(a, b)
+            pin.computeCollisions(model, data, geom, gdata, robot.to_q(x), False)
+            if gdata.collisionResults[pair].isCollision():
+                touching.append((x, [n for n, r in enumerate(gdata.collisionResults)
+                                     if r.isCollision() and n != pair]))
+            if len(touching) == 5:
+                break
+        assert len(touching) == 5
+        alone = geom.copy()
+        for n in sorted({n for _, others in touching for n in others}, reverse=True):
+            alone.removeCollisionPair(geom.collisionPairs[n])
+        world = CollisionWorld(dataclasses.replace(robot, collision_model=alone))
+        k = next(k for k, m in world._revolved if m.column == mapped.column)
+        moving = next(j for j in range(robot.dof)
+                      if j != mapped.column and world._pair_radii[j, k] > 0.0)
+        for x, _ in touching:
+            assert not world.is_free(x)
+            assert not world.is_free_moved(x, moving)
