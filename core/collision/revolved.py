@@ -87,9 +87,12 @@ MAX_SWELL = 3.0
 #: Taken off Coal's distances before they certify (m), as in the world's cover.
 _SLACK_M = 1e-5
 #: A self pair is near (:func:`near_pairs`) where its hulls come within this distance (m)
-#: of each other at more than :data:`NEAR_SHARE` of the seeded configurations.
+#: of each other at more than :data:`NEAR_SHARE` of :data:`NEAR_SAMPLES` seeded
+#: configurations (the first of those the hulls' own tests draw; on a Centauro, 200 of them
+#: took a second).
 NEAR_M = 0.02
 NEAR_SHARE = 0.5
+NEAR_SAMPLES = 50
 
 #: Guards the maps kept per collision model.
 _lock = threading.Lock()
@@ -370,8 +373,8 @@ def _mapped(robot: Robot, chain: Chain, first: int, second: int) -> RevolvedPair
 def near_pairs(robot: Robot) -> frozenset[tuple[int, int]]:
     """The self pairs (geometry indices of the robot's collision model) whose hulls (the
     geometries themselves where they are not meshes) come within :data:`NEAR_M` of each other
-    at more than :data:`NEAR_SHARE` of :data:`~core.collision.hulls.SAMPLES` configurations
-    drawn (seeded) within the limits: those whose check costs every state check a narrow
+    at more than :data:`NEAR_SHARE` of :data:`NEAR_SAMPLES` configurations drawn (seeded)
+    within the limits: those whose check costs every state check a narrow
     phase (a UR arm's forearm and second wrist, 1-2 cm apart at every posture). Found once
     per collision model."""
     geom = robot.collision_model
@@ -383,13 +386,14 @@ def near_pairs(robot: Robot) -> frozenset[tuple[int, int]]:
         model, data, gdata = robot.model, robot.model.createData(), plain_geometry_data(hulls)
         lower, upper = robot.limits_around(robot.reference)
         near = np.zeros(len(geom.collisionPairs))
-        for x in np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof)):
+        drawn = np.random.default_rng(0).uniform(lower, upper, size=(SAMPLES, robot.dof))
+        for x in drawn[:NEAR_SAMPLES]:
             pin.updateGeometryPlacements(model, data, hulls, gdata, robot.to_q(x))
             near += [pin.computeDistance(hulls, gdata, k).min_distance < NEAR_M
                      for k in range(len(geom.collisionPairs))]
         return frozenset((p.first, p.second) for p, n in zip(geom.collisionPairs,
                                                              near.tolist(), strict=True)
-                         if n > NEAR_SHARE * SAMPLES)
+                         if n > NEAR_SHARE * NEAR_SAMPLES)
 
     return per_collision_model(geom, "near pairs", make)
 
