@@ -4,7 +4,9 @@ Exports :class:`CollisionWorld` (``cover``: the certified checks of motions, on 
 ``state``: construction and the queries at one configuration), :class:`ContactPair` and
 :class:`PairKind` (``pairs``), and the paper's reference checker :class:`PointSweepChecker`
 (``pointsweep``). ``layout`` and ``spheres`` hold the bounding spheres the motion bounds are
-built on; ``_kernels`` their compiled loops.
+built on; ``_kernels`` their compiled loops. ``hulls``, ``apart`` and ``revolved`` prepare the
+robot's own geometry once per collision model: hulls and convex pieces, self pairs proved
+apart, self pairs mapped over one joint.
 """
 
 from core.collision.cover import CollisionWorld
