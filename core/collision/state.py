@@ -503,31 +503,33 @@ class StateQueries:
         self._mapped_broadphase = self._manager(gdata, model)
         self._mapped_callback = pin.CollisionCallBackDefault(model, gdata, True)
 
-    def _unmapped_at(self, x: np.ndarray, moved: int | None = None) -> list[int]:
-        """The mapped pairs whose angle at ``x`` lies outside every interval of their map
-        (their meshes decide there); with ``moved`` (:meth:`_free_mapped`), only those that
-        joint moves. (RevolvedPair.slack's test, unrolled: this runs on every check.)"""
-        out = []
+    def _mapped_pairs_free(self, x: np.ndarray, moved: int | None,
+                           model: pin.GeometryModel, gdata: pin.GeometryData,
+                           placed: bool) -> bool:
+        """Are the mapped pairs free at ``x``: each certified by its map (its angle inside an
+        interval), else its meshes checked on ``model``/``gdata`` (placed there first unless
+        ``placed``: the joints' placements are the check's just made)? With ``moved``
+        (:meth:`_free_mapped`), only the pairs that joint moves. (RevolvedPair.slack's test,
+        unrolled: this runs on every check.)"""
         for k, column, starts, ends, movers in self._map_checks:
             if moved is not None and not movers[moved]:
                 continue
             angle = x[column]
             i = bisect.bisect_right(starts, angle) - 1
-            if not (i >= 0 and starts[i] < angle < ends[i]):
-                out.append(k)
-        return out
+            if i >= 0 and starts[i] < angle < ends[i]:
+                continue
+            if not placed:
+                pin.updateGeometryPlacements(self.model, self.data, model, gdata)
+                placed = True
+            if pin.computeCollision(model, gdata, k):
+                return False
+        return True
 
     def _mapped_free_on_pieces(self, x: np.ndarray, moved: int | None = None) -> bool:
         """After the pieces' check (placements made at ``x``) found every other pair free:
         are the mapped pairs free, each certified by its map or its meshes checked?
         ``moved``: as for :meth:`_free_mapped`."""
-        unmapped = self._unmapped_at(x, moved)
-        if not unmapped:
-            return True
-        # The joints' placements are the pieces' check's.
-        pin.updateGeometryPlacements(self.model, self.data, self._check_model, self._check_data)
-        return not any(pin.computeCollision(self._check_model, self._check_data, k)
-                       for k in unmapped)
+        return self._mapped_pairs_free(x, moved, self._check_model, self._check_data, False)
 
     def _free_mapped(self, x: np.ndarray, q: np.ndarray, gdata: pin.GeometryData,
                      broadphase: Any, callback: pin.CollisionCallBackDefault,
@@ -539,8 +541,7 @@ class StateQueries:
         move keep their verdict."""
         if pin.computeCollisions(self.model, self.data, broadphase, callback, q):
             return False
-        return not any(pin.computeCollision(self._mapped_model, gdata, k)
-                       for k in self._unmapped_at(x, moved))
+        return self._mapped_pairs_free(x, moved, self._mapped_model, gdata, True)
 
     # ------------------------------------------------------------------------ queries
     @property
