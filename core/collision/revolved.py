@@ -64,8 +64,9 @@ if TYPE_CHECKING:
 
 __all__ = ["RevolvedPair", "near_pairs", "revolved_pairs"]
 
-#: Slabs of the stack of cylinders along the axis.
+#: Slabs of the stack of cylinders along the axis, each at least this thick (m).
 SLABS = 12
+MIN_SLAB_M = 1e-4
 #: Intervals of the angle narrower than this (rad) are not halved again.
 MIN_WIDTH_RAD = 0.005
 #: Where the stack touches at an interval's middle, intervals this many times the least
@@ -159,12 +160,32 @@ class _Sweep:
     high: np.ndarray
     radius: np.ndarray
 
+    @classmethod
+    def around(cls, geometry: int, joint: int, remaining: int, origin: np.ndarray,
+               axis: np.ndarray, local: np.ndarray, placed: np.ndarray,
+               triangles: np.ndarray) -> _Sweep:
+        """The sweep of a mesh (``local`` its vertices in its own frame, ``placed`` the same
+        in the joint frame, ``triangles`` ``(T, 3)``) about the axis through ``origin`` along
+        the unit ``axis`` (joint frame)."""
+        rel = placed - origin
+        along = rel @ axis
+        away = np.linalg.norm(rel - np.outer(along, axis), axis=1)
+        span = along[triangles]
+        return cls(geometry=geometry, joint=joint, remaining=remaining, origin=origin,
+                   axis=axis, local=local, triangles=triangles, low=span.min(axis=1),
+                   high=span.max(axis=1), radius=away[triangles].max(axis=1))
+
     def stack(self, core: float) -> list[tuple[Any, pin.SE3]]:
         """Cylinders (shape and placement in the joint frame) that hold every triangle
         whose farthest corner lies within ``core`` of the axis, swept about it."""
         keep = self.radius <= core
         low, high, radius = self.low[keep], self.high[keep], self.radius[keep]
-        edges = np.linspace(float(low.min()), float(high.max()), SLABS + 1)
+        if not len(radius):
+            return []
+        # (A mesh flat across the axis still gets slabs of some thickness.)
+        bottom, top = float(low.min()), float(high.max())
+        pad = max(0.0, 0.5 * (MIN_SLAB_M * SLABS - (top - bottom)))
+        edges = np.linspace(bottom - pad, top + pad, SLABS + 1)
         reach = np.zeros(SLABS)
         first = np.clip(np.searchsorted(edges, low, side="right") - 1, 0, SLABS - 1)
         last = np.clip(np.searchsorted(edges, high, side="left") - 1, first, SLABS - 1)
@@ -206,19 +227,13 @@ def _sweeps(robot: Robot, chain: Chain, first: int, second: int) -> list[_Sweep]
         vertices, triangles = mesh_triangles(obj.geometry)
         placed = (vertices @ np.asarray(obj.placement.rotation).T
                   + np.asarray(obj.placement.translation))
-        rel = placed - origin
-        along = rel @ axis
-        away = np.linalg.norm(rel - np.outer(along, axis), axis=1)
-        span = along[triangles]
-        sweep = _Sweep(geometry=g, joint=joint, remaining=next(j for j in joints if j != joint),
-                       origin=origin, axis=axis, local=vertices, triangles=triangles,
-                       low=span.min(axis=1), high=span.max(axis=1),
-                       radius=away[triangles].max(axis=1))
+        sweep = _Sweep.around(g, joint, next(j for j in joints if j != joint), origin, axis,
+                              vertices, placed, triangles)
         extent = placed.max(axis=0) - placed.min(axis=0)
         box = float(np.prod(np.maximum(extent, 1e-3)))
-        swept = sum(math.pi * c.radius**2 * 2.0 * c.halfLength
-                    for c, _ in sweep.stack(float(sweep.radius.max())))
-        if swept <= MAX_SWELL * box:
+        whole = sweep.stack(float(sweep.radius.max()))
+        swept = sum(math.pi * c.radius**2 * 2.0 * c.halfLength for c, _ in whole)
+        if whole and swept <= MAX_SWELL * box:  # (none where the mesh lies on the axis)
             out.append(sweep)
     return out
 
@@ -340,6 +355,8 @@ def _mapped(robot: Robot, chain: Chain, first: int, second: int) -> RevolvedPair
         other = second if sweep.geometry == first else first
         for core in sorted({float(np.quantile(sweep.radius, q)) for q in CORE_QUANTILES},
                            reverse=True):
+            if not sweep.stack(core):
+                continue
             probe = _probe(robot, chain, sweep, other, core)
             share = float(np.mean(sweep.radius > core))
             options.append(((1.0 - _estimate(probe)) + REST_WEIGHT * share, sweep, core,

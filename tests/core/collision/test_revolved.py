@@ -13,6 +13,7 @@ import pytest
 import core.collision.revolved as revolved
 from core.collision import CollisionWorld
 from core.collision.hulls import loose_pairs
+from core.model.kinematics import Chain
 from core.model.scene import Box, Cylinder, Pose
 from robots.builtin import load_builtin
 
@@ -247,3 +248,54 @@ def test_outside_its_intervals_a_mapped_pair_is_still_checked(name: str) -> None
         for x, _ in touching:
             assert not world.is_free(x)
             assert not world.is_free_moved(x, moving)
+
+
+def _inside_stack(stack, points: np.ndarray) -> np.ndarray:
+    """Per point (joint frame): inside some cylinder of the stack."""
+    inside = np.zeros(len(points), dtype=bool)
+    for shape, placement in stack:
+        local = (points - np.asarray(placement.translation)) @ np.asarray(placement.rotation)
+        inside |= ((np.abs(local[:, 2]) <= shape.halfLength + 1e-12)
+                   & (np.hypot(local[:, 0], local[:, 1]) <= shape.radius + 1e-12))
+    return inside
+
+
+def test_the_stack_holds_every_triangle_it_takes() -> None:
+    """Points drawn on the triangles a stack takes (within its core radius), corners and
+    edges included, lie inside its cylinders, for every way the UR5's near pairs are swept
+    and every core radius tried; the triangles left out are the rest's."""
+    robot = load_builtin("ur5")
+    chain = Chain.of(robot)
+    rng = np.random.default_rng(6)
+    swept = 0
+    for first, second in revolved.near_pairs(robot) | loose_pairs(robot):
+        for sweep in revolved._sweeps(robot, chain, first, second):
+            obj = robot.collision_model.geometryObjects[sweep.geometry]
+            placed = (sweep.local @ np.asarray(obj.placement.rotation).T
+                      + np.asarray(obj.placement.translation))
+            for q in revolved.CORE_QUANTILES:
+                core = float(np.quantile(sweep.radius, q))
+                taken = sweep.triangles[sweep.radius <= core]
+                weights = rng.dirichlet([0.3, 0.3, 0.3], size=len(taken))  # near edges too
+                corners = placed[taken]
+                points = np.concatenate([np.einsum("tk,tkd->td", weights, corners),
+                                         corners.reshape(-1, 3)])
+                assert _inside_stack(sweep.stack(core), points).all()
+                swept += 1
+    assert swept >= 6
+
+
+def test_a_flat_mesh_gets_slabs_and_one_on_the_axis_none() -> None:
+    """A mesh flat across the axis (every corner at one height) still gets cylinders of
+    some thickness that hold it; a mesh on the axis itself sweeps nothing (no stack, no
+    map), rather than a zero-radius shape."""
+    z = np.array([0.0, 0.0, 1.0])
+    flat = np.array([[0.1, 0.0, 0.2], [0.0, 0.1, 0.2], [-0.1, 0.0, 0.2], [0.0, -0.1, 0.2]])
+    triangles = np.array([[0, 1, 2], [0, 2, 3]])
+    sweep = revolved._Sweep.around(0, 1, 2, np.zeros(3), z, flat, flat, triangles)
+    stack = sweep.stack(float(sweep.radius.max()))
+    assert stack and all(shape.halfLength > 0.0 for shape, _ in stack)
+    assert _inside_stack(stack, flat).all()
+    line = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.1], [0.0, 0.0, 0.2]])
+    sweep = revolved._Sweep.around(0, 1, 2, np.zeros(3), z, line, line, np.array([[0, 1, 2]]))
+    assert sweep.stack(float(sweep.radius.max())) == []
