@@ -458,7 +458,7 @@ class CollisionWorld(StateQueries):
             angles = [float(at(u)[1][mapped.column]) for u in marks]
         else:
             marks, angles = knots, rows[:, mapped.column].tolist()
-        side = [self._inside(mapped, angle) for angle in angles]
+        side = [mapped.interval(angle) for angle in angles]
         pieces: list[tuple[float, float, bool]] = []
         for n in range(len(marks) - 1):
             held = side[n] is not None and side[n] == side[n + 1]
@@ -474,13 +474,6 @@ class CollisionWorld(StateQueries):
             if hit is not None:
                 return hit
         return None
-
-    @staticmethod
-    def _inside(mapped: RevolvedPair, angle: float) -> int | None:
-        """The index of the map's interval that holds ``angle`` inside it, or None."""
-        if mapped.slack(angle) <= 0.0:
-            return None
-        return bisect.bisect_right(mapped.starts, angle) - 1
 
     def _pair_queries(self, pair: int) -> tuple[Callable[[np.ndarray], float],
                                                  Callable[[np.ndarray], bool]]:

@@ -49,12 +49,13 @@ import pinocchio as pin
 from core.collision.apart import _ancestors, _from_axis, _points
 from core.collision.hulls import (
     SAMPLES,
+    _hull_of,
     _obb_mesh,
     distance_model,
-    mesh_hull,
     mesh_triangles,
     per_collision_model,
     robot_hulls,
+    spans_volume,
 )
 from core.collision.pairs import plain_geometry_data
 from core.model.kinematics import Chain
@@ -123,13 +124,17 @@ class RevolvedPair:
     def other(self) -> int:
         return self.second if self.turned == self.first else self.first
 
+    def interval(self, angle: float) -> int | None:
+        """The index of the certified interval that holds ``angle`` strictly inside it, or
+        None."""
+        i = bisect.bisect_right(self.starts, angle) - 1
+        return i if i >= 0 and self.starts[i] < angle < self.ends[i] else None
+
     def slack(self, angle: float) -> float:
         """How far (rad) ``angle`` lies inside a certified interval: every angle nearer than
         that is certified; 0 where it lies in none."""
-        i = bisect.bisect_right(self.starts, angle) - 1
-        if i < 0 or angle >= self.ends[i]:
-            return 0.0
-        return min(angle - self.starts[i], self.ends[i] - angle)
+        i = self.interval(angle)
+        return 0.0 if i is None else min(angle - self.starts[i], self.ends[i] - angle)
 
 
 def _to_z(axis: np.ndarray) -> np.ndarray:
@@ -238,15 +243,15 @@ def _sweeps(robot: Robot, chain: Chain, first: int, second: int) -> list[_Sweep]
     return out
 
 
-def _probe(robot: Robot, chain: Chain, sweep: _Sweep, other: int, core: float
+def _probe(robot: Robot, chain: Chain, sweep: _Sweep, other: int,
+           stack: list[tuple[Any, pin.SE3]]
            ) -> tuple[Callable[[float], float], float, float, float]:
-    """The stack of ``core``'s distance to geometry ``other`` (less the slack) as a function
-    of the remaining joint's angle; how fast that joint can close it (m/rad); the angle's
-    range within the limits."""
+    """The distance of ``stack`` (one of ``sweep``'s) to geometry ``other`` (less the slack)
+    as a function of the remaining joint's angle; how fast that joint can close it (m/rad);
+    the angle's range within the limits."""
     model, geom = robot.model, robot.collision_model
     turned, partner = geom.geometryObjects[sweep.geometry], geom.geometryObjects[other]
     pair = pin.GeometryModel()
-    stack = sweep.stack(core)
     ids = [pair.addGeometryObject(pin.GeometryObject(f"slab{n}", turned.parentJoint,
                                                      turned.parentFrame, placement, shape))
            for n, (shape, placement) in enumerate(stack)]
@@ -355,9 +360,10 @@ def _mapped(robot: Robot, chain: Chain, first: int, second: int) -> RevolvedPair
         other = second if sweep.geometry == first else first
         for core in sorted({float(np.quantile(sweep.radius, q)) for q in CORE_QUANTILES},
                            reverse=True):
-            if not sweep.stack(core):
+            stack = sweep.stack(core)
+            if not stack:
                 continue
-            probe = _probe(robot, chain, sweep, other, core)
+            probe = _probe(robot, chain, sweep, other, stack)
             share = float(np.mean(sweep.radius > core))
             options.append(((1.0 - _estimate(probe)) + REST_WEIGHT * share, sweep, core,
                             probe))
@@ -375,12 +381,8 @@ def _mapped(robot: Robot, chain: Chain, first: int, second: int) -> RevolvedPair
         index = np.full(len(sweep.local), -1, dtype=np.int64)
         index[used] = np.arange(len(used))
         rest = _obb_mesh(sweep.local[used], index[kept])
-        whole = coal.BVHModelOBBRSS()
-        whole.beginModel(len(kept), len(used))
-        whole.addVertices(sweep.local[used])
-        whole.addTriangles(index[kept])
-        whole.endModel()
-        rest_hull = mesh_hull(whole)
+        corners = sweep.local[used]
+        rest_hull = _hull_of(corners) if spans_volume(corners) else None
     starts, ends = _merged(intervals)
     return RevolvedPair(first=first, second=second, turned=sweep.geometry,
                         column=sweep.remaining - 1, starts=tuple(starts), ends=tuple(ends),
