@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from core.collision import CollisionWorld
@@ -297,15 +297,37 @@ def _fine_samples(world: CollisionWorld, X: np.ndarray, spacing_m: float) -> np.
                       for a, b in itertools.pairwise(X)])
 
 
+def _deepest(world: CollisionWorld, X: np.ndarray) -> tuple[bool, float]:
+    """Over the configurations ``X``: does any robot geometry touch an obstacle, and how
+    deep do the self pairs come into each other at most (Coal's signed distance; 0 where
+    they keep apart)?"""
+    gm, gd = world.geometry_model, pin.GeometryData(world.geometry_model)
+    n_robot = world.robot.collision_model.ngeoms
+    env = [k for k, p in enumerate(gm.collisionPairs) if p.second >= n_robot]
+    own = [k for k, p in enumerate(gm.collisionPairs) if p.second < n_robot]
+    touched, depth = False, 0.0
+    for x in X:
+        pin.updateGeometryPlacements(world.model, world.model.createData(), gm, gd,
+                                     world.robot.to_q(x))
+        touched = touched or any(pin.computeCollision(gm, gd, k) for k in env)
+        depth = max([depth] + [-pin.computeDistance(gm, gd, k).min_distance for k in own])
+    return touched, depth
+
+
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), resolution=st.sampled_from([0.01, 0.04]),
        rows=st.integers(2, 5))
+# A path whose first and third links come 1.3 mm into each other between two checks: the
+# self pairs' cover measures their own motion, so at 4 cm such a graze may pass.
+@example(seed=221, resolution=0.04, rows=3)
 def test_certified_path_keeps_clear_with_half_the_resolution(arm: Robot, seed: int,
                                                             resolution: float,
                                                             rows: int) -> None:
     """With a margin of half the resolution, a polyline the certified check passes touches
-    nothing anywhere along it (checked at a twentieth of the resolution without margin);
-    and one it refuses really comes within that margin of an obstacle at the place it names."""
+    no obstacle anywhere along it (checked at a twentieth of the resolution without margin),
+    and its self pairs, which keep no margin, come no deeper into each other than half the
+    resolution (the guarantee of :meth:`CollisionWorld.motion_is_free`); one it refuses
+    really comes within that margin of an obstacle, or into itself, at the place it names."""
     rng = np.random.default_rng(seed)
     boxes = [box_at(*rng.uniform(-1.0, 1.0, size=2), side=0.1, name=f"b{i}")
              for i in range(2)]
@@ -316,11 +338,40 @@ def test_certified_path_keeps_clear_with_half_the_resolution(arm: Robot, seed: i
     X = np.clip(centre + rng.uniform(-0.6, 0.6, size=(rows, arm.dof)), arm.lower, arm.upper)
     where = strict.path_collision(X, resolution_m=resolution, max_margin_m=0.08)
     if where is None:
-        assert np.all(plain.are_free(_fine_samples(plain, X, resolution / 20)))
+        touched, depth = _deepest(plain, _fine_samples(plain, X, resolution / 20))
+        assert not touched
+        assert depth <= 0.5 * resolution
     else:
         i = min(int(where), rows - 2)
         x = X[i] + (where - i) * (X[i + 1] - X[i])
         assert not strict.is_free(x)
+
+
+@pytest.mark.parametrize("weight", [1.0, 2.5])
+def test_a_self_pairs_cover_finds_any_contact_longer_than_the_resolution(arm: Robot,
+                                                                        weight: float) -> None:
+    """A self pair's own cover leaves no stretch of more than the resolution (in the pair's
+    own motion: ``weight`` times that in the path's measure) between two checked points, so
+    a contact just longer than that is found wherever it lies, with a distance that bounds the
+    gap to it exactly and with none that certifies anything. (Random motions meet such a
+    graze on the UR5 about once in 4 500: too rarely to test this way.)"""
+    world = CollisionWorld(arm)
+    resolution = 0.01
+    width = 1.02 * resolution * weight
+
+    def at(u: float) -> tuple[float, np.ndarray]:
+        return u, np.array([u, 0.0, 0.0])
+
+    for start in np.linspace(0.05, 0.35, 97):
+        def touches(q: np.ndarray, start: float = float(start)) -> bool:
+            return start <= q[0] <= start + width
+
+        def gap(q: np.ndarray, start: float = float(start)) -> float:
+            return max(start - q[0], q[0] - start - width, 0.0) / weight
+
+        for distance in (gap, lambda q: 0.0):
+            hit = world._stretch_cover(weight, at, resolution, 0.0, 0.5, distance, touches)
+            assert hit is not None and start <= hit <= start + width
 
 
 @pytest.mark.parametrize("spheres", [False, True])
