@@ -291,10 +291,12 @@ class CollisionWorld(StateQueries):
         s = (np.array([0.0, float(per_segment[0])]) if len(per_segment) == 1
              else np.concatenate([[0.0], np.cumsum(per_segment)]))
         # The direction-aware measure costs a few Jacobians per segment, which only pays where
-        # the per-joint bound would need checks inside it: on segments longer than one ball
-        # of the largest margin by that bound. And before it is computed, a path that
+        # the per-joint bound would need checks inside it: on paths longer than one ball of
+        # the largest margin by that bound. A ball spans many short segments of a dense
+        # polyline (a timed table's rows), so it is the whole path's length that decides,
+        # and then every segment is measured so. And before it is computed, a path that
         # collides in the middle (most refused ones) is looked for by plain checks.
-        tight = per_segment > max(resolution_m, 2.0 * max_margin_m)
+        tight = np.full(len(per_segment), float(s[-1]) > max(resolution_m, 2.0 * max_margin_m))
         if weights is None and self._direction_aware and bool(np.any(tight)):
             hit = self._probe(X, s, resolution_m)
             if hit is not None:

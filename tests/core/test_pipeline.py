@@ -3,6 +3,7 @@ leave the position limits, a margin kept inside them, and a motion no timing can
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -15,7 +16,7 @@ from core.collision import CollisionWorld
 from core.errors import InvalidInputError
 from core.model.robot import Robot
 from core.motion.smoothing import LIMIT_TOLERANCE
-from core.pipeline import MotionOptions, _margin_world, motion_limits, plan_motion, time_nodes
+from core.pipeline import MotionOptions, motion_limits, plan_motion, time_nodes
 from core.search import PlannerOptions, PlanStatus, plan_path
 from robots.build import build_robot
 from tests.core.motion.paths import ROBOTS, fetch_problem, path_into_limits, robot_named
@@ -173,25 +174,27 @@ def test_random_paths_along_the_limits_give_tables_inside_them(name: str, seed: 
 
 def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
         panda: Robot, mbm: dict[str, list[MbmProblem]]) -> None:
-    """The search certifies its transitions at 1 cm, the dense check at 5 mm, each covering
-    the motion its own way: on table_pick #9 (with a 0.1 rad position margin) the dense check
-    meets a graze, shallower than the search's resolution, in every table of the first plan,
-    down to the fall-back's straight transitions. The search at the check's resolution finds
-    a plan that holds. (The lattice alone, its first attempt 500 expansions as when this was
-    found. Bookshelf_small #88 grazed so too until the fall-back cut its plan only where a
-    curve would not hold: its first plan's table now holds.)"""
-    problem = _problem(mbm, "table_pick", 9)
+    """The search certifies its transitions at its own resolution, the dense check at 5 mm,
+    each covering the motion its own way: with the search at 4 cm, table_pick #14's first
+    plan grazes under the dense check in every table, down to the fall-back's straight
+    transitions. The search at the check's resolution finds a plan that holds. (Found so
+    among the first 20 problems of each class; at the default 1 cm none of the first 40
+    needs it since the dense check measures a table's rows by the direction-aware bound.
+    Table_pick #9, with a 0.1 rad position margin and the lattice alone, needed it before,
+    and bookshelf_small #88 until the fall-back cut its plan only where a curve would not
+    hold.)"""
+    problem = _problem(mbm, "table_pick", 14)
     world = CollisionWorld(panda, problem.obstacles)
-    lattice = PlannerOptions(connect_after=-1, restart_expansions=500)
-    options = MotionOptions(planner=lattice, position_margin_rad=0.1)
-    motion = plan_motion(world, problem.goal_point, problem.start, options)
+    coarse = PlannerOptions(motion_resolution_m=0.04)
+    motion = plan_motion(world, problem.goal_point, problem.start, MotionOptions(planner=coarse))
     assert motion.solved and motion.verification is not None and motion.timed is not None
     assert motion.verification.collision_free and motion.verification.limits_ok
-    # Searched at the check's resolution: the first plan (the default search, in the world
-    # of the narrowed limits) is not it.
-    narrowed = _margin_world(world, problem.start, options.position_margin_rad)
-    first = plan_path(narrowed, problem.goal_point, problem.start, lattice)
+    # Searched at the check's resolution: the first plan is not it.
+    first = plan_path(world, problem.goal_point, problem.start, coarse)
     assert first.solved and not np.array_equal(first.waypoints, motion.plan.waypoints)
+    finer = plan_path(world, problem.goal_point, problem.start,
+                      dataclasses.replace(coarse, motion_resolution_m=0.005))
+    assert np.array_equal(finer.waypoints, motion.plan.waypoints)
 
 
 def test_a_curve_held_only_after_halvings_gives_way_to_the_parts_where_they_are_shorter(

@@ -229,6 +229,37 @@ def test_direction_aware_measure_checks_a_retreat_sparsely(panda: Robot) -> None
     assert direction_aware < per_joint / 2
 
 
+def test_direction_aware_measure_spans_a_dense_polyline(mbm, panda: Robot) -> None:
+    """A timed table's rows lie millimetres apart, each segment far shorter than one ball of
+    the cover, yet the balls span many of them: the direction-aware measure is taken over the
+    whole polyline, so motions near the goal configurations of MotionBenchMaker table
+    problems, sampled as 200 rows each, are certified with no more queries than the same
+    motions as one segment each (by the per-joint bound alone, 1.6 times as many), and the
+    same verdicts."""
+    problems = mbm["table_pick"]
+    rng = np.random.default_rng(4)
+    lower, upper = panda.limits_around(panda.reference)
+    totals, tried = [0, 0], 0
+    while tried < 12:
+        problem = problems[tried % len(problems)]
+        world = CollisionWorld(panda, problem.obstacles)
+        a = np.clip(problem.goal + rng.normal(scale=0.1, size=panda.dof), lower, upper)
+        d = rng.standard_normal(panda.dof)
+        b = np.clip(a + 0.5 * d / np.linalg.norm(d), lower, upper)
+        if not (world.is_free(a) and world.is_free(b)):
+            continue
+        tried += 1
+        verdicts = []
+        for i, X in enumerate((np.array([a, b]),
+                               a + np.linspace(0.0, 1.0, 201)[:, None] * (b - a))):
+            before = world.checks + world.bounds + world.distances
+            verdicts.append(world.path_is_free(X, resolution_m=0.005, max_margin_m=0.04))
+            totals[i] += world.checks + world.bounds + world.distances - before
+        assert verdicts[0] == verdicts[1]
+    segments, dense = totals
+    assert dense <= 1.1 * segments
+
+
 def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
     """Its curvature bound is derived for turning joints along a serial chain: a sliding
     joint, or a branch whose link can meet another branch's, keeps the per-joint bound."""
