@@ -722,9 +722,9 @@ class StateQueries:
         often most of the cost), else the distance itself."""
         if not self._n_env:
             return math.inf
-        q = self.robot.to_q(self._check_dof(x))
+        x = np.ascontiguousarray(self._check_dof(x))
         pin.updateGeometryPlacements(self.model, self.data, self.geometry_model,
-                                     self.geometry_data, q)
+                                     self.geometry_data, self.robot.to_q(x))
         # Each pair's distance is bounded from below by its bounding spheres (free), then by
         # its hulls or pieces where the robot has them (:mod:`core.collision.hulls`: a GJK
         # query, where a mesh's own distance goes triangle by triangle and costs a hundred
@@ -732,20 +732,39 @@ class StateQueries:
         # by the meshes' own distance, until the least bound is a measured distance: the
         # smallest. A scene of a thousand obstacles costs a few queries, and a mesh robot
         # mostly one mesh distance.
-        centres = self._world_sphere_centres()
-        obstacles = self._obstacles
-        gap = (np.linalg.norm(centres[self._env_robot] - obstacles.centre[self._env_obstacle],
-                              axis=1)
-               - self._sphere_radii[self._env_robot] - obstacles.radius[self._env_obstacle])
         hulls = self._distance_model is not self.geometry_model
         if hulls:
             pin.updateGeometryPlacements(self.model, self.data, self._distance_model,
                                          self._distance_data)
-        # (bound, stage, pair): stage 0 the spheres', 1 the hulls', 2 the distance itself.
-        queue = [(float(g), 0, k) for k, g in enumerate(gap.tolist())]
-        heapq.heapify(queue)
+        # The spheres' bounds, smallest first: on a chain, every pair's own spheres
+        # (compiled, the self pairs left out, no margin); else each geometry's one sphere.
+        # Spheres that overlap bound no signed distance (a pair's depth may pass theirs):
+        # such a pair is measured before any answer (-inf).
+        if self._bound_arrays is not None:
+            pairs, bounds = chain_close_pairs(x, math.inf, *self._bound_arrays, 0.0,
+                                              self._obstacles_only)
+            pairs = pairs - self._n_self
+        else:
+            centres = self._world_sphere_centres()
+            obstacles = self._obstacles
+            gap = (np.linalg.norm(centres[self._env_robot]
+                                  - obstacles.centre[self._env_obstacle], axis=1)
+                   - self._sphere_radii[self._env_robot]
+                   - obstacles.radius[self._env_obstacle])
+            pairs = np.argsort(gap, kind="stable")
+            bounds = gap[pairs]
+        ordered = list(zip(np.where(bounds > 0.0, bounds, -math.inf).tolist(), pairs.tolist(),
+                           strict=True))
+        # The pairs refined so far: (bound, stage, pair), stage 1 the hulls', 2 the distance
+        # itself; the spheres' bounds are taken in their order beside them.
+        refined: list[tuple[float, int, int]] = []
+        i = 0
         while True:
-            bound, stage, k = heapq.heappop(queue)
+            if refined and (i == len(ordered) or refined[0][0] <= ordered[i][0]):
+                bound, stage, k = heapq.heappop(refined)
+            else:
+                (bound, k), stage = ordered[i], 0
+                i += 1
             if stage == 2:
                 return bound
             if stage == 1 and not exact:
@@ -754,11 +773,14 @@ class StateQueries:
                 return bound - self.DISTANCE_SLACK_M
             pair = self._n_self + k
             if stage == 0 and hulls:
-                heapq.heappush(queue, (max(bound, self._bounding_distance(pair)), 1, k))
+                # (Overlapping hulls bound no depth either: measured before an exact answer.)
+                hull = self._bounding_distance(pair)
+                heapq.heappush(refined, (max(bound, hull) if hull > 0.0 or not exact
+                                         else -math.inf, 1, k))
             else:
                 d = pin.computeDistance(self.geometry_model, self.geometry_data,
                                         pair).min_distance
-                heapq.heappush(queue, (d, 2, k))
+                heapq.heappush(refined, (d, 2, k))
 
     def are_free(self, X: np.ndarray) -> np.ndarray:
         """Flags ``(N,)`` for a batch of configurations ``(N, dof)``.
