@@ -85,7 +85,8 @@ def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_en
     (``with_env``) and on every self pair's mover relative to the other geometry, ``(N,)``.
 
     A geometry's twist is the sum over the joints carrying it of rate times (o x z, z) (a
-    turn about the axis z through o, linear part at the world origin); within its bounding
+    turn about the axis z through o, linear part at the world origin), or (z, 0) for a joint
+    that slides along z; within its bounding
     sphere (centre c, radius r) a point moves at most ``|v + w x c| + r |w|``. Self pairs
     use the difference of the two twists; column G of ``self_cols`` is the base (no twist).
     """
@@ -103,6 +104,9 @@ def chain_speed_bounds(Y: np.ndarray, at: np.ndarray, rates: np.ndarray, with_en
         for j in range(1, n):
             k = j - 1
             zx, zy, zz = fk_axis(R, axes, j)
+            if sliding[j]:  # a slide along z: every point it carries moves at its rate
+                lin[m, k, 0], lin[m, k, 1], lin[m, k, 2] = zx, zy, zz
+                continue
             ang[m, k, 0], ang[m, k, 1], ang[m, k, 2] = zx, zy, zz
             lin[m, k, 0] = o[j, 1] * zz - o[j, 2] * zy
             lin[m, k, 1] = o[j, 2] * zx - o[j, 0] * zz
@@ -183,9 +187,14 @@ def curvature_bound(rates: np.ndarray, motion_radii: np.ndarray) -> float:
     world's ``motion_radii``) moves at ``sum_j d_j z_j x (p - o_j)``; differentiating, each
     axis turns with the joints before it and ``p - o_j`` changes with those and the joints
     after, so the acceleration is at most
-    ``sum_j |d_j| (2 R_j sum_{i<j} |d_i| + sum_{i>=j} |d_i| R_i)``. A self pair's relative
-    motion is that of the joints between the two, so no larger. Summed as NumPy would
-    (:func:`_small_sum`), so the plain statement in the tests gives the same bits."""
+    ``sum_j |d_j| (2 R_j sum_{i<j} |d_i| + sum_{i>=j} |d_i| R_i)``. A sliding joint k
+    (``R_k = 1``, its travel counted in the radii of the turning joints before it) adds
+    ``d_k z_k``: its axis turns with the turning joints before it (at most ``sum_{i<k}
+    |d_i|``, within the bound's ``2 R_k sum_{i<k} |d_i|``), and to the turning joints before
+    it, it moves p by ``|d_k|`` (the bound's ``|d_k| R_k``); after them it moves p and o_j
+    alike, which changes nothing. A self pair's relative motion is that of the joints
+    between the two, so no larger. Summed as NumPy would (:func:`_small_sum`), so the plain
+    statement in the tests gives the same bits."""
     dof = rates.shape[0]
     a = np.abs(rates)
     before = np.empty(dof)

@@ -246,12 +246,12 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
     pair_radii = (self_pair_radii(robot, moving, self_cols, carried, axis_radii)
                   if self_factor == 1.0 else None)
     chain = Chain.of(robot)
-    # The direction-aware measure's curvature bound is derived for turning joints (a chain
-    # whose every joint turns: :attr:`Chain.turning`), and for self pairs whose relative
-    # motion is that of the joints between them (a serial chain: factor 1); other robots
-    # keep the per-joint bound. A sliding joint (a torso lift) has no curvature of its own
-    # but makes the others' axes travel, which the bound does not count.
-    direction_aware = self_factor == 1.0 and chain is not None and chain.turning
+    # The direction-aware measure's curvature bound is derived for chains of turning and
+    # sliding joints (core.collision._kernels.curvature_bound: a slide turns no axis, and
+    # moves the points it carries and the axes after it alike), and for self pairs whose
+    # relative motion is that of the joints between them (a serial chain: factor 1); other
+    # robots keep the per-joint bound.
+    direction_aware = self_factor == 1.0 and chain is not None
     # The spheres as the compiled single-joint radii take them (chains only).
     radii_arrays = None if chain is None else (
         np.array(np.array(sphere_joints)[sphere_slot], dtype=np.int64),

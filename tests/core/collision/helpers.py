@@ -26,6 +26,10 @@ def _local_points(g: object) -> np.ndarray:
     if kept is None or kept[0] is not g:
         if isinstance(g, coal.BVHModelBase | coal.ConvexBase):
             local = mesh_triangles(g)[0]
+        elif isinstance(g, coal.Sphere):  # its surface at the 26 grid directions
+            grid = np.array([[a, b, c] for a in (-1, 0, 1) for b in (-1, 0, 1)
+                             for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)], dtype=float)
+            local = g.radius * grid / np.linalg.norm(grid, axis=1)[:, None]
         else:
             h = np.asarray(g.halfSide)
             local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
@@ -36,8 +40,8 @@ def _local_points(g: object) -> np.ndarray:
 
 def points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.ndarray],
                                                                          list[pin.SE3]]:
-    """Per robot geometry at x: points of it in the world (mesh vertices, box corners; the
-    Panda's other geometries are boxes), and its placement."""
+    """Per robot geometry at x: points of it in the world (mesh vertices, box corners, points
+    on a sphere's surface; the Panda's other geometries are boxes), and its placement."""
     robot = world.robot
     data = robot.model.createData()
     gdata = pin.GeometryData(robot.collision_model)

@@ -17,7 +17,7 @@ from core.collision._kernels import curvature_bound
 from core.collision.apart import apart_pairs
 from core.model._kernels import chain_hands
 from core.model.kinematics import cartesian_line
-from core.model.robot import Robot
+from core.model.robot import JointKind, Robot
 from core.model.scene import Box, Pose
 from robots.build import build_robot
 from robots.builtin import load_builtin
@@ -164,19 +164,43 @@ def test_single_joint_motion_with_clear_ends_keeps_clear(arm: Robot, seed: int,
         assert not world.single_joint_motion_is_free(x, joint, delta, resolution_m=0.01)
 
 
-@settings(max_examples=12, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["panda", "ur5", "xarm7"]))
+def _measured_robot(name: str) -> Robot:
+    """A built-in arm, the Fetch (its torso slides), or the planar arm with a sliding middle
+    joint and turning ones before and after it."""
+    if name == "fetch":
+        from tests.core.motion.paths import fetch_problem
+        return fetch_problem("table_pick", 0)[0].robot
+    if name == "slider":
+        return build_robot(planar_urdf(joint3="prismatic", extra=_AFTER_THE_SLIDE),
+                           name="slider", ee_frame="tip")
+    return load_builtin(name)
+
+
+# A fourth link turning after the planar slider's sliding third joint.
+_AFTER_THE_SLIDE = (link("link4", 0.3) + '<joint name="j4" type="revolute"><parent link="link3"/>'
+                    '<child link="link4"/><origin xyz="0.5 0 0"/><axis xyz="0 1 0"/>'
+                    '<limit lower="-3.1" upper="3.1" velocity="2.0" effort="10"/></joint>')
+
+
+@settings(max_examples=16, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1),
+       name=st.sampled_from(["panda", "ur5", "xarm7", "fetch", "slider"]))
 def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -> None:
-    """Between any two places on a straight joint motion, no point of a built-in arm's
-    geometry moves, and no self pair's moving geometry moves relative to the other, by more
-    than the direction-aware measure says; and it is never longer than the per-joint bound."""
-    robot = load_builtin(name)
+    """Between any two places on a straight joint motion, no point of an arm's geometry
+    moves, and no self pair's moving geometry moves relative to the other, by more than the
+    direction-aware measure says; and it is never longer than the per-joint bound. The
+    built-in arms turn every joint; the Fetch's torso and the planar slider's third joint
+    slide, with turning joints after them (and before, on the slider)."""
+    robot = _measured_robot(name)
     world = CollisionWorld(robot, mbm["table_pick"][0].obstacles)
     assert world._direction_aware
     rng = np.random.default_rng(seed)
     lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
     a = rng.uniform(lower, upper)
-    b = np.clip(a + rng.uniform(-1.2, 1.2, size=robot.dof), lower, upper)
+    # (The slides' travel within their range: a torso moves decimetres, not radians.)
+    reach = np.where([k is JointKind.PRISMATIC for k in robot.joint_kinds],
+                     0.5 * (upper - lower), 1.2)
+    b = np.clip(a + rng.uniform(-reach, reach), lower, upper)
     per_joint = float(np.abs(b - a) @ world.motion_radii)
     _, s, rows = world._arc(np.array([a, b]), np.array([per_joint]), np.array([True]))
     assert s[-1] <= per_joint + 1e-12
@@ -261,8 +285,8 @@ def test_direction_aware_measure_spans_a_dense_polyline(mbm, panda: Robot) -> No
 
 
 def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
-    """Its curvature bound is derived for turning joints along a serial chain: a sliding
-    joint, or a branch whose link can meet another branch's, keeps the per-joint bound."""
+    """Its curvature bound is derived for turning and sliding joints along a serial chain: a
+    branch whose link can meet another branch's keeps the per-joint bound."""
     # The side link ends 5 cm short of link2 at the zero posture (touching it exactly, the
     # reference check's verdict was borderline and depended on which tests ran before).
     side = (link("side", 0.25) + '<joint name="js" type="revolute"><parent link="link1"/>'
@@ -270,9 +294,7 @@ def test_direction_aware_measure_only_where_its_bound_holds(arm: Robot) -> None:
             '<limit lower="-3.1" upper="3.1" velocity="2.0" effort="10"/></joint>')
     robots = {"serial": arm,
               "branch": build_robot(planar_urdf(extra=side), name="branch", ee_frame="tip",
-                                    planning_joints=["j1", "j2", "j3", "js"]),
-              "slider": build_robot(planar_urdf(joint3="prismatic"), name="slider",
-                                    ee_frame="tip")}
+                                    planning_joints=["j1", "j2", "j3", "js"])}
     for name, robot in robots.items():
         world = CollisionWorld(robot)
         # Two joints turning against each other: the far link barely moves.

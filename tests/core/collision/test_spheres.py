@@ -326,13 +326,13 @@ def test_the_fetchs_bound_with_its_sliding_torso_never_exceeds_coals_clearance()
     """A chain with a sliding joint (the Fetch's torso lift) gets the spheres' bound too, as
     it is geometry at one configuration: random postures in a benchmark scene, the bound at
     most Coal's clearance, positive only where Coal finds no contact, and positive at most
-    free postures; not the direction-aware measure, derived for turning joints only."""
+    free postures; the direction-aware measure too (tested in test_cover)."""
     from tests.core.motion.paths import fetch_problem
 
     world, _ = fetch_problem("bookshelf_tall", 0)
     robot = world.robot
     assert world.chain is not None and not world.chain.turning
-    assert world._bound_arrays is not None and not world._direction_aware
+    assert world._bound_arrays is not None and world._direction_aware
     rng = np.random.default_rng(5)
     X = rng.uniform(robot.lower, robot.upper, size=(300, robot.dof))
     bounds = world.clearance_bounds(X)
