@@ -188,12 +188,12 @@ def curvature_bound(rates: np.ndarray, motion_radii: np.ndarray) -> float:
     axis turns with the joints before it and ``p - o_j`` changes with those and the joints
     after, so the acceleration is at most
     ``sum_j |d_j| (2 R_j sum_{i<j} |d_i| + sum_{i>=j} |d_i| R_i)``. A sliding joint k
-    (``R_k = 1``, its travel counted in the radii of the turning joints before it) adds
-    ``d_k z_k``: its axis turns with the turning joints before it (at most ``sum_{i<k}
-    |d_i|``, within the bound's ``2 R_k sum_{i<k} |d_i|``), and to the turning joints before
-    it, it moves p by ``|d_k|`` (the bound's ``|d_k| R_k``); after them it moves p and o_j
-    alike, which changes nothing. A self pair's relative motion is that of the joints
-    between the two, so no larger. Summed as NumPy would (:func:`_small_sum`), so the plain
+    (``R_k = 1``; its travel is counted in the radii of the turning joints before it) moves
+    p at ``d_k z_k``. Its axis turns with the turning joints before it (at most ``sum_{i<k}
+    |d_i|``, within the bound's ``2 R_k sum_{i<k} |d_i|``); for a turning joint j before it,
+    it moves p but not o_j, by ``|d_k|`` (the bound's ``|d_k| R_k``); for one after it, it
+    moves p and o_j alike, which changes nothing. A self pair's relative motion is that of
+    the joints between the two, so no larger. Summed as NumPy would (:func:`_small_sum`), so the plain
     statement in the tests gives the same bits."""
     dof = rates.shape[0]
     a = np.abs(rates)
