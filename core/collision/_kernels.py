@@ -193,8 +193,8 @@ def curvature_bound(rates: np.ndarray, motion_radii: np.ndarray) -> float:
     |d_i|``, within the bound's ``2 R_k sum_{i<k} |d_i|``); for a turning joint j before it,
     it moves p but not o_j, by ``|d_k|`` (the bound's ``|d_k| R_k``); for one after it, it
     moves p and o_j alike, which changes nothing. A self pair's relative motion is that of
-    the joints between the two, so no larger. Summed as NumPy would (:func:`_small_sum`), so the plain
-    statement in the tests gives the same bits."""
+    the joints between the two, so no larger. Summed as NumPy would (:func:`_small_sum`), so
+    the plain statement in the tests gives the same bits."""
     dof = rates.shape[0]
     a = np.abs(rates)
     before = np.empty(dof)
