@@ -296,12 +296,12 @@ class CollisionWorld(StateQueries):
         # polyline (a timed table's rows), so it is the whole path's length that decides,
         # and then every segment is measured so. And before it is computed, a path that
         # collides in the middle (most refused ones) is looked for by plain checks.
-        tight = np.full(len(per_segment), float(s[-1]) > max(resolution_m, 2.0 * max_margin_m))
-        if weights is None and self._direction_aware and bool(np.any(tight)):
+        long = float(s[-1]) > max(resolution_m, 2.0 * max_margin_m)
+        if weights is None and self._direction_aware and long:
             hit = self._probe(X, s, resolution_m)
             if hit is not None:
                 return hit
-            X, s, rows = self._arc(X, per_segment, tight)
+            X, s, rows = self._arc(X, per_segment, np.ones(len(per_segment), dtype=bool))
         else:
             rows = np.arange(len(X), dtype=float)
         if s[-1] <= resolution_m:

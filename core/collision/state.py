@@ -509,8 +509,8 @@ class StateQueries:
         """Are the mapped pairs free at ``x``: each certified by its map (its angle inside an
         interval), else its meshes checked on ``model``/``gdata`` (placed there first unless
         ``placed``: the joints' placements are the check's just made)? With ``moved``
-        (:meth:`_free_mapped`), only the pairs that joint moves. (RevolvedPair.slack's test,
-        unrolled: this runs on every check.)"""
+        (:meth:`_free_mapped`), only the pairs that joint moves. (RevolvedPair.interval's
+        test, unrolled: this runs on every check.)"""
         for k, column, starts, ends, movers in self._map_checks:
             if moved is not None and not movers[moved]:
                 continue

@@ -192,8 +192,8 @@ def test_a_plan_that_grazes_under_the_dense_check_is_searched_again_finer(
     # Searched at the check's resolution: the first plan is not it.
     first = plan_path(world, problem.goal_point, problem.start, coarse)
     assert first.solved and not np.array_equal(first.waypoints, motion.plan.waypoints)
-    finer = plan_path(world, problem.goal_point, problem.start,
-                      dataclasses.replace(coarse, motion_resolution_m=0.005))
+    finer = plan_path(world, problem.goal_point, problem.start, dataclasses.replace(
+        coarse, motion_resolution_m=MotionOptions().verify_resolution_m))
     assert np.array_equal(finer.waypoints, motion.plan.waypoints)
 
 
