@@ -46,13 +46,29 @@ def test_a_motion_screen_finds_a_box_across_it(arm: Robot) -> None:
     assert (world.checks, world.bounds) == (checks, bounds)
 
 
+def _dyadic_hit(world: CollisionWorld, a: np.ndarray, b: np.ndarray,
+                levels: int = 12) -> np.ndarray | None:
+    """A point of the motion from ``a`` to ``b`` at a fraction ``k / 2^L`` (``L`` up to
+    ``levels``, coarse to fine) that collides, or None: every point the screen checks is
+    one of them, to the bit."""
+    for level in range(1, levels + 1):
+        n = 1 << level
+        for k in range(1, n, 2):
+            x = a + (k / n) * (b - a)
+            if not world.is_free(x):
+                return x
+    return None
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), spacing=st.sampled_from([0.02, 0.08, 0.32]))
 def test_a_motion_screen_refuses_only_motions_that_collide(mbm, panda: Robot, seed: int,
                                                            spacing: float) -> None:
     """Among a MotionBenchMaker shelf's obstacles, between free Panda postures: a motion the
-    cover certifies free passes the screen, and one the screen refuses is not free (its
-    checks are points of the motion)."""
+    screen refuses really collides at a point of it (its checks are points of the motion),
+    and where the cover certified that motion free at 1 cm, that point comes no deeper
+    than half the resolution (the guarantee of :meth:`CollisionWorld.motion_is_free`: such
+    a graze between the cover's checks is allowed, and the screen may land on it)."""
     world = CollisionWorld(panda, mbm["bookshelf_small"][0].obstacles)
     robot = panda
     rng = np.random.default_rng(seed)
@@ -60,10 +76,12 @@ def test_a_motion_screen_refuses_only_motions_that_collide(mbm, panda: Robot, se
             if world.is_free(x)]
     for a, b in itertools.pairwise(ends):
         b = a + 0.6 * (b - a) / max(1.0, float(np.linalg.norm(b - a)))
-        if not world.is_free(b):
+        if not world.is_free(b) or world.segment_screen(a, b, spacing):
             continue
-        free = world.motion_is_free(a, b, resolution_m=0.01)
-        assert world.segment_screen(a, b, spacing) or not free
+        hit = _dyadic_hit(world, a, b)
+        assert hit is not None
+        if world.motion_is_free(a, b, resolution_m=0.01):
+            assert world.clearance(hit) >= -0.005
 
 
 @settings(max_examples=25, deadline=None)
@@ -358,10 +376,10 @@ def _deepest(world: CollisionWorld, X: np.ndarray) -> tuple[bool, float]:
     n_robot = world.robot.collision_model.ngeoms
     env = [k for k, p in enumerate(gm.collisionPairs) if p.second >= n_robot]
     own = [k for k, p in enumerate(gm.collisionPairs) if p.second < n_robot]
+    data = world.model.createData()
     touched, depth = False, 0.0
     for x in X:
-        pin.updateGeometryPlacements(world.model, world.model.createData(), gm, gd,
-                                     world.robot.to_q(x))
+        pin.updateGeometryPlacements(world.model, data, gm, gd, world.robot.to_q(x))
         touched = touched or any(pin.computeCollision(gm, gd, k) for k in env)
         depth = max([depth] + [-pin.computeDistance(gm, gd, k).min_distance for k in own])
     return touched, depth
