@@ -3,12 +3,14 @@
 ``plan_motion`` joins the steps, each its own module: search (``core.search.planner``),
 smoothing (``core.motion.smoothing``), timing (``core.motion.timing``), dynamics
 (``core.motion.dynamics``) and verification (``core.motion.verification``). A smoothed motion that
-fails the dense collision check is smoothed again with a tighter deviation bound (half the step, up
-to ``tighten_steps`` times; a curve is screened for collisions before it is timed, so a curve that
-cuts into an obstacle costs no timing); if it still fails, the discrete plan is timed in parts from
-rest to rest, cut at the node nearest where a part's curve collides and each part smoothed again,
-down to single straight transitions (each checked by the planner), so that the arm stops only near
-where a curve would not hold. A motion is never returned unverified.
+fails the dense collision check is smoothed again with a tighter deviation bound where it failed
+(half the bound over the piece of the curve that collided, up to ``tighten_steps`` times at any
+node; the rest of the path keeps its curve, so a plan that passes one obstacle closely is not
+slowed along its whole length; a curve is screened for collisions before it is timed, so a curve
+that cuts into an obstacle costs no timing); if it still fails, the discrete plan is timed in
+parts from rest to rest, cut at the node nearest where a part's curve collides and each part
+smoothed again, down to single straight transitions (each checked by the planner), so that the
+arm stops only near where a curve would not hold. A motion is never returned unverified.
 
 Position limits hold for the whole motion like velocity and acceleration limits: the smoother
 takes only curves that stay inside them (``position_margin_rad`` inside, where asked; the
@@ -56,7 +58,7 @@ from core.errors import InvalidInputError, ReachplanError
 from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.motion.dynamics import mechanical_energy, torques
-from core.motion.smoothing import SmoothPath, smooth
+from core.motion.smoothing import LIMIT_TOLERANCE, SmoothPath, limit_excess, smooth
 from core.motion.timing import TimedPath, time_path
 from core.motion.verification import Verification, table_clearance, verify
 from core.search.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
@@ -77,8 +79,8 @@ class MotionOptions:
     jerk_limit: tuple[float, ...] | None = None  # rad/s^3 per joint
     sample_period_s: float = 0.01
     verify_resolution_m: float = 0.005
-    # How often the smoothing bound is halved before the plan is timed in parts (from
-    # PARTS_FROM halvings on, a curve that holds is compared with the parts).
+    # How often the smoothing bound may be halved at a node before the plan is timed in parts
+    # (from PARTS_FROM halvings on, a curve that holds is compared with the parts).
     tighten_steps: int = 3
     position_margin_rad: float = 0.0  # rad (m for sliding joints) kept inside every limit
     control: ControlOptions | None = None  # synthesise a control law and simulate the loop
@@ -173,10 +175,12 @@ class MotionLimits:
     bounds: tuple[np.ndarray, np.ndarray]
 
     def smooth(self, nodes: np.ndarray, step: float,
-               reached: dict[tuple[int, int], int] | None = None) -> SmoothPath:
-        """The paper's smoother, held inside the position bounds (``reached``: see
-        :func:`core.motion.smoothing.smooth`)."""
-        return smooth(nodes, step, lower=self.bounds[0], upper=self.bounds[1], reached=reached)
+               reached: dict[tuple[int, int], int] | None = None,
+               halvings: np.ndarray | None = None) -> SmoothPath:
+        """The paper's smoother, held inside the position bounds (``reached``, ``halvings``:
+        see :func:`core.motion.smoothing.smooth`)."""
+        return smooth(nodes, step, lower=self.bounds[0], upper=self.bounds[1], reached=reached,
+                      halvings=halvings)
 
     def time(self, path: SmoothPath, period: float,
              acceleration: np.ndarray | None = None) -> TimedPath:
@@ -214,27 +218,22 @@ def _verify(world: CollisionWorld, timed: TimedPath, tau: np.ndarray, limits: Mo
 T = TypeVar("T")
 
 
-def _curve_is_free(world: CollisionWorld, path: SmoothPath, per_node: int = 8, *,
-                   self_pairs: bool = False) -> bool:
-    """Does the smoothed curve keep clear at ``per_node`` points per node interval? A quick
-    screen before timing, not a certificate: the timed table's own rows are certified by the
-    verification, which alone decides; the screen only keeps a curve that cuts into an
-    obstacle from being timed. The spheres' bound holds the obstacles off most points; Coal
-    checks the rest, every pair. The self pairs elsewhere are left to the verification, as
-    a path's probes leave them to its cover: the curve passes within half a cell of free
-    nodes, and on arms whose near self pairs the spheres never hold apart (a UR5's base and
-    upper arm, the UR10's forearm and wrist) every point would otherwise be a full check.
-    Certifying the curve here as well cost as much as the verification itself, twice over
-    on every plan, to save a timing on the few curves that collide. ``self_pairs``: a full
-    check wherever the spheres do not hold every pair apart, self pairs too (once a table of
-    this plan failed its dense check: the tighter curves that follow pass the same place)."""
-    return _curve_collision(world, path, per_node, self_pairs=self_pairs) is None
-
-
 def _curve_collision(world: CollisionWorld, path: SmoothPath, per_node: int = 8, *,
                      self_pairs: bool = False) -> float | None:
-    """:func:`_curve_is_free`'s screen: the curve parameter (node index) of the first
-    screened point in collision, or None."""
+    """Where the smoothed curve first collides, as its curve parameter (node index), at
+    ``per_node`` points per node interval; None where it keeps clear. A quick screen before
+    timing, not a certificate: the timed table's own rows are certified by the verification,
+    which alone decides; the screen only keeps a curve that cuts into an obstacle from being
+    timed, and says where to fit closer. The spheres' bound holds the obstacles off most
+    points; Coal checks the rest, every pair. The self pairs elsewhere are left to the
+    verification, as a path's probes leave them to its cover: the curve passes within half a
+    cell of free nodes, and on arms whose near self pairs the spheres never hold apart (a
+    UR5's base and upper arm, the UR10's forearm and wrist) every point would otherwise be a
+    full check. Certifying the curve here as well cost as much as the verification itself,
+    twice over on every plan, to save a timing on the few curves that collide.
+    ``self_pairs``: a full check wherever the spheres do not hold every pair apart, self
+    pairs too (once a table of this plan failed its dense check: the tighter curves that
+    follow pass the same place)."""
     u = np.linspace(0.0, path.length_u, max(2, per_node * round(path.length_u) + 1))
     X = path.evaluate(u)
     near = np.flatnonzero(
@@ -280,7 +279,7 @@ def _in_parts(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mot
     again, down to single transitions timed straight (each checked by the planner). So the
     arm stops only near where a curve would not hold, not every few nodes. ``curves``: the
     curves made so far, by first and last node (filled in here: a retry at lower
-    accelerations smooths nothing again); ``self_pairs``: as for :func:`_curve_is_free`.
+    accelerations smooths nothing again); ``self_pairs``: as for :func:`_curve_collision`.
     Returns the parts in order and how many cuts were made."""
     parts: list[TimedPath] = []
     cuts = 0
@@ -391,7 +390,11 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     bounds or breaks a limit (see the module docstring). The answer's check says whether the
     table holds; the caller decides what a failed one means."""
     robot = world.robot
-    tightened = 0
+    n = len(nodes)
+    # Per node, how often the smoothing bound was halved there: where a curve collides (or
+    # leaves the position bounds), the next one keeps closer to the nodes of the piece that
+    # did, and the rest of the path keeps its wider, faster curve.
+    halvings = np.zeros(n, dtype=np.int64)
     path: SmoothPath | None = None
     timed: TimedPath | None = None
     ok = False
@@ -400,29 +403,44 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     # Once a table fails its dense check (most often where a self pair of the smoothed
     # curve touches, which the screen leaves out), the screen looks at the self pairs too.
     grazed = False
-    while True:
-        path = limits.smooth(nodes, step * 0.5**tightened, reached)
-        if not tightened:
-            curves = {(0, len(nodes) - 1): path}  # the fallback's first curve
+    for round_ in range(TIGHTEN_ROUNDS * max(1, options.tighten_steps) + 1):
+        path = limits.smooth(nodes, step, reached, halvings)
+        if not round_:
+            curves = {(0, n - 1): path}  # the fallback's first curve
 
         def timer(acc: np.ndarray, path: SmoothPath = path) -> TimedPath:
             return limits.time(path, options.sample_period_s, acc)
 
         # The curve's geometry first: timing it under the torque limits costs far more than
         # checking it, and a curve that cuts into an obstacle is tightened whatever its timing.
-        timed_tau = (_time_or_none(lambda: _within_torque(robot, timer, limits.acceleration))
-                     if not path.limit_excess
-                     and _curve_is_free(world, path, self_pairs=grazed)
-                     else None)
-        timed = None
-        if timed_tau is not None:
-            timed, tau = timed_tau
-            check = _verify(world, timed, tau, limits, options)
-            ok = check.collision_free and check.limits_ok
-            grazed = grazed or not check.collision_free
-        if ok or tightened >= options.tighten_steps:
+        timed, where = None, None  # where: the nodes to fit closer (None: all of them)
+        if path.limit_excess:
+            where = _leaving(path, limits)
+        else:
+            at = _curve_collision(world, path, self_pairs=grazed)
+            if at is not None:
+                where = _near(path, at)
+            else:
+                timed_tau = _time_or_none(
+                    lambda: _within_torque(robot, timer, limits.acceleration))
+                if timed_tau is not None:
+                    timed, tau = timed_tau
+                    check = _verify(world, timed, tau, limits, options)
+                    ok = check.collision_free and check.limits_ok
+                    grazed = grazed or not check.collision_free
+                    if check.collision_at_s is not None:
+                        row = min(int(np.searchsorted(timed.t, check.collision_at_s)),
+                                  len(timed.t) - 1)
+                        where = _near(path, float(np.argmin(
+                            np.linalg.norm(nodes - timed.q[row], axis=1))))
+        if ok:
             break
-        tightened += 1
+        room = np.ones(n, dtype=bool) if where is None else where
+        room &= halvings < options.tighten_steps
+        if not np.any(room):
+            break
+        halvings[room] += 1
+    tightened = int(halvings.max())
 
     def in_parts(acc: np.ndarray) -> TimedPath:
         parts, _ = _in_parts(world, nodes, step, limits, acc, options, self_pairs=grazed,
@@ -443,6 +461,31 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
         return curve
     return split
 
+
+def _near(path: SmoothPath, u: float) -> np.ndarray:
+    """The nodes of the piece of ``path`` that holds curve parameter ``u`` (node index; both
+    pieces on a join), as a mask."""
+    k = np.arange(len(path.nodes))
+    out = np.zeros(len(k), dtype=bool)
+    for piece in path.pieces:
+        if piece.u0 <= u <= piece.u1:
+            out |= (k >= piece.u0) & (k <= piece.u1)
+    return out
+
+
+def _leaving(path: SmoothPath, limits: MotionLimits) -> np.ndarray:
+    """The nodes of the pieces of ``path`` that leave the position bounds, as a mask."""
+    k = np.arange(len(path.nodes))
+    out = np.zeros(len(k), dtype=bool)
+    for piece in path.pieces:
+        if limit_excess([piece], *limits.bounds) > LIMIT_TOLERANCE:
+            out |= (k >= piece.u0) & (k <= piece.u1)
+    return out
+
+
+#: Smoothings per allowed halving (``tighten_steps``) at most: a plan whose curve meets
+#: several obstacles tightens at each in turn.
+TIGHTEN_ROUNDS = 3
 
 #: From this many halvings of the smoothing bound on, a curve that holds is compared with the
 #: plan timed in parts (:func:`_in_parts`), and the shorter table kept.

@@ -442,7 +442,8 @@ def _node_derivatives(x: np.ndarray, i: int) -> np.ndarray:
 
 def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
            lower: np.ndarray | None = None, upper: np.ndarray | None = None,
-           reached: dict[tuple[int, int], int] | None = None) -> SmoothPath:
+           reached: dict[tuple[int, int], int] | None = None,
+           halvings: np.ndarray | None = None) -> SmoothPath:
     """The paper's smoothing algorithm for nodes ``(n, d)`` planned on a grid of step ``step``.
 
     Degree raised from 1 until the node deviation is below 0.5 sqrt(d) step; above
@@ -457,7 +458,14 @@ def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
     fits go. Every lower degree failed that looser bound, so it fails this one too (each test
     is a bound the fit's deviation must stay under; holding within the limits does not
     depend on it): the raising starts there, with the same result, at less cost.
-    """
+
+    ``halvings``: per node, how many times the bound is halved there ``(n,)`` (a curve that
+    collided near those nodes is fitted closer to them, the rest of the path as before): a
+    piece keeps within the bound of its tightest node, its end nodes included (so where the
+    nodes of one piece are halved, the fits that meet it at its ends are tightened too).
+    :attr:`SmoothPath.bound` is the bound without halvings. ``reached`` stays valid from
+    one call to the next while no node's halvings decrease (every piece's bound then only
+    tightens)."""
     x = np.asarray(nodes, dtype=float)
     if x.ndim != 2 or len(x) < 2 or x.shape[1] < 1:
         raise InvalidInputError("expected at least 2 nodes as rows", field="nodes")
@@ -469,6 +477,9 @@ def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
         raise InvalidInputError("must lie in [3, 30]", field="max_degree")
     bound = 0.5 * math.sqrt(x.shape[1]) * step
     n = len(x)
+    tight = np.zeros(n, dtype=np.int64) if halvings is None else np.asarray(halvings)
+    if tight.shape != (n,) or np.any(tight < 0):
+        raise InvalidInputError(f"expected {n} non-negative counts", field="halvings")
     limits = None
     if lower is not None or upper is not None:
         lo = np.full(x.shape[1], -math.inf) if lower is None else np.asarray(lower, dtype=float)
@@ -496,7 +507,8 @@ def smooth(nodes: np.ndarray, step: float, *, max_degree: int = MAX_DEGREE,
     def fit(a: int, b: int) -> list[Piece]:
         """Pieces over nodes a..b (inclusive), left to right."""
         starts, ends = joint(a), joint(b)
-        piece, degree = _fit_raising(x[a:b + 1], bound, u0=float(a), max_degree=max_degree,
+        piece, degree = _fit_raising(x[a:b + 1], bound * 0.5 ** int(tight[a:b + 1].max()),
+                                     u0=float(a), max_degree=max_degree,
                                      starts=starts, ends=ends, limits=limits,
                                      from_degree=0 if reached is None else reached.get((a, b), 0))
         if reached is not None:

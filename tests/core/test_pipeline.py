@@ -223,6 +223,37 @@ def test_a_curve_held_only_after_halvings_gives_way_to_the_parts_where_they_are_
     assert kept.timed.duration_s == min(parts.timed.duration_s, curve.timed.duration_s)
 
 
+def test_a_curve_that_collides_is_fitted_closer_only_around_the_piece_that_collides(
+        panda: Robot, mbm: dict[str, list[MbmProblem]]) -> None:
+    """Table_pick #3's first curve (two pieces) cuts into an obstacle in its second piece:
+    the bound is halved over that piece's nodes, the first piece's fits away from their join
+    keep the whole bound, and the table is shorter than the one whose bound was halved along
+    the whole path."""
+    from core.pipeline import _curve_collision, _within_torque
+
+    problem = _problem(mbm, "table_pick", 3)
+    world = CollisionWorld(panda, problem.obstacles)
+    plan = plan_path(world, problem.goal_point, problem.start, PlannerOptions())
+    x = plan.waypoints
+    limits = motion_limits(panda, MotionOptions())
+    first = limits.smooth(x, plan.step_rad)
+    at = _curve_collision(world, first)
+    assert at is not None and len(first.pieces) == 2 and at > first.pieces[0].u1 + 1
+    timing = time_nodes(world, x, plan.step_rad, limits, MotionOptions())
+    assert timing.check.collision_free and timing.check.limits_ok
+    assert timing.smoothed is not None and timing.tightened == 1 and not timing.fallback
+    loose = timing.smoothed.pieces[0]
+    assert loose.u1 < first.pieces[0].u1  # short of the join, so not halved
+    nodes = np.arange(loose.u0, loose.u1 + 1).astype(int)
+    deviation = np.max(np.linalg.norm(loose.evaluate(nodes.astype(float)) - x[nodes], axis=1))
+    assert 0.5 * first.bound <= deviation < first.bound
+    halved = limits.smooth(x, 0.5 * plan.step_rad)
+    assert _curve_collision(world, halved) is None
+    whole, _ = _within_torque(panda, lambda acc: limits.time(halved, 0.01, acc),
+                              limits.acceleration)
+    assert timing.timed.duration_s < whole.duration_s
+
+
 def test_the_fetch_reaches_a_goal_its_torso_lift_brings_within_reach() -> None:
     """Fetch table_pick #2 was answered goal_unreachable (1.07 m from the first joint, beyond
     a reach of 1.0 m) though MotionBenchMaker's own goal configuration puts the gripper there:

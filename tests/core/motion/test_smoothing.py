@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -144,6 +145,49 @@ def test_a_tightened_smoothing_starts_at_the_degrees_reached_with_the_same_resul
             assert (a.u0, a.u1) == (b.u0, b.u1)
             np.testing.assert_array_equal(a.coef, b.coef)
         assert warm.limit_excess == cold.limit_excess
+
+
+def test_halvings_tighten_the_pieces_at_their_nodes_and_leave_the_others() -> None:
+    """The bound halved at a few nodes: the pieces over them keep within half the bound
+    there, every other piece is the one the plain smoothing made (to the bit), and the
+    pieces still meet with the same derivatives."""
+    rng = np.random.default_rng(5)
+    steps = rng.choice([-1, 0, 1], size=(80, 4)) * 0.1
+    x = np.vstack([np.zeros(4), np.cumsum(steps, axis=0)])
+    plain = smooth(x, 0.1)
+    assert len(plain.pieces) > 2
+    # Halved around the middle of a piece that uses more than half the bound.
+    wide = next(p for p in plain.pieces if p.u1 - p.u0 >= 4 and np.max(np.linalg.norm(
+        p.evaluate(np.arange(p.u0, p.u1 + 1)) - x[int(p.u0):int(p.u1) + 1], axis=1))
+        >= 0.5 * plain.bound)
+    halvings = np.zeros(len(x), dtype=int)
+    middle = int(wide.u0 + wide.u1) // 2
+    halvings[middle - 1:middle + 2] = 1
+    tight = smooth(x, 0.1, halvings=halvings)
+    assert tight.bound == plain.bound
+    touched = 0
+    for piece in tight.pieces:
+        nodes = np.arange(math.ceil(piece.u0), math.floor(piece.u1) + 1)
+        deviation = np.max(np.linalg.norm(piece.evaluate(nodes) - x[nodes], axis=1))
+        if np.any(halvings[nodes]):
+            touched += 1
+            assert deviation < 0.5 * plain.bound
+        else:
+            same = [p for p in plain.pieces if (p.u0, p.u1) == (piece.u0, piece.u1)]
+            assert same, (piece.u0, piece.u1)
+            np.testing.assert_array_equal(same[0].coef, piece.coef)
+    assert touched
+    assert tight.degrees != plain.degrees
+    for a, b in itertools.pairwise(tight.pieces):
+        for d in (0, 1, 2):
+            np.testing.assert_allclose(a.evaluate(np.array([a.u1]), d),
+                                       b.evaluate(np.array([b.u0]), d), atol=1e-7, rtol=1e-6)
+    with pytest.raises(InvalidInputError) as err:
+        smooth(x, 0.1, halvings=halvings[:-1])
+    assert err.value.field == "halvings"
+    with pytest.raises(InvalidInputError) as err:
+        smooth(x, 0.1, halvings=-halvings)
+    assert err.value.field == "halvings"
 
 
 def test_joint_tables_use_the_joint_space_bound() -> None:

@@ -297,16 +297,20 @@ def test_the_fallback_cuts_the_plan_where_its_curve_collides_and_nowhere_else(
 def test_the_curve_screen_agrees_with_the_verifier_on_a_corner_cut() -> None:
     """The pipeline checks a smoothed curve's geometry before timing it (timing under the
     torque limits costs far more); the screen must flag what the verifier would."""
-    from core.pipeline import _curve_is_free
+    from core.pipeline import _curve_collision
 
     arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
     nodes = np.array([[0.0, 0.0], [0.0, 0.6], [0.0, 1.2], [0.6, 1.2], [1.2, 1.2]])
     post = Box(name="post", pose=Pose(position=np.array([0.0, 0.9, 0.0])),
                size=np.array([0.06, 0.06, 0.3]))
     world = CollisionWorld(arm, [post])
-    assert not _curve_is_free(world, smooth(nodes, 2.0))
-    assert _curve_is_free(world, smooth(nodes, 0.02))
-    assert _curve_is_free(CollisionWorld(arm), smooth(nodes, 2.0))
+    loose = smooth(nodes, 2.0)
+    at = _curve_collision(world, loose)
+    # Where it says: a posture of the curve that collides (the pipeline fits closer there).
+    assert at is not None and 0.0 < at < 4.0
+    assert not world.is_free(loose.evaluate(np.array([at]))[0])
+    assert _curve_collision(world, smooth(nodes, 0.02)) is None
+    assert _curve_collision(CollisionWorld(arm), loose) is None
 
 
 def test_a_joint_standing_still_bounds_the_speed_whatever_the_sign_of_its_rounding() -> None:
@@ -359,7 +363,7 @@ def test_the_curve_screen_looks_at_the_self_pairs_only_when_asked(panda: Robot) 
     """The screen leaves the self pairs to the verification unless asked (once a table of the
     plan failed its dense check): a curve through a posture where the Panda touches itself
     passes the plain screen among no obstacles and fails the one that looks."""
-    from core.pipeline import _curve_is_free
+    from core.pipeline import _curve_collision
 
     world = CollisionWorld(panda)
     rng = np.random.default_rng(3)
@@ -370,5 +374,5 @@ def test_the_curve_screen_looks_at_the_self_pairs_only_when_asked(panda: Robot) 
     nodes = np.array([touching - 1e-3, touching, touching + 1e-3])
     nodes = np.clip(nodes, lo, hi)
     curve = smooth(nodes, 1e-3)
-    assert _curve_is_free(world, curve)
-    assert not _curve_is_free(world, curve, self_pairs=True)
+    assert _curve_collision(world, curve) is None
+    assert _curve_collision(world, curve, self_pairs=True) is not None
