@@ -166,10 +166,23 @@ def _basis(t: np.ndarray | float, degree: int, derivative: int = 0,
 def _conditions(degree: int, scale: float, n_starts: int, n_ends: int) -> np.ndarray:
     """The rows of the end conditions in the Chebyshev coefficients: the value at each end,
     then the first ``n_starts`` derivatives at the first node and ``n_ends`` at the last."""
+    rows, powers = _end_rows(degree, n_starts, n_ends)
+    return rows * scale**powers[:, None]
+
+
+@functools.lru_cache(maxsize=256)
+def _end_rows(degree: int, n_starts: int, n_ends: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_conditions` in t (before the scale dt/du): integers, each row an end value
+    of T_0..T_m or of a derivative (made once per degree and count: a plan asks for the same
+    few hundreds of times), and per row the derivative's order."""
     rows = [_basis(-1.0, degree), _basis(1.0, degree)]
-    rows.extend(_basis(-1.0, degree, derivative=j + 1, scale=scale) for j in range(n_starts))
-    rows.extend(_basis(1.0, degree, derivative=j + 1, scale=scale) for j in range(n_ends))
-    return np.array(rows)
+    rows.extend(_basis(-1.0, degree, derivative=j + 1) for j in range(n_starts))
+    rows.extend(_basis(1.0, degree, derivative=j + 1) for j in range(n_ends))
+    out = np.array(rows)
+    powers = np.array([0.0, 0.0, *range(1, n_starts + 1), *range(1, n_ends + 1)])
+    out.flags.writeable = False
+    powers.flags.writeable = False
+    return out, powers
 
 
 def fit_piece(x: np.ndarray, degree: int, *, u0: float = 0.0,
@@ -215,7 +228,7 @@ def _system(n: int, degree: int, n_starts: int, n_ends: int
     n_cond = 2 + n_starts + n_ends
     if degree + 1 - n_cond > 0:
         inner = slice(1, n - 1)
-        B = _basis(t[inner], degree)
+        B = chebyshev_vander(np.ascontiguousarray(t[inner]), degree)
         # Orthonormal basis of span{s^c, ..., s^m} on the inner nodes.
         powers = np.column_stack([s[inner] ** p for p in range(n_cond, degree + 1)])
         Q, _ = np.linalg.qr(powers)
@@ -292,9 +305,10 @@ def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarra
         return None
     B = _basis(np.linspace(-1.0, 1.0, n), degree)
     V = _basis(np.linspace(-1.0, 1.0, LIMIT_SAMPLES * (n - 1) + 1)[1:-1], degree)
-    lo, hi = piece_range(piece)
     coef = piece.coef.copy()
-    for k in np.flatnonzero((lo < lower - LIMIT_TOLERANCE) | (hi > upper + LIMIT_TOLERANCE)):
+    ranges = {k: _coordinate_range(piece.coef[:, k]) for k in _unsure(piece.coef, lower, upper)}
+    for k in [k for k, (lo, hi) in ranges.items()
+              if lo < lower[k] - LIMIT_TOLERANCE or hi > upper[k] + LIMIT_TOLERANCE]:
         b = np.concatenate([[x[0, k], x[-1, k]], starts[:, k], ends[:, k]])
         particular = np.linalg.lstsq(A, b, rcond=None)[0]
         base, target = B @ particular, x[:, k]
@@ -387,20 +401,55 @@ def piece_range(piece: Piece) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+#: Where :func:`limit_excess` samples a coordinate before it takes the exact range: t in
+#: [-1, 1], evenly, and what the curve can rise above the higher of two neighbouring samples
+#: per unit of its curvature (the straight line's error, h^2 / 8).
+_RANGE_SAMPLES = np.linspace(-1.0, 1.0, 65)
+_BETWEEN_SAMPLES = (2.0 / 64) ** 2 / 8.0
+
+
+@functools.lru_cache(maxsize=64)
+def _curvature_weights(n: int) -> np.ndarray:
+    """|T_k''| at most over [-1, 1], k < n: k^2 (k^2 - 1) / 3, its value at t = 1."""
+    k = np.arange(n, dtype=float)
+    out = k**2 * (k**2 - 1.0) / 3.0
+    out.flags.writeable = False
+    return out
+
+
 def limit_excess(pieces: tuple[Piece, ...] | list[Piece], lower: np.ndarray,
                  upper: np.ndarray) -> float:
     """How far the curve of ``pieces`` leaves ``[lower, upper]`` at most (0 if it does not);
     infinite limits never bind. Since |T_k| <= 1, a coordinate stays within c_0 +- sum
-    |c_k|: only where that interval reaches a limit is the exact range taken."""
+    |c_k|; where that interval reaches a limit, the coordinate is sampled (65 points), and
+    where the samples keep farther inside than the curve can bend between two of them
+    (h^2 / 8 times the largest |f''|, at most sum |c_k| k^2 (k^2 - 1) / 3), it is inside too.
+    Only the rest take the exact range (the real roots of the derivative, an eigenvalue
+    problem each): the same answer, a few sampled curves in place of most of those."""
     worst = 0.0
     for piece in pieces:
-        coef = piece.coef
-        spread = np.sum(np.abs(coef[1:]), axis=0)
-        near = (coef[0] - spread < lower) | (coef[0] + spread > upper)
-        for k in np.flatnonzero(near):
-            lo, hi = _coordinate_range(coef[:, k])
+        for k in _unsure(piece.coef, lower, upper):
+            lo, hi = _coordinate_range(piece.coef[:, k])
             worst = max(worst, float(lower[k] - lo), float(hi - upper[k]))
     return worst
+
+
+def _unsure(coef: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The coordinates of the Chebyshev series ``coef`` ``(m + 1, d)`` that neither the
+    coefficients' sum nor the samples keep strictly inside ``(lower, upper)`` over
+    [-1, 1] (see :func:`limit_excess`): only their exact range can tell."""
+    spread = np.sum(np.abs(coef[1:]), axis=0)
+    near = np.flatnonzero((coef[0] - spread < lower) | (coef[0] + spread > upper))
+    if not near.size:
+        return near
+    sub = np.ascontiguousarray(coef[:, near])
+    values = chebyshev_values(_RANGE_SAMPLES, sub)
+    # The bend between samples, and the recurrence's rounding (a few ulps of the sum).
+    slack = (_BETWEEN_SAMPLES * (_curvature_weights(len(coef)) @ np.abs(sub))
+             + 1e-12 * (np.abs(sub[0]) + spread[near]))
+    inside = ((values.min(axis=0) - slack > lower[near])
+              & (values.max(axis=0) + slack < upper[near]))
+    return near[~inside]
 
 
 def _within(piece: Piece, limits: tuple[np.ndarray, np.ndarray] | None) -> bool:

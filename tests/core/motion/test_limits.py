@@ -45,6 +45,25 @@ def test_piece_range_is_the_true_range(seed: int, degree: int) -> None:
     assert np.allclose(values.max(axis=0), hi, atol=1e-4 * np.abs(piece.coef).sum())
 
 
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), degree=st.integers(0, 13),
+       gap=st.sampled_from([0.0, 1e-12, 1e-9, 1e-6, 1e-3, 0.1, 1.0]))
+def test_the_excess_is_that_of_the_exact_range_even_close_to_the_limits(
+        seed: int, degree: int, gap: float) -> None:
+    """The limit excess screens coordinates by their samples before it takes their exact
+    range: its answer is still the exact one, for limits just inside, on or just outside
+    the true range of each coordinate (the samples only spare work)."""
+    rng = np.random.default_rng(seed)
+    coef = rng.normal(size=(degree + 1, 6)) * rng.uniform(0.0, 1.0, size=(degree + 1, 1)) ** 2
+    piece = Piece(0.0, 9.0, coef)
+    lo, hi = piece_range(piece)
+    side = rng.choice([-1.0, 0.0, 1.0], size=(2, 6))
+    lower, upper = lo - side[0] * gap, hi + side[1] * gap
+    upper = np.maximum(upper, lower)
+    exact = max(0.0, float(np.max(np.maximum(lower - lo, hi - upper))))
+    assert limit_excess([piece], lower, upper) == exact
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 10), p=st.integers(1, 40))
 def test_the_constrained_least_squares_is_the_optimum(seed: int, m: int, p: int) -> None:
