@@ -59,6 +59,15 @@ class ConnectOutcome:
 #: every edge was certified as it was made).
 SCREEN_M = 0.16
 
+#: A seeded shortcut try is checked only where joining its two points straight would shorten
+#: the path by at least this share of its length (joint-space norm); the others are skipped
+#: unchecked. Late tries are mostly such corner cuts, each a whole certified motion check (on a
+#: UR5 among pillars 9 ms apiece). The shortcuts of 57 tree paths (the Panda, UR5, UR10, xArm7
+#: on generated scenes, the Fetch on five of its classes), replayed each way: 0.34-0.84 of the
+#: time (UR5 to Fetch), the paths 0.1-0.3% longer (1.2% at most); 1% skipped more and
+#: lengthened them by 0.6-1.1%.
+SHORTCUT_GAIN = 0.003
+
 
 class _Tree:
     """Nodes ``(n, dof)`` with their parents, grown in place (capacity doubles); per node,
@@ -219,7 +228,9 @@ def shortcut(world: CollisionWorld, path: np.ndarray, *, resolution_m: float,
     """The path made shorter, its ends kept: each node joined straight to the farthest later
     node that a certified free motion reaches (from the far end down, so a clear path becomes
     one segment), then ``tries`` seeded draws of two points along the path, joined straight
-    where that motion is free (the points between them dropped). Stops, keeping what it has,
+    where that motion is free (the points between them dropped; a draw whose join would
+    shorten the path by less than :data:`SHORTCUT_GAIN` of its length is not checked). Stops,
+    keeping what it has,
     when ``deadline`` passes. A straight motion replaces nodes only where its postures hold
     still against gravity too (:func:`held_along`, ``hold_step`` apart)."""
     data = world.robot.model.createData()
@@ -251,6 +262,8 @@ def shortcut(world: CollisionWorld, path: np.ndarray, *, resolution_m: float,
             continue
         pa = out[a] + (out[a + 1] - out[a]) * ((s - total[a]) / max(seg[a], 1e-12))
         pb = out[b] + (out[b + 1] - out[b]) * ((t - total[b]) / max(seg[b], 1e-12))
+        if (t - s) - float(np.linalg.norm(pb - pa)) < SHORTCUT_GAIN * total[-1]:
+            continue  # a corner cut too small to pay for its check
         if free(pa, pb):
             out = np.vstack([out[: a + 1], pa, pb, out[b + 1:]])
     return out

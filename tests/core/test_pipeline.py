@@ -223,30 +223,30 @@ def test_a_curve_held_only_after_halvings_gives_way_to_the_parts_where_they_are_
     assert kept.timed.duration_s == min(parts.timed.duration_s, curve.timed.duration_s)
 
 
-def test_a_curve_that_collides_is_fitted_closer_only_around_the_piece_that_collides(
+def test_a_curve_that_collides_is_fitted_closer_only_around_where_it_collides(
         panda: Robot, mbm: dict[str, list[MbmProblem]]) -> None:
-    """Table_pick #3's first curve (two pieces) cuts into an obstacle in its second piece:
-    the bound is halved over that piece's nodes, the first piece's fits away from their join
-    keep the whole bound, and the table is shorter than the one whose bound was halved along
-    the whole path."""
+    """Table_under_pick #14's first curve (six pieces) cuts into an obstacle in its first
+    piece: the bound is halved around there (and wherever a later curve collides), the
+    pieces far from it are kept to the bit, and the table is shorter than the one whose
+    bound was halved along the whole path."""
     from core.pipeline import _curve_collision, _within_torque
 
-    problem = _problem(mbm, "table_pick", 3)
+    problem = _problem(mbm, "table_under_pick", 14)
     world = CollisionWorld(panda, problem.obstacles)
     plan = plan_path(world, problem.goal_point, problem.start, PlannerOptions())
     x = plan.waypoints
     limits = motion_limits(panda, MotionOptions())
     first = limits.smooth(x, plan.step_rad)
     at = _curve_collision(world, first)
-    assert at is not None and len(first.pieces) == 2 and at > first.pieces[0].u1 + 1
+    assert at is not None and len(first.pieces) > 3 and at < first.pieces[0].u1
     timing = time_nodes(world, x, plan.step_rad, limits, MotionOptions())
     assert timing.check.collision_free and timing.check.limits_ok
     assert timing.smoothed is not None and timing.tightened == 1 and not timing.fallback
-    loose = timing.smoothed.pieces[0]
-    assert loose.u1 < first.pieces[0].u1  # short of the join, so not halved
-    nodes = np.arange(loose.u0, loose.u1 + 1).astype(int)
-    deviation = np.max(np.linalg.norm(loose.evaluate(nodes.astype(float)) - x[nodes], axis=1))
-    assert 0.5 * first.bound <= deviation < first.bound
+    final = timing.smoothed.pieces
+    assert final[0].u1 < first.pieces[0].u1  # refitted closer where it collided
+    for old, new in zip(first.pieces[-2:], final[-2:], strict=True):  # far from it: kept
+        assert (old.u0, old.u1) == (new.u0, new.u1)
+        np.testing.assert_array_equal(old.coef, new.coef)
     halved = limits.smooth(x, 0.5 * plan.step_rad)
     assert _curve_collision(world, halved) is None
     whole, _ = _within_torque(panda, lambda acc: limits.time(halved, 0.01, acc),

@@ -140,6 +140,36 @@ def test_a_shortcut_keeps_the_ends_and_is_free_and_no_longer(panda: Robot) -> No
     assert world.path_is_free(short, resolution_m=RESOLUTION)
 
 
+def test_a_shortcut_checks_no_join_that_would_gain_less_than_its_share(
+        panda: Robot, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Along a path that is straight but for kinks too small to pay for a check, the seeded
+    tries check nothing (each would shorten it by less than SHORTCUT_GAIN of its length);
+    with the share at zero the same tries are checked. The greedy pass's checks (each node
+    to every later one but the next, all refused here) are the same both ways."""
+    world = CollisionWorld(panda)
+    t = np.linspace(0.0, 1.0, 12)[:, None]
+    path = panda.reference + t * np.full(panda.dof, 0.3)
+    path[1:-1:2, 0] += 1e-4  # kinks far below the share of the length
+    calls: list[np.ndarray] = []
+
+    def checked(X: np.ndarray, **_: object) -> bool:
+        calls.append(X)
+        return False
+
+    monkeypatch.setattr(world, "path_is_free", checked)
+
+    def run() -> int:
+        calls.clear()
+        shortcut(world, path, resolution_m=RESOLUTION, rng=np.random.default_rng(0),
+                 tries=40, deadline=time.perf_counter() + 30.0, clock=time.perf_counter)
+        return len(calls)
+
+    greedy = sum(range(1, len(path) - 1))  # from node i, every j down to i + 2
+    assert run() == greedy
+    monkeypatch.setattr(connect_module, "SHORTCUT_GAIN", 0.0)
+    assert run() > greedy
+
+
 def test_the_trees_give_up_at_the_deadline() -> None:
     """A two-link arm between two posts its first link cannot pass: the start (pointing
     between them) and the target (pointing away) lie in parts of the space no motion joins,
