@@ -403,7 +403,8 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     # Once a table fails its dense check (most often where a self pair of the smoothed
     # curve touches, which the screen leaves out), the screen looks at the self pairs too.
     grazed = False
-    for round_ in range(TIGHTEN_ROUNDS * max(1, options.tighten_steps) + 1):
+    rounds = TIGHTEN_ROUNDS * max(1, options.tighten_steps) + 1
+    for round_ in range(rounds):
         path = limits.smooth(nodes, step, reached, halvings)
         if not round_:
             curves = {(0, n - 1): path}  # the fallback's first curve
@@ -437,8 +438,8 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
             break
         room = np.ones(n, dtype=bool) if where is None else where
         room &= halvings < options.tighten_steps
-        if not np.any(room):
-            break
+        if not np.any(room) or round_ + 1 == rounds:
+            break  # (the halvings always those of the last curve made)
         halvings[room] += 1
     tightened = int(halvings.max())
 
