@@ -61,8 +61,9 @@ class PlannerOptions:
             than a few hundred expansions is mostly stuck in a basin or aims at targets it
             cannot reach, and a restart with new targets gets out sooner (measured in
             ``docs/planner-success.md``); with the trees after the first attempt
-            (``connect_after``), 250 hands over to them sooner than 500 did, with the same
-            tables or shorter ones (``docs/design.md``, restarts).
+            (``connect_after``), 250 handed over to them sooner than 500 did, and 150, since
+            their shortcuts skip the corner cuts, sooner again, with the same tables or
+            shorter ones (``docs/design.md``, restarts).
         snap_ik_iterations: iterations of the inverse kinematics tried for a snap.
         second_queue_after: expansions before the obstacle-aware open list joins (COMBINED).
         long_moves: motion primitives beyond +-1 step, in steps: with (5,), a joint may also
@@ -92,7 +93,7 @@ class PlannerOptions:
     max_expansions: int = 20_000
     timeout_s: float = 10.0
     refinements: int = 4
-    restart_expansions: int = 250
+    restart_expansions: int = 150
     snap_ik_iterations: int = 60
     heuristic: Heuristic = Heuristic.COMBINED
     second_queue_after: int = 20
