@@ -58,7 +58,7 @@ from core.errors import InvalidInputError, ReachplanError
 from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.motion.dynamics import mechanical_energy, torques
-from core.motion.smoothing import LIMIT_TOLERANCE, SmoothPath, limit_excess, smooth
+from core.motion.smoothing import LIMIT_TOLERANCE, Piece, SmoothPath, limit_excess, smooth
 from core.motion.timing import TimedPath, time_path
 from core.motion.verification import Verification, table_clearance, verify
 from core.search.planner import PlannerOptions, PlanResult, PlanStatus, plan_path
@@ -308,10 +308,7 @@ def _in_parts(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mot
                 if check.collision_free and check.position_ok:
                     parts.append(timed)
                     continue
-                if check.collision_at_s is not None:
-                    row = min(int(np.searchsorted(timed.t, check.collision_at_s)),
-                              len(timed.t) - 1)
-                    at = float(np.argmin(np.linalg.norm(sub - timed.q[row], axis=1)))
+                at = _collision_node(check, timed, sub)
         cut = (b - a) // 2 if at is None else min(max(1, round(at)), b - a - 1)
         cuts += 1
         todo.extend([(a + cut, b), (a, a + cut)])  # the first side next
@@ -429,11 +426,9 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
                     check = _verify(world, timed, tau, limits, options)
                     ok = check.collision_free and check.limits_ok
                     grazed = grazed or not check.collision_free
-                    if check.collision_at_s is not None:
-                        row = min(int(np.searchsorted(timed.t, check.collision_at_s)),
-                                  len(timed.t) - 1)
-                        where = _near(path, float(np.argmin(
-                            np.linalg.norm(nodes - timed.q[row], axis=1))))
+                    hit = _collision_node(check, timed, nodes)
+                    if hit is not None:
+                        where = _near(path, hit)
         if ok:
             break
         room = np.ones(n, dtype=bool) if where is None else where
@@ -463,25 +458,34 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
     return split
 
 
+def _collision_node(check: Verification, timed: TimedPath, nodes: np.ndarray) -> float | None:
+    """The index of the node of ``nodes`` nearest the table's row where its dense check met
+    a collision, or None where it met none."""
+    if check.collision_at_s is None:
+        return None
+    row = min(int(np.searchsorted(timed.t, check.collision_at_s)), len(timed.t) - 1)
+    return float(np.argmin(np.linalg.norm(nodes - timed.q[row], axis=1)))
+
+
+def _nodes_of(path: SmoothPath, pieces: list[Piece]) -> np.ndarray:
+    """The nodes ``pieces`` of ``path`` span, ends included, as a mask."""
+    k = np.arange(len(path.nodes))
+    out = np.zeros(len(k), dtype=bool)
+    for piece in pieces:
+        out |= (k >= piece.u0) & (k <= piece.u1)
+    return out
+
+
 def _near(path: SmoothPath, u: float) -> np.ndarray:
     """The nodes of the piece of ``path`` that holds curve parameter ``u`` (node index; both
     pieces on a join), as a mask."""
-    k = np.arange(len(path.nodes))
-    out = np.zeros(len(k), dtype=bool)
-    for piece in path.pieces:
-        if piece.u0 <= u <= piece.u1:
-            out |= (k >= piece.u0) & (k <= piece.u1)
-    return out
+    return _nodes_of(path, [p for p in path.pieces if p.u0 <= u <= p.u1])
 
 
 def _leaving(path: SmoothPath, limits: MotionLimits) -> np.ndarray:
     """The nodes of the pieces of ``path`` that leave the position bounds, as a mask."""
-    k = np.arange(len(path.nodes))
-    out = np.zeros(len(k), dtype=bool)
-    for piece in path.pieces:
-        if limit_excess([piece], *limits.bounds) > LIMIT_TOLERANCE:
-            out |= (k >= piece.u0) & (k <= piece.u1)
-    return out
+    return _nodes_of(path, [p for p in path.pieces
+                            if limit_excess([p], *limits.bounds) > LIMIT_TOLERANCE])
 
 
 #: Smoothings per allowed halving (``tighten_steps``) at most: a plan whose curve meets

@@ -306,8 +306,7 @@ def hold_within(piece: Piece, x: np.ndarray, lower: np.ndarray, upper: np.ndarra
     B = _basis(np.linspace(-1.0, 1.0, n), degree)
     V = _basis(np.linspace(-1.0, 1.0, LIMIT_SAMPLES * (n - 1) + 1)[1:-1], degree)
     coef = piece.coef.copy()
-    ranges = {k: _coordinate_range(piece.coef[:, k]) for k in _unsure(piece.coef, lower, upper)}
-    for k in [k for k, (lo, hi) in ranges.items()
+    for k in [k for k, lo, hi in _ranges_near(piece.coef, lower, upper)
               if lo < lower[k] - LIMIT_TOLERANCE or hi > upper[k] + LIMIT_TOLERANCE]:
         b = np.concatenate([[x[0, k], x[-1, k]], starts[:, k], ends[:, k]])
         particular = np.linalg.lstsq(A, b, rcond=None)[0]
@@ -428,16 +427,22 @@ def limit_excess(pieces: tuple[Piece, ...] | list[Piece], lower: np.ndarray,
     problem each): the same answer, a few sampled curves in place of most of those."""
     worst = 0.0
     for piece in pieces:
-        for k in _unsure(piece.coef, lower, upper):
-            lo, hi = _coordinate_range(piece.coef[:, k])
+        for k, lo, hi in _ranges_near(piece.coef, lower, upper):
             worst = max(worst, float(lower[k] - lo), float(hi - upper[k]))
     return worst
 
 
+def _ranges_near(coef: np.ndarray, lower: np.ndarray, upper: np.ndarray
+                 ) -> list[tuple[int, float, float]]:
+    """``(k, lo, hi)``, the exact range of each coordinate k of the Chebyshev series
+    ``coef`` ``(m + 1, d)`` that neither the coefficients' sum nor the samples keep strictly
+    inside ``(lower, upper)`` over [-1, 1] (see :func:`limit_excess`); every other
+    coordinate is inside."""
+    return [(int(k), *_coordinate_range(coef[:, k])) for k in _unsure(coef, lower, upper)]
+
+
 def _unsure(coef: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """The coordinates of the Chebyshev series ``coef`` ``(m + 1, d)`` that neither the
-    coefficients' sum nor the samples keep strictly inside ``(lower, upper)`` over
-    [-1, 1] (see :func:`limit_excess`): only their exact range can tell."""
+    """The coordinates of :func:`_ranges_near`: only their exact range can tell."""
     spread = np.sum(np.abs(coef[1:]), axis=0)
     near = np.flatnonzero((coef[0] - spread < lower) | (coef[0] + spread > upper))
     if not near.size:
