@@ -1,6 +1,7 @@
 """Compiled kernels of the collision world (Numba): the single-joint radii of the lattice's
 edges, the direction-aware speed bounds and arc measure of a path, and the spheres'
-clearance bound with the pairs it cannot hold apart (:mod:`core.collision.spheres`). Each is
+clearance bound with the pairs it cannot hold apart (:mod:`core.collision.spheres`), and the
+winding numbers that find the inside of a closed mesh (:mod:`core.collision.solids`). Each is
 tested against its plain statement.
 """
 
@@ -27,11 +28,14 @@ __all__ = [
     "chain_clearance_bounds",
     "chain_close_pairs",
     "chain_single_joint_radii",
+    "chain_solids_meet",
     "chain_speed_bounds",
     "curvature_bound",
     "pack_clearance",
     "pair_weights",
+    "solids_workspace",
     "warm_up",
+    "winding_numbers",
 ]
 
 
@@ -351,6 +355,22 @@ def _primitive_distance(lx: float, ly: float, lz: float, kind: int, s0: float, s
 
 
 @compiled
+def _obstacle_distance(c0: float, c1: float, c2: float, k: int, ob_kind: np.ndarray,
+                       ob_rotation: np.ndarray, ob_position: np.ndarray, ob_size: np.ndarray
+                       ) -> float:
+    """Distance from the world point ``(c0, c1, c2)`` to obstacle primitive ``k``, measured in
+    the shape's frame (``R^T d``): :func:`_primitive_distance`."""
+    d0 = c0 - ob_position[k, 0]
+    d1 = c1 - ob_position[k, 1]
+    d2 = c2 - ob_position[k, 2]
+    return _primitive_distance(
+        ob_rotation[k, 0, 0] * d0 + ob_rotation[k, 1, 0] * d1 + ob_rotation[k, 2, 0] * d2,
+        ob_rotation[k, 0, 1] * d0 + ob_rotation[k, 1, 1] * d1 + ob_rotation[k, 2, 1] * d2,
+        ob_rotation[k, 0, 2] * d0 + ob_rotation[k, 1, 2] * d1 + ob_rotation[k, 2, 2] * d2,
+        ob_kind[k], ob_size[k, 0], ob_size[k, 1], ob_size[k, 2])
+
+
+@compiled
 def _clearance_bound(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray,
                      views: Any, margin: float, self_scale: np.ndarray, cap: float,
                      floor: float) -> float:
@@ -406,18 +426,8 @@ def _pair_bounds(x: np.ndarray, R: np.ndarray, o: np.ndarray, gc: np.ndarray, vi
                 continue
             for s in range(geom_first[g], geom_first[g + 1]):
                 c0, c1, c2 = fk_placed(R, o, j, sphere_local, s)
-                d0 = c0 - ob_position[k, 0]
-                d1 = c1 - ob_position[k, 1]
-                d2 = c2 - ob_position[k, 2]
-                d = _primitive_distance(  # in the shape's frame: R^T d
-                    ob_rotation[k, 0, 0] * d0 + ob_rotation[k, 1, 0] * d1
-                    + ob_rotation[k, 2, 0] * d2,
-                    ob_rotation[k, 0, 1] * d0 + ob_rotation[k, 1, 1] * d1
-                    + ob_rotation[k, 2, 1] * d2,
-                    ob_rotation[k, 0, 2] * d0 + ob_rotation[k, 1, 2] * d1
-                    + ob_rotation[k, 2, 2] * d2,
-                    ob_kind[k], ob_size[k, 0], ob_size[k, 1], ob_size[k, 2]
-                ) - sphere_radius[s] - margin
+                d = _obstacle_distance(c0, c1, c2, k, ob_kind, ob_rotation, ob_position,
+                                       ob_size) - sphere_radius[s] - margin
                 if d < limit:
                     limit = d
                     if not listing and d < floor:
@@ -505,6 +515,88 @@ def chain_clearance_bound(x: np.ndarray, cap: float, floor: float, ints: np.ndar
     return _clearance_bound(x, R, o, gc, views, margin, self_scale, cap, floor)
 
 
+@compiled
+def chain_solids_meet(x: np.ndarray, ints: np.ndarray, floats: np.ndarray, margin: float,
+                      work: np.ndarray) -> bool:
+    """Do spheres that lie inside the robot's geometries overlap at ``x``: two of a self pair,
+    or one and an obstacle (primitives that lie inside the obstacles) within ``margin``? The
+    same arrays as :func:`chain_clearance_bound` (:func:`pack_clearance`, the spheres those
+    inside, :mod:`core.collision.solids`); its bound is negative exactly where this is true.
+    ``work``: :func:`solids_workspace`'s room for the placements and centres, so that a call
+    allocates nothing (one runs before every state check). A geometry's spheres are placed
+    only once some pair of it passes the test of the spheres around them."""
+    (parents, column, frame_parent, geom_joint, geom_first, moving, ob_kind, self_pairs,
+     rotation, translation, axes, frame_offset, sliding, geom_local, geom_radius, sphere_local,
+     sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius) = \
+        _unpack_clearance(ints, floats)
+    n, G, S = parents.shape[0], geom_joint.shape[0], sphere_radius.shape[0]
+    R = work[:9 * n].reshape((n, 3, 3))
+    o = work[9 * n:12 * n].reshape((n, 3))
+    gc = work[12 * n:12 * n + 3 * G].reshape((G, 3))
+    sc = work[12 * n + 3 * G:12 * n + 3 * G + 3 * S].reshape((S, 3))
+    placed = work[12 * n + 3 * G + 3 * S:12 * n + 4 * G + 3 * S]
+    placed[:] = 0.0
+    fk_placements(x, parents, rotation, translation, axes, column, frame_parent, frame_offset,
+                  sliding, R, o)
+    fk_sphere_centres(R, o, geom_joint, geom_local, gc)
+    for a in range(moving.shape[0]):
+        g = moving[a]
+        for k in range(ob_kind.shape[0]):
+            dx, dy, dz = gc[g, 0] - ob_centre[k, 0], gc[g, 1] - ob_centre[k, 1], \
+                gc[g, 2] - ob_centre[k, 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - geom_radius[g] - ob_radius[k] \
+                    - margin >= 0.0:
+                continue
+            _place_spheres(R, o, geom_joint, geom_first, sphere_local, g, sc, placed)
+            for t in range(geom_first[g], geom_first[g + 1]):
+                if _obstacle_distance(sc[t, 0], sc[t, 1], sc[t, 2], k, ob_kind, ob_rotation,
+                                      ob_position, ob_size) - sphere_radius[t] - margin < 0.0:
+                    return True
+    for q in range(self_pairs.shape[0]):
+        a, b = self_pairs[q, 0], self_pairs[q, 1]
+        dx, dy, dz = gc[a, 0] - gc[b, 0], gc[a, 1] - gc[b, 1], gc[a, 2] - gc[b, 2]
+        if math.sqrt(dx * dx + dy * dy + dz * dz) >= geom_radius[a] + geom_radius[b]:
+            continue
+        _place_spheres(R, o, geom_joint, geom_first, sphere_local, a, sc, placed)
+        _place_spheres(R, o, geom_joint, geom_first, sphere_local, b, sc, placed)
+        for s in range(geom_first[a], geom_first[a + 1]):
+            # Each sphere of the first against the sphere around the second's, then theirs.
+            e0, e1, e2 = sc[s, 0] - gc[b, 0], sc[s, 1] - gc[b, 1], sc[s, 2] - gc[b, 2]
+            reach = sphere_radius[s] + geom_radius[b]
+            if e0 * e0 + e1 * e1 + e2 * e2 >= reach * reach:
+                continue
+            for t in range(geom_first[b], geom_first[b + 1]):
+                reach = sphere_radius[s] + sphere_radius[t]
+                e0, e1, e2 = sc[s, 0] - sc[t, 0], sc[s, 1] - sc[t, 1], sc[s, 2] - sc[t, 2]
+                if e0 * e0 + e1 * e1 + e2 * e2 < reach * reach:
+                    return True
+    return False
+
+
+@compiled
+def _place_spheres(R: np.ndarray, o: np.ndarray, geom_joint: np.ndarray,
+                   geom_first: np.ndarray, sphere_local: np.ndarray, g: int, out: np.ndarray,
+                   placed: np.ndarray) -> None:
+    """The world centres ``out`` of geometry ``g``'s spheres, unless ``placed[g]`` says they
+    are there already (then set)."""
+    if placed[g] != 0.0:
+        return
+    placed[g] = 1.0
+    j = geom_joint[g]
+    for t in range(geom_first[g], geom_first[g + 1]):
+        out[t, 0], out[t, 1], out[t, 2] = fk_placed(R, o, j, sphere_local, t)
+
+
+def solids_workspace(ints: np.ndarray) -> np.ndarray:
+    """Room for :func:`chain_solids_meet` over :func:`pack_clearance`'s arrays ``ints``: the
+    joints' rotations (the base's the identity) and origins, the geometries' and the
+    spheres' centres, and which geometries' spheres are placed."""
+    n, G, S = int(ints[0]), int(ints[1]), int(ints[2])
+    work = np.zeros(12 * n + 4 * G + 3 * S)
+    work[0] = work[4] = work[8] = 1.0
+    return work
+
+
 #: The counts that open :func:`pack_clearance`'s integer array: joints, geometries, spheres,
 #: moving geometries, obstacles, self pairs; then the end-effector frame's joint.
 _PACK_HEADER = 7
@@ -573,6 +665,34 @@ def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
             sphere_local, sphere_radius, ob_rotation, ob_position, ob_size, ob_centre, ob_radius)
 
 
+@compiled
+def winding_numbers(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray
+                    ) -> np.ndarray:
+    """How many times the triangle surface (``vertices`` ``(V, 3)``, ``triangles`` ``(T, 3)``
+    vertex indices) winds around each of ``points`` ``(P, 3)``: the triangles' solid angles
+    seen from the point (Van Oosterom and Strackee), summed, over 4 pi. A whole number for a
+    closed surface, zero outside it."""
+    out = np.zeros(points.shape[0])
+    for i in range(points.shape[0]):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        total = 0.0
+        for t in range(triangles.shape[0]):
+            a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+            ax, ay, az = vertices[a, 0] - px, vertices[a, 1] - py, vertices[a, 2] - pz
+            bx, by, bz = vertices[b, 0] - px, vertices[b, 1] - py, vertices[b, 2] - pz
+            cx, cy, cz = vertices[c, 0] - px, vertices[c, 1] - py, vertices[c, 2] - pz
+            la = math.sqrt(ax * ax + ay * ay + az * az)
+            lb = math.sqrt(bx * bx + by * by + bz * bz)
+            lc = math.sqrt(cx * cx + cy * cy + cz * cz)
+            det = (ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx)
+                   + az * (bx * cy - by * cx))
+            den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc
+                   + (bx * cx + by * cy + bz * cz) * la + (cx * ax + cy * ay + cz * az) * lb)
+            total += math.atan2(det, den)
+        out[i] = total / (2.0 * math.pi)
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the callers' argument types."""
     chain = sample_chain()
@@ -599,3 +719,5 @@ def warm_up() -> None:
     chain_clearance_bounds(np.array([[0.1]]), np.ones(1), 0.0, ints, floats, 0.0, scales)
     chain_clearance_bound(np.array([0.1]), 1.0, 0.0, ints, floats, 0.0, scales)
     chain_close_pairs(np.array([0.1]), 1.0, ints, floats, 0.0, scales)
+    chain_solids_meet(np.array([0.1]), ints, floats, 0.0, solids_workspace(ints))
+    winding_numbers(np.zeros((1, 3)), np.eye(3), np.array([[0, 1, 2]], dtype=np.int64))

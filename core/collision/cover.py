@@ -202,7 +202,7 @@ class CollisionWorld(StateQueries):
                 if chain_clearance_bound(x, 1e-6, 1e-6, *arrays, self.margin_m,
                                          self._obstacles_only) >= 1e-6:
                     continue
-            if not self.is_free(x, validate=False):
+            if not self._coal_free(x):
                 return row
         return None
 
@@ -223,7 +223,7 @@ class CollisionWorld(StateQueries):
         # (-inf where the spheres' bound is not derived: every point then a check.)
         bounds = self.clearance_bounds(X, 1e-6, floor=1e-6).tolist()
         for x, bound in zip(X, bounds, strict=True):
-            if bound < 1e-6 and not self.is_free(x, validate=False):
+            if bound < 1e-6 and not self._coal_free(x):
                 return False
         return True
 
@@ -410,8 +410,8 @@ class CollisionWorld(StateQueries):
                         m = next((v for v in reversed(margins) if v >= need), margins[0])
                         if m > cover and self._free_with_margin(x, m):
                             cover = m
-                if cover <= 0.0 and not (self.is_free(x, validate=False) if moved is None
-                                         else self.is_free_moved(x, moved)):
+                if cover <= 0.0 and not (self._coal_free(x) if moved is None
+                                         else self._coal_free_moved(x, moved)):
                     return row
                 if cover >= need:
                     continue

@@ -16,7 +16,13 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision._kernels import pack_clearance
-from core.collision.spheres import ObstaclePrimitives, obstacle_primitives, robot_spheres
+from core.collision.solids import robot_inner_spheres
+from core.collision.spheres import (
+    ObstaclePrimitives,
+    obstacle_primitives,
+    robot_spheres,
+    solid_primitives,
+)
 from core.model.kinematics import Chain
 from core.model.robot import JointKind, Robot
 
@@ -50,6 +56,10 @@ class SphereLayout:
     radii_arrays: tuple[np.ndarray, ...] | None  # what the single-joint radii take (chains)
     bound_arrays: tuple[np.ndarray, np.ndarray] | None  # what the clearance bounds take
     exact: bool  # Coal's distances stand in for margin checks (see cheap_distance)
+    # The spheres inside the robot's closed meshes as the same kernels take them, with the
+    # solid obstacles alone (core.collision.solids); None without such meshes (or a chain).
+    solid_arrays: tuple[np.ndarray, np.ndarray] | None = None
+    solid_pairs: np.ndarray | None = None  # the world's number of each pair they hold
 
 
 def cheap_distance(shape: Any) -> bool:
@@ -183,14 +193,64 @@ def _clearance_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, movin
                           obstacles.size, obstacles.centre, obstacles.radius, self_pairs)
 
 
+def _solid_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, moving: list[int],
+                  n_self: int, obstacle_ids: list[int]
+                  ) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray] | None:
+    """What the clearance kernels take to find overlaps of the spheres inside the robot's
+    closed meshes (:func:`core.collision.solids.robot_inner_spheres`) with each other and with
+    the solid obstacles (:func:`core.collision.spheres.solid_primitives`), packed as
+    :func:`_clearance_arrays` packs the spheres around them: only the self pairs whose two
+    geometries have such spheres, and the moving geometries that have them against the solid
+    obstacles. With it, the world's pair number of each pair the kernels list (the self
+    pairs, then the robot-obstacle pairs, in the kernels' order). None where no self pair
+    has such spheres in both its geometries."""
+    inner = robot_inner_spheres(robot)
+    n_robot = robot.collision_model.ngeoms
+    solid, kept = solid_primitives([geom.geometryObjects[o] for o in obstacle_ids])
+    self_pairs = [(k, p.first, p.second) for k, p in enumerate(list(geom.collisionPairs)[:n_self])
+                  if p.first in inner and p.second in inner]
+    carrying = [(a, g) for a, g in enumerate(moving) if g in inner]
+    # Only where some self pair is two such meshes: what Coal decides slowly is a deep
+    # overlap of two meshes (a robot whose closed meshes meet only obstacles checked
+    # 12 -> 15 us a state, the Fetch among generated scenes).
+    if not self_pairs:
+        return None
+    joints = np.array([geom.geometryObjects[g].parentJoint for g in range(n_robot)],
+                      dtype=np.int64)
+    first, centres, radii = [0], [], []
+    around, reach = np.zeros((n_robot, 3)), np.zeros(n_robot)
+    for g in range(n_robot):
+        c, r = inner.get(g, (np.zeros((0, 3)), np.zeros(0)))
+        if len(r):
+            around[g] = 0.5 * (np.min(c - r[:, None], axis=0) + np.max(c + r[:, None], axis=0))
+            reach[g] = float(np.max(np.linalg.norm(c - around[g], axis=1) + r))
+        centres.append(c)
+        radii.append(r)
+        first.append(first[-1] + len(r))
+    packed = pack_clearance(
+        chain.arrays, joints, around, reach, np.array(first, dtype=np.int64),
+        np.vstack(centres), np.concatenate(radii),
+        np.array([g for _, g in carrying], dtype=np.int64), solid.kind, solid.rotation,
+        solid.position, solid.size, solid.centre, solid.radius,
+        np.array([[a, b] for _, a, b in self_pairs], dtype=np.int64).reshape(-1, 2))
+    # The kernels number robot-obstacle pairs as obstacle times geometries plus geometry.
+    n_moving = len(moving)
+    numbers = [k for k, _, _ in self_pairs] + [
+        n_self + int(kept[k]) * n_moving + a for k in range(len(kept)) for a, _ in carrying]
+    return packed, np.array(numbers, dtype=np.int64)
+
+
 def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_self: int,
                   obstacle_ids: list[int], *, sphere_bounds: bool,
-                  distance_geom: pin.GeometryModel | None = None) -> SphereLayout:
+                  distance_geom: pin.GeometryModel | None = None,
+                  solids: bool = True) -> SphereLayout:
     """The layout of a world whose geometry model ``geom`` holds the robot's geometries, then
     the obstacles (``obstacle_ids``); ``moving``: the robot geometries that some joint
     carries; the first ``n_self`` pairs are the self pairs, the rest robot-obstacle pairs.
     ``sphere_bounds``: make the clearance bounds' arrays (chains only). ``distance_geom``: the
-    model the world measures distances in (:mod:`core.collision.hulls`; default ``geom``)."""
+    model the world measures distances in (:mod:`core.collision.hulls`; default ``geom``).
+    ``solids``: make the arrays of the spheres inside the robot's closed meshes (chains
+    only)."""
     model = robot.model
     n_robot = robot.collision_model.ngeoms
     # Bounding sphere of every robot geometry, centre in the geometry's own frame (oMg
@@ -266,6 +326,8 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
     exact = bound_arrays is not None and all(
         cheap_distance(obj.geometry)
         for obj in (geom if distance_geom is None else distance_geom).geometryObjects)
+    solid = (_solid_arrays(robot, geom, chain, moving, n_self, obstacle_ids)
+             if solids and chain is not None else None)
     return SphereLayout(
         sphere_centres=sphere_centres, sphere_radius=sphere_radius, motion_radii=motion_radii,
         carried=carried, sphere_radii=sphere_radii, self_cols=self_cols,
@@ -273,4 +335,5 @@ def sphere_layout(robot: Robot, geom: pin.GeometryModel, moving: list[int], n_se
         env_robot=env_robot, env_obstacle=env_obstacle, obstacles=obstacles,
         self_factor=self_factor, pair_radii=pair_radii, chain=chain,
         direction_aware=direction_aware, radii_arrays=radii_arrays, bound_arrays=bound_arrays,
-        exact=exact)
+        exact=exact, solid_arrays=None if solid is None else solid[0],
+        solid_pairs=None if solid is None else solid[1])

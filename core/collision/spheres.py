@@ -31,7 +31,7 @@ from scipy.spatial import ConvexHull, QhullError
 from core.model.scene import box_corners
 
 __all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "ObstaclePrimitives", "RobotSpheres",
-           "obstacle_primitives", "robot_spheres", "spheres_around"]
+           "obstacle_primitives", "robot_spheres", "solid_primitives", "spheres_around"]
 
 #: Obstacle kinds as the compiled bound takes them.
 BOX, SPHERE, CYLINDER, CAPSULE = 0, 1, 2, 3
@@ -208,3 +208,36 @@ def obstacle_primitives(objects: list[pin.GeometryObject]) -> ObstaclePrimitives
             kind[k], size[k] = BOX, 0.5 * (hi - lo) + swept
             position[k] = p + R @ (0.5 * (lo + hi))
     return ObstaclePrimitives(kind, rotation, position, size, centre, radius)
+
+
+def solid_primitives(objects: list[pin.GeometryObject]
+                     ) -> tuple[ObstaclePrimitives, np.ndarray]:
+    """The obstacles among ``objects`` (placed in the world) that are boxes, spheres,
+    cylinders or capsules, each as its bare primitive, which lies inside the shape (Coal's
+    swept-sphere radius only adds to it), and their indices in ``objects``. Meshes and point
+    clouds are left out: no primitive is known to lie inside them. (For the spheres inside
+    the robot, :mod:`core.collision.solids`: what meets such a primitive meets the shape.)"""
+    kept = [k for k, obj in enumerate(objects)
+            if isinstance(obj.geometry, coal.Box | coal.Sphere | coal.Cylinder | coal.Capsule)]
+    n = len(kept)
+    kind = np.zeros(n, dtype=np.int64)
+    rotation = np.tile(np.eye(3), (n, 1, 1))
+    position, size = np.zeros((n, 3)), np.zeros((n, 3))
+    radius = np.zeros(n)
+    for i, k in enumerate(kept):
+        shape, placement = objects[k].geometry, objects[k].placement
+        rotation[i] = np.asarray(placement.rotation, dtype=float)
+        position[i] = np.asarray(placement.translation, dtype=float)
+        if isinstance(shape, coal.Box):
+            kind[i], size[i] = BOX, np.asarray(shape.halfSide, dtype=float)
+            radius[i] = float(np.linalg.norm(size[i]))
+        elif isinstance(shape, coal.Sphere):
+            kind[i], size[i, 0] = SPHERE, float(shape.radius)
+            radius[i] = size[i, 0]
+        else:
+            kind[i] = CYLINDER if isinstance(shape, coal.Cylinder) else CAPSULE
+            size[i, 0], size[i, 1] = float(shape.radius), float(shape.halfLength)
+            radius[i] = (math.hypot(size[i, 0], size[i, 1]) if kind[i] == CYLINDER
+                         else size[i, 0] + size[i, 1])
+    return (ObstaclePrimitives(kind, rotation, position, size, position.copy(), radius),
+            np.array(kept, dtype=np.int64))

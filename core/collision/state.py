@@ -31,6 +31,8 @@ from core.collision._kernels import (
     chain_clearance_bounds,
     chain_close_pairs,
     chain_single_joint_radii,
+    chain_solids_meet,
+    solids_workspace,
 )
 from core.collision.apart import apart_pairs
 from core.collision.hulls import (
@@ -77,6 +79,10 @@ class StateQueries:
         revolved: let the maps of :mod:`core.collision.revolved` stand in for the meshes of
             the self pairs they certify (chains whose states are checked on the meshes);
             off, those pairs' meshes are checked everywhere. The verdicts agree either way.
+        solids: a state where spheres inside the robot's closed meshes overlap each other or
+            meet a solid obstacle collides, before Coal is asked (:mod:`core.collision.solids`;
+            chains). Off, Coal alone decides: the verdicts differ only where one solid lies
+            wholly inside another, which Coal's surface test calls free.
 
     ``checks`` counts the configurations Coal checked so far (plain and with a margin),
     ``bounds`` those given a clearance bound by spheres (:meth:`clearance_bounds`),
@@ -85,7 +91,7 @@ class StateQueries:
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), *,
                  margin_m: float = 0.0, n_threads: int = 1, sphere_bounds: bool = True,
-                 revolved: bool = True):
+                 revolved: bool = True, solids: bool = True):
         if not (math.isfinite(margin_m) and 0.0 <= margin_m <= 1.0):
             raise InvalidInputError("must lie in [0, 1] m", field="margin_m")
         if n_threads < 1:
@@ -96,6 +102,7 @@ class StateQueries:
         self.n_threads = int(n_threads)
         self.sphere_bounds = bool(sphere_bounds)
         self.revolved = bool(revolved)
+        self.solids = bool(solids)
         self.model = robot.model
         geom = robot.collision_model.copy()
         # Self pairs proved to keep apart everywhere within the limits are not checked
@@ -180,8 +187,16 @@ class StateQueries:
                                    else self._make_geometry_data(self._distance_model))
             self._hull_model = None
         layout = sphere_layout(robot, geom, moving, self._n_self, obstacle_ids,
-                               sphere_bounds=sphere_bounds, distance_geom=self._distance_model)
+                               sphere_bounds=sphere_bounds, distance_geom=self._distance_model,
+                               solids=solids)
         self.layout = layout
+        # The spheres inside the robot's closed meshes (core.collision.solids), every self
+        # pair they hold weighed alike; None where there are none.
+        self._solids = layout.solid_arrays
+        self._solid_scales = np.ones(0 if layout.solid_pairs is None else
+                                     int(np.sum(layout.solid_pairs < self._n_self)))
+        self._solid_work = (None if self._solids is None
+                            else solids_workspace(self._solids[0]))
         self._motion_radii = layout.motion_radii
         self._moving = moving
         self._carried = layout.carried
@@ -263,7 +278,8 @@ class StateQueries:
 
     def _like(self, robot: Robot, margin_m: float) -> Self:
         return type(self)(robot, self.obstacles, margin_m=margin_m, n_threads=self.n_threads,
-                          sphere_bounds=self.sphere_bounds, revolved=self.revolved)
+                          sphere_bounds=self.sphere_bounds, revolved=self.revolved,
+                          solids=self.solids)
 
     def clearance_bounds(self, X: np.ndarray, caps: np.ndarray | float = math.inf, *,
                          floor: float = -math.inf, self_scales: np.ndarray | None = None,
@@ -593,10 +609,26 @@ class StateQueries:
 
         ``validate=False`` skips the shape and finiteness checks, for callers that made ``x``
         themselves (the planner's lattice, the motion samples).
+
+        Where spheres inside the robot's closed meshes overlap (:meth:`_solids_meet`), ``x``
+        collides before Coal is asked; else Coal decides (:meth:`_coal_free`).
         """
         if self.static_collisions:
             return False
         x = self._check_dof(x) if validate else x
+        if self._solids is not None and self._solids_meet(x):
+            return False
+        return self._coal_free(x)
+
+    def _coal_free(self, x: np.ndarray) -> bool:
+        """:meth:`is_free` as Coal decides it alone, without the solids: what a certified
+        motion checks between free configurations (:mod:`core.collision.cover`). From a
+        configuration whose solids keep apart, they can come to overlap only through a contact
+        of their surfaces, which the cover excludes to its resolution (a geometry thinner than
+        that aside, as for any contact): there the solids would cost a check each and add no
+        verdict. ``x`` is not validated."""
+        if self.static_collisions:
+            return False
         q = self.robot.to_q(x)
         self.checks += 1
         if self._pieces_first:
@@ -617,13 +649,23 @@ class StateQueries:
         the pairs that cannot have changed where that pays (:meth:`_moved_checker`): on a
         UR5 its base and upper arm wherever the elbow or a wrist turns, its forearm and second
         wrist wherever the shoulder, the elbow or the last wrist does. ``x`` is not
-        validated."""
-        if self._moved is None or self.static_collisions:
-            return self.is_free(x, validate=False)
+        validated. The solids first, as for :meth:`is_free`."""
+        if self.static_collisions:
+            return False
+        if self._solids is not None and self._solids_meet(x):
+            return False
+        return self._coal_free_moved(x, joint)
+
+    def _coal_free_moved(self, x: np.ndarray, joint: int) -> bool:
+        """:meth:`is_free_moved` as Coal decides it alone (see :meth:`_coal_free`)."""
+        if self._moved is None:
+            return self._coal_free(x)
         checker = (self._moved[joint] if joint in self._moved
                    else self._moved_checker(joint))
         if checker is None:
-            return self.is_free(x, validate=False)
+            return self._coal_free(x)
+        if self.static_collisions:
+            return False
         q = self.robot.to_q(x)
         self.checks += 1
         if self._pieces_first:
@@ -703,16 +745,39 @@ class StateQueries:
                 gdata.activateCollisionPair(n)
 
     def colliding_pairs(self, x: np.ndarray) -> list[ContactPair]:
-        """Every pair in contact at ``x``, base-fixed ones included, in pair order."""
-        q = self.robot.to_q(self._check_dof(x))
+        """Every pair in contact at ``x``, base-fixed ones included, in pair order: those Coal
+        finds in contact and those whose solids overlap (:meth:`_solid_pairs`)."""
+        x = self._check_dof(x)
+        q = self.robot.to_q(x)
         pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data,
                               q, False)
         hits = list(self.static_collisions)
+        overlapping = self._solid_pairs(x)
         for k, result in enumerate(self.geometry_data.collisionResults):
-            if result.isCollision():
+            if result.isCollision() or k in overlapping:
                 pair = self.geometry_model.collisionPairs[k]
                 hits.append(self._contact(pair.first, pair.second))
         return hits
+
+    def _solids_meet(self, x: np.ndarray) -> bool:
+        """Do spheres inside the robot's closed meshes overlap each other or meet a solid
+        obstacle (within ``margin_m``) at ``x``? Then ``x`` collides
+        (:mod:`core.collision.solids`). Only for worlds that have such spheres."""
+        assert self._solids is not None
+        if not (x.flags.writeable and x.flags.c_contiguous):
+            x = np.array(x, dtype=float)  # (another array type would be compiled anew)
+        return chain_solids_meet(x, *self._solids, self.margin_m, self._solid_work)
+
+    def _solid_pairs(self, x: np.ndarray) -> set[int]:
+        """The world's pairs (indices into its collision pairs) whose solids overlap at ``x``
+        (:meth:`_solids_meet`)."""
+        if self._solids is None:
+            return set()
+        found, _ = chain_close_pairs(x, 0.0, *self._solids, self.margin_m, self._solid_scales)
+        numbers = self.layout.solid_pairs
+        assert numbers is not None
+        out = {int(numbers[n]) for n in found.tolist()}
+        return out
 
     def clearance(self, x: np.ndarray, *, exact: bool = True) -> float:
         """Smallest distance (m) from the robot to any obstacle at ``x``; ``inf`` without
@@ -799,6 +864,9 @@ class StateQueries:
             return np.zeros(0, dtype=bool)
         if self.n_threads == 1:
             return np.array([self.is_free(x, validate=False) for x in X], dtype=bool)
+        meet = (np.zeros(len(X), dtype=bool) if self._solids is None
+                else chain_clearance_bounds(X, np.zeros(len(X)), 0.0, *self._solids,
+                                            self.margin_m, self._solid_scales) < 0.0)
         if self._pool is None:
             self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
                 self.model, self._check_model, self.n_threads)
@@ -806,7 +874,7 @@ class StateQueries:
             self._pool.update(self._check_data)
         Q = np.asfortranarray(self.robot.to_q(X).T)
         hits = pin.computeCollisionsInParallel(self.n_threads, self._pool, Q, True)
-        return ~np.asarray(hits, dtype=bool)
+        return ~(np.asarray(hits, dtype=bool) | meet)
 
     def single_joint_radii(self, x: np.ndarray, *, validate: bool = True) -> np.ndarray:
         """Per joint k, the largest speed (m/s per rad/s) of any robot point when joint k alone
@@ -842,7 +910,8 @@ class StateQueries:
 
 
     def _free_with_margin(self, x: np.ndarray, margin: float) -> bool:
-        """Is ``x`` free with every pair held ``margin`` apart (on top of ``margin_m``)?"""
+        """Is ``x`` free with every pair held ``margin`` apart (on top of ``margin_m``)? As
+        Coal decides it: a certified motion's check (see :meth:`_coal_free`)."""
         checker = self._levels.get(margin)
         if checker is None:
             gdata = self._check_data.copy()  # the plain settings (no cached guess), then:

@@ -32,6 +32,23 @@ for scene in sys.argv[2:]:
     # The field's list from the first expansion (alone it need not solve them all).
     plan_path(world, problem.goal_point, problem.start,
               PlannerOptions(heuristic=Heuristic.OBSTACLE_AWARE, max_expansions=300))
+# A robot whose closed meshes get the solids' test (core.collision.solids), asked through
+# every state query, its read-only reference posture included.
+import numpy as np
+from core.model.scene import Box, Pose
+ur5 = load_builtin("ur5")
+world = CollisionWorld(ur5, [Box(name="table", pose=Pose(position=[0.3, 0.0, 0.0]),
+                                 size=[0.4, 0.6, 0.04])])
+assert world.layout.solid_arrays is not None
+rng = np.random.default_rng(0)
+lower, upper = ur5.limits_around(ur5.reference)
+X = rng.uniform(lower, upper, size=(20, ur5.dof))
+world.is_free(ur5.reference)
+world.are_free(X)
+world.colliding_pairs(X[0])
+world.is_free_moved(X[1], 2)
+goal = next(ur5.ee_position(x) for x in X if world.is_free(x))
+plan_path(world, goal, ur5.reference, PlannerOptions(max_expansions=300))
 after = signatures()
 print(json.dumps({"kernels": len(before),
                   "new": {k: v for k, v in after.items() if v != before.get(k, 0)}}))

@@ -1,0 +1,144 @@
+"""Spheres inside the robot's closed triangle meshes: a cheap, certain sign of collision, asked
+before Coal's narrow phase.
+
+Coal checks a triangle mesh as its surface: two meshes collide where some triangle of one
+meets some triangle of the other. Where two non-convex meshes overlap deeply (an arm folded
+onto itself, a link through a table), that answer is costly to find: their bounding volumes
+overlap everywhere, their triangles meet only along the rim of the overlap, and a UR5 state
+check that collides costs three to four times one that is free.
+
+A closed mesh (every edge shared by exactly two triangles) bounds a solid: the points the
+surface winds around (winding number not zero). A ball around such a point that reaches no
+triangle lies in that solid. Where balls inside two geometries overlap, or a ball inside one
+meets a solid obstacle, the two solids overlap, so either their surfaces cross (Coal's verdict
+is a collision) or one lies wholly inside the other: Coal calls that free, and no real robot
+can be there. A state is therefore colliding where such balls overlap, whatever Coal says,
+and free only where they do not and Coal finds no contact. Motions lose nothing by it: two
+solids apart at a free configuration can only come to overlap through a contact of their
+surfaces, which the certified checks exclude as before.
+
+The balls come from a grid over each mesh's box: the points inside (by winding number) keep
+their distance to the surface as radius (less 1%), and the largest are taken greedily, each
+one's centre outside those taken before, up to :data:`PER_MESH`. Meshes that are not closed
+get none; other shapes (primitives, convex meshes) get none, since Coal decides those cheaply.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+from scipy.spatial import ConvexHull, QhullError
+
+from core.collision._kernels import winding_numbers
+from core.collision.hulls import mesh_triangles, per_collision_model
+from core.model.robot import Robot
+
+__all__ = ["GRID", "PER_MESH", "closed_mesh", "inner_spheres", "robot_inner_spheres"]
+
+#: At most this many spheres inside one mesh.
+PER_MESH = 8
+#: Grid points per axis of a mesh's box where the spheres' centres are looked for.
+GRID = 12
+#: Spheres are kept down to this share of the mesh's largest one (smaller ones catch little).
+SMALLEST_SHARE = 0.2
+#: Each radius is the centre's distance to the surface times this, less :data:`SLACK_M`:
+#: Coal's distance is exact far below either.
+SHRINK = 0.99
+SLACK_M = 1e-5
+#: Grid points whose winding numbers are asked at a time.
+_BATCH = 64
+
+
+def closed_mesh(triangles: np.ndarray) -> bool:
+    """Is every edge of ``triangles`` ``(T, 3)`` (vertex indices) shared by exactly two of
+    them? Then the surface bounds a solid."""
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    if not len(t):
+        return False
+    edges = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return bool(np.all(counts == 2))
+
+
+def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
+                  ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Up to ``per_mesh`` spheres (centres ``(k, 3)`` in the shape's frame, radii ``(k,)``)
+    inside the solid that the closed triangle mesh ``shape`` bounds; None for other shapes,
+    meshes that are not closed, and meshes with no room for a sphere."""
+    if not isinstance(shape, coal.BVHModelBase) or not shape.num_tris:
+        return None
+    vertices, triangles = mesh_triangles(shape)
+    if not closed_mesh(triangles):
+        return None
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    axes = [np.linspace(lo[i], hi[i], grid + 2)[1:-1] for i in range(3)]
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    # Points outside the vertices' hull are outside the solid.
+    with contextlib.suppress(QhullError, ValueError):
+        planes = ConvexHull(vertices).equations
+        points = points[np.all(points @ planes[:, :3].T + planes[:, 3] < 0.0, axis=1)]
+    here, point, turn = coal.Transform3s(), coal.Sphere(0.0), np.eye(3)
+    request = coal.DistanceRequest()
+    room = SHRINK * np.array([
+        coal.distance(shape, here, point, coal.Transform3s(turn, p), request,
+                      coal.DistanceResult()) for p in points]) - SLACK_M
+    # Roomiest first; the winding numbers (the costly part, every triangle per point) are
+    # asked a batch at a time, only until the spheres are found.
+    order = [int(i) for i in np.argsort(-room, kind="stable") if room[i] > 0.0]
+    vertices = np.ascontiguousarray(vertices, dtype=float)
+    triangles = np.ascontiguousarray(triangles, dtype=np.int64)
+    centres: list[np.ndarray] = []
+    radii: list[float] = []
+    for start in range(0, len(order), _BATCH):
+        batch = [i for i in order[start:start + _BATCH]
+                 if not any(np.linalg.norm(points[i] - c) <= r
+                            for c, r in zip(centres, radii, strict=True))]
+        if not batch:
+            continue
+        if radii and room[batch[0]] < SMALLEST_SHARE * radii[0]:
+            break
+        w = winding_numbers(points[batch], vertices, triangles)
+        for i, value in zip(batch, w.tolist(), strict=True):
+            turns = round(value)
+            # Inside: the surface winds around the point a whole number of times, not zero.
+            if turns == 0 or abs(value - turns) >= 1e-3:
+                continue
+            if any(np.linalg.norm(points[i] - c) <= r for c, r in zip(centres, radii,
+                                                                     strict=True)):
+                continue
+            if radii and room[i] < SMALLEST_SHARE * radii[0]:
+                break
+            centres.append(points[i])
+            radii.append(float(room[i]))
+            if len(centres) == per_mesh:
+                break
+        if len(centres) == per_mesh:
+            break
+    if not centres:
+        return None
+    return np.array(centres), np.array(radii)
+
+
+def robot_inner_spheres(robot: Robot) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Per geometry of the robot's collision model that has them, :func:`inner_spheres`
+    with the centres in the frame of the geometry's joint. Found once per collision model
+    (the last few are kept)."""
+    geom = robot.collision_model
+
+    def make() -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        out = {}
+        for g, obj in enumerate(geom.geometryObjects):
+            found = inner_spheres(obj.geometry)
+            if found is None:
+                continue
+            centres, radii = found
+            placement: pin.SE3 = obj.placement
+            out[g] = (centres @ np.asarray(placement.rotation).T
+                      + np.asarray(placement.translation), radii)
+        return out
+
+    return per_collision_model(geom, "inner spheres", make)
