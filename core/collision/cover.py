@@ -13,6 +13,7 @@ rest is halved until it is shorter than the resolution.
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 from collections.abc import Callable, Iterable
 
@@ -50,10 +51,9 @@ def _check_resolution(resolution_m: float) -> None:
 
 
 def _remeasured(at: Callable[[float], tuple[float, np.ndarray]], marks: list[float],
-                moved: np.ndarray) -> Callable[[float], tuple[float, np.ndarray]]:
+                own: list[float]) -> Callable[[float], tuple[float, np.ndarray]]:
     """``at`` of a polyline whose rows lie at measures ``marks``, taken by another measure
-    whose segments are ``moved`` ``(K - 1,)`` long: both grow linearly along a segment."""
-    own = np.concatenate([[0.0], np.cumsum(moved)]).tolist()
+    that reaches them at ``own``: both grow linearly along a segment."""
     last = len(own) - 2
 
     def at_own(v: float) -> tuple[float, np.ndarray]:
@@ -318,13 +318,13 @@ class CollisionWorld(StateQueries):
             return places[i] + f * (places[i + 1] - places[i]), X[i] + f * steps[i]
 
         own = None
-        if self._own_pairs and self._pair_radii is not None:
+        if self._own_pairs and self._own_radii is not None:
             # The pairs certified on their own get their own measure along the polyline: a
             # pair moves relative to itself by at most sum_k pair_radii[k] |step_k| on a
             # segment, often much less than the segment's measure.
-            own = np.abs(steps) @ self._pair_radii[:, list(self._own_pairs)]
+            own = np.abs(steps) @ self._own_radii
         return self._cover(float(s[-1]), at, resolution_m, max_margin_m,
-                           scales=self._pair_scales(steps, np.diff(s)), own_measure=own,
+                           scales=self._pair_scales(steps, s[1:] - s[:-1]), own_measure=own,
                            marks=marks, rows=X)
 
     def _segment_cover(self, a: np.ndarray, d: np.ndarray, total: float, resolution_m: float,
@@ -424,10 +424,11 @@ class CollisionWorld(StateQueries):
         for j, pair in enumerate(own):
             if own_measure is not None and marks is not None:
                 # A polyline (``marks``: its rows' measure): the pair covered in its own.
-                knots = np.concatenate([[0.0], np.cumsum(own_measure[:, j])])
-                hit = self._pair_cover(pair, 1.0, _remeasured(at, marks, own_measure[:, j]),
-                                       resolution_m, 0.0, float(knots[-1]),
-                                       knots=knots.tolist(), rows=rows)
+                # (The running sums in Python, once: the same sums as numpy's, in order,
+                # at a seventh of its calls' cost on a connection's two rows.)
+                knots = list(itertools.accumulate(own_measure[:, j].tolist(), initial=0.0))
+                hit = self._pair_cover(pair, 1.0, _remeasured(at, marks, knots),
+                                       resolution_m, 0.0, knots[-1], knots=knots, rows=rows)
             elif math.isfinite(own_weights[j]):
                 hit = self._pair_cover(pair, own_weights[j], at, resolution_m, lo,
                                        length if hi is None else hi)

@@ -236,6 +236,9 @@ class StateQueries:
         self._own_pairs = tuple(
             k for k in range(self._n_self)
             if (geom.collisionPairs[k].first, geom.collisionPairs[k].second) in own)
+        # Their columns of the pair radii (each certified motion of a polyline reads them).
+        self._own_radii = (None if self._pair_radii is None
+                           else self._pair_radii[:, list(self._own_pairs)])
         # Those of them, and the self pairs near at most postures (core.collision.revolved:
         # near_pairs), two turning joints apart, mapped over one joint where a proof says
         # their meshes keep apart (core.collision.revolved): the state checks skip their
