@@ -125,13 +125,23 @@ def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
 
 def robot_inner_spheres(robot: Robot) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Per geometry of the robot's collision model that has them, :func:`inner_spheres`
-    with the centres in the frame of the geometry's joint. Found once per collision model
-    (the last few are kept)."""
+    with the centres in the frame of the geometry's joint: only for the closed meshes of
+    self pairs whose two geometries are closed meshes (a world asks the spheres only where
+    such a pair is; where none is, none are made: their cost, up to a second for a mesh of
+    20000 triangles, would buy nothing). Found once per collision model (the last few are
+    kept)."""
     geom = robot.collision_model
 
     def make() -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        closed = {g for g, obj in enumerate(geom.geometryObjects)
+                  if isinstance(obj.geometry, coal.BVHModelBase) and obj.geometry.num_tris
+                  and closed_mesh(mesh_triangles(obj.geometry)[1])}
+        wanted = {g for p in geom.collisionPairs for g in (p.first, p.second)
+                  if p.first in closed and p.second in closed}
         out = {}
         for g, obj in enumerate(geom.geometryObjects):
+            if g not in wanted:
+                continue
             found = inner_spheres(obj.geometry)
             if found is None:
                 continue

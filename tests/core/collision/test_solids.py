@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from bench.pose import fetch_robot
 from core.collision import CollisionWorld
 from core.collision._kernels import winding_numbers
 from core.collision.hulls import mesh_triangles
@@ -236,6 +237,21 @@ def test_robots_without_closed_meshes_have_no_solids() -> None:
     panda = load_builtin("panda")
     assert robot_inner_spheres(panda) == {}
     assert CollisionWorld(panda, []).layout.solid_arrays is None
+
+
+def test_closed_meshes_get_spheres_only_where_a_self_pair_has_two() -> None:
+    """The Fetch's base and torso meshes are closed, but no self pair holds two closed
+    meshes: none get spheres, and its worlds ask no solids (the UR5's seven closed meshes
+    pair with each other and all get theirs, above)."""
+    fetch = fetch_robot()
+    geom = fetch.collision_model
+    closed = [g for g, o in enumerate(geom.geometryObjects)
+              if isinstance(o.geometry, coal.BVHModelBase)
+              and closed_mesh(mesh_triangles(o.geometry)[1])]
+    assert len(closed) >= 2
+    assert all(inner_spheres(geom.geometryObjects[g].geometry) is not None for g in closed)
+    assert robot_inner_spheres(fetch) == {}
+    assert CollisionWorld(fetch, []).layout.solid_arrays is None
 
 
 def test_motions_are_certified_alike_with_and_without_the_solids(ur5: Robot) -> None:
