@@ -873,7 +873,12 @@ class StateQueries:
         if self._pool is None:
             self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
                 self.model, self._check_model, self.n_threads)
-            # Every pooled data gets this world's request settings (margins, no cached guess).
+            # Every pooled data gets this world's request settings (margins, no cached guess)
+            # and its placements, made first: a data no check has placed yet holds whatever
+            # its memory held, and the pool's dynamic tree refused such a placement now and
+            # then ("the bounding volume has a negative volume").
+            pin.updateGeometryPlacements(self.model, self.data, self._check_model,
+                                         self._check_data, self.robot.to_q(self.robot.reference))
             self._pool.update(self._check_data)
         Q = np.asfortranarray(self.robot.to_q(X).T)
         hits = pin.computeCollisionsInParallel(self.n_threads, self._pool, Q, True)
