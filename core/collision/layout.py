@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.collision._kernels import pack_clearance
-from core.collision.solids import robot_inner_spheres
+from core.collision.solids import nested_at_reference, robot_inner_spheres
 from core.collision.spheres import (
     ObstaclePrimitives,
     obstacle_primitives,
@@ -203,12 +203,17 @@ def _solid_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, moving: l
     geometries have such spheres, and the moving geometries that have them against the solid
     obstacles. With it, the world's pair number of each pair the kernels list (the self
     pairs, then the robot-obstacle pairs, in the kernels' order). None where no self pair
-    has such spheres in both its geometries."""
+    has such spheres in both its geometries. A self pair whose spheres overlap at the
+    robot's reference posture, which Coal found free when the robot was built, lies one
+    inside the other by design (:func:`core.collision.solids.nested_at_reference`): Coal
+    alone decides it, as it would refuse every plan."""
     inner = robot_inner_spheres(robot)
     n_robot = robot.collision_model.ngeoms
     solid, kept = solid_primitives([geom.geometryObjects[o] for o in obstacle_ids])
+    nested = nested_at_reference(robot)
     self_pairs = [(k, p.first, p.second) for k, p in enumerate(list(geom.collisionPairs)[:n_self])
-                  if p.first in inner and p.second in inner]
+                  if p.first in inner and p.second in inner
+                  and (p.first, p.second) not in nested]
     carrying = [(a, g) for a, g in enumerate(moving) if g in inner]
     # Only where some self pair is two such meshes: what Coal decides slowly is a deep
     # overlap of two meshes (a robot whose closed meshes meet only obstacles checked

@@ -37,7 +37,8 @@ from core.collision._kernels import winding_numbers
 from core.collision.hulls import mesh_triangles, per_collision_model
 from core.model.robot import Robot
 
-__all__ = ["GRID", "PER_MESH", "closed_mesh", "inner_spheres", "robot_inner_spheres"]
+__all__ = ["GRID", "PER_MESH", "closed_mesh", "inner_spheres", "nested_at_reference",
+           "robot_inner_spheres"]
 
 #: At most this many spheres inside one mesh.
 PER_MESH = 8
@@ -152,3 +153,35 @@ def robot_inner_spheres(robot: Robot) -> dict[int, tuple[np.ndarray, np.ndarray]
         return out
 
     return per_collision_model(geom, "inner spheres", make)
+
+
+def nested_at_reference(robot: Robot) -> frozenset[tuple[int, int]]:
+    """The robot's self pairs (geometry indices, as its collision model pairs them) whose
+    spheres (:func:`robot_inner_spheres`) overlap at its reference posture. The reference is
+    free of self-collision by Coal's test (the robot's build refuses it otherwise), so such a
+    pair's solids lie one inside the other there: a robot file whose meshes nest by design
+    (a housing modelled inside a link) would have every posture refused. Found once per
+    collision model and reference (the last few are kept)."""
+    geom = robot.collision_model
+    spheres = robot_inner_spheres(robot)
+    reference = np.array(robot.reference, dtype=float)
+
+    def make() -> frozenset[tuple[int, int]]:
+        data = robot.model.createData()
+        pin.forwardKinematics(robot.model, data, robot.to_q(reference))
+        placed = {}
+        for g, (centres, radii) in spheres.items():
+            joint = data.oMi[geom.geometryObjects[g].parentJoint]
+            placed[g] = (centres @ np.asarray(joint.rotation).T
+                         + np.asarray(joint.translation), radii)
+        out = set()
+        for pair in geom.collisionPairs:
+            a, b = pair.first, pair.second
+            if a in placed and b in placed:
+                gap = (np.linalg.norm(placed[a][0][:, None] - placed[b][0][None], axis=2)
+                       - placed[a][1][:, None] - placed[b][1][None])
+                if np.any(gap < 0.0):
+                    out.add((a, b))
+        return frozenset(out)
+
+    return per_collision_model(geom, f"nested at {reference.tobytes().hex()}", make)

@@ -5,6 +5,8 @@ whose solids overlap refused even where Coal's surface test calls it free."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import coal
 import numpy as np
 import pinocchio as pin
@@ -14,10 +16,16 @@ from bench.pose import fetch_robot
 from core.collision import CollisionWorld
 from core.collision._kernels import winding_numbers
 from core.collision.hulls import mesh_triangles
-from core.collision.solids import closed_mesh, inner_spheres, robot_inner_spheres
+from core.collision.solids import (
+    closed_mesh,
+    inner_spheres,
+    nested_at_reference,
+    robot_inner_spheres,
+)
 from core.collision.spheres import BOX, CAPSULE, CYLINDER, SPHERE, solid_primitives
 from core.model.robot import Robot
 from core.model.scene import Box, Capsule, Cylinder, Mesh, Pose, Sphere
+from robots.build import build_robot
 from robots.builtin import load_builtin
 
 
@@ -270,3 +278,52 @@ def test_motions_are_certified_alike_with_and_without_the_solids(ur5: Robot) -> 
         assert world.path_is_free(np.array([a, b]), resolution_m=0.01) == verdict
         verdicts.append(verdict)
     assert any(verdicts) and not all(verdicts)
+
+
+def test_meshes_nested_at_the_reference_are_left_to_coal() -> None:
+    """A robot file whose third link's mesh (the UR5's first wrist, scaled down) sits inside
+    its first link's (the UR5's upper arm) at the reference posture, which Coal calls free
+    (no triangles meet): the pair is nested by design, the solids leave it out, and the
+    reference stays free; a link between them keeps the pair from being adjacent."""
+    import example_robot_data
+
+    meshes = Path(example_robot_data.getModelPath("ur_description/urdf/ur5_robot.urdf")) \
+        / "ur_description" / "meshes" / "ur5" / "collision"
+    upper, wrist = "upperarm.stl", "wrist1.stl"
+
+    def urdf(at: np.ndarray) -> str:
+        def link(name: str, geometry: str, xyz: str = "0 0 0") -> str:
+            return (f'<link name="{name}"><inertial><mass value="1"/><inertia ixx="0.01" '
+                    'ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision>'
+                    f'<origin xyz="{xyz}"/><geometry>{geometry}</geometry></collision></link>')
+
+        def joint(name: str, parent: str, child: str, xyz: str) -> str:
+            return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/>'
+                    f'<child link="{child}"/><origin xyz="{xyz}"/><axis xyz="0 1 0"/>'
+                    '<limit lower="-1" upper="1" effort="100" velocity="1"/></joint>')
+
+        return ('<robot name="nest"><link name="base"/>'
+                + link("one", f'<mesh filename="{upper}"/>')
+                + link("two", '<box size="0.01 0.01 0.01"/>', "0 0 1.5")
+                + link("three", f'<mesh filename="{wrist}" scale="0.2 0.2 0.2"/>')
+                + joint("j1", "base", "one", "0 0 0")
+                + joint("j2", "one", "two", " ".join(f"{v:.6f}" for v in at))
+                + joint("j3", "two", "three", "0 0 0") + "</robot>")
+
+    def build(at: np.ndarray) -> Robot:
+        return build_robot(urdf(at), name="nest", ee_frame="three",
+                           mesh_resolver=lambda n: str(meshes / n))
+
+    first = build(np.array([0.0, 0.0, 1.0]))  # the wrist far out of the arm
+    names = [o.name for o in first.collision_model.geometryObjects]
+    one = next(i for i, n in enumerate(names) if n.startswith("one"))
+    three = next(i for i, n in enumerate(names) if n.startswith("three"))
+    centres, radii = robot_inner_spheres(first)[one]
+    assert nested_at_reference(first) == frozenset()
+    # The wrist moved to the arm's roomiest sphere: inside it, at the reference.
+    robot = build(centres[int(np.argmax(radii))])
+    assert set(robot_inner_spheres(robot)) == {one, three}
+    assert nested_at_reference(robot) == {(min(one, three), max(one, three))}
+    world = CollisionWorld(robot, [])
+    assert world.layout.solid_arrays is None
+    assert world.is_free(robot.reference)
