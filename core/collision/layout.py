@@ -167,6 +167,28 @@ def self_pair_radii(robot: Robot, moving: list[int],
     return out
 
 
+def _pack_spheres(chain: Chain, geom: pin.GeometryModel, n_robot: int, first: np.ndarray,
+                  centres: np.ndarray, radii: np.ndarray, moving: np.ndarray,
+                  obstacles: ObstaclePrimitives, self_pairs: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`core.collision._kernels.pack_clearance` of the chain, the robot geometries'
+    spheres (``first[g]:first[g + 1]`` of ``centres`` and ``radii``, in their joints'
+    frames; a geometry may have none), each geometry's sphere around its own, the
+    ``moving`` geometries, the obstacles and the ``self_pairs`` (geometry numbers)."""
+    joints = np.array([geom.geometryObjects[g].parentJoint for g in range(n_robot)],
+                      dtype=np.int64)
+    around = np.zeros((n_robot, 3))
+    reach = np.zeros(n_robot)
+    for g in range(n_robot):
+        c, r = centres[first[g]:first[g + 1]], radii[first[g]:first[g + 1]]
+        if len(r):
+            around[g] = 0.5 * (np.min(c - r[:, None], axis=0) + np.max(c + r[:, None], axis=0))
+            reach[g] = float(np.max(np.linalg.norm(c - around[g], axis=1) + r))
+    return pack_clearance(chain.arrays, joints, around, reach, first, centres, radii, moving,
+                          obstacles.kind, obstacles.rotation, obstacles.position,
+                          obstacles.size, obstacles.centre, obstacles.radius, self_pairs)
+
+
 def _clearance_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, moving: list[int],
                       n_self: int, obstacles: ObstaclePrimitives
                       ) -> tuple[np.ndarray, np.ndarray]:
@@ -174,23 +196,12 @@ def _clearance_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, movin
     packed: the chain, the robot's spheres (:func:`core.collision.spheres.robot_spheres`),
     each geometry's sphere around its own, the moving geometries, the obstacles as
     primitives and the self pairs."""
-    n_robot = robot.collision_model.ngeoms
     spheres = robot_spheres(robot.collision_model)
-    joints = np.array([geom.geometryObjects[g].parentJoint for g in range(n_robot)],
-                      dtype=np.int64)
-    around = np.zeros((n_robot, 3))
-    reach = np.zeros(n_robot)
-    for g in range(n_robot):
-        c = spheres.centres[spheres.first[g]:spheres.first[g + 1]]
-        r = spheres.radii[spheres.first[g]:spheres.first[g + 1]]
-        around[g] = 0.5 * (np.min(c - r[:, None], axis=0) + np.max(c + r[:, None], axis=0))
-        reach[g] = float(np.max(np.linalg.norm(c - around[g], axis=1) + r))
     self_pairs = np.array([[p.first, p.second] for p in list(geom.collisionPairs)[:n_self]],
                           dtype=np.int64).reshape(-1, 2)
-    return pack_clearance(chain.arrays, joints, around, reach, spheres.first,
-                          spheres.centres, spheres.radii, np.array(moving, dtype=np.int64),
-                          obstacles.kind, obstacles.rotation, obstacles.position,
-                          obstacles.size, obstacles.centre, obstacles.radius, self_pairs)
+    return _pack_spheres(chain, geom, robot.collision_model.ngeoms, spheres.first,
+                         spheres.centres, spheres.radii, np.array(moving, dtype=np.int64),
+                         obstacles, self_pairs)
 
 
 def _solid_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, moving: list[int],
@@ -220,23 +231,15 @@ def _solid_arrays(robot: Robot, geom: pin.GeometryModel, chain: Chain, moving: l
     # 12 -> 15 us a state, the Fetch among generated scenes).
     if not self_pairs:
         return None
-    joints = np.array([geom.geometryObjects[g].parentJoint for g in range(n_robot)],
-                      dtype=np.int64)
     first, centres, radii = [0], [], []
-    around, reach = np.zeros((n_robot, 3)), np.zeros(n_robot)
     for g in range(n_robot):
         c, r = inner.get(g, (np.zeros((0, 3)), np.zeros(0)))
-        if len(r):
-            around[g] = 0.5 * (np.min(c - r[:, None], axis=0) + np.max(c + r[:, None], axis=0))
-            reach[g] = float(np.max(np.linalg.norm(c - around[g], axis=1) + r))
         centres.append(c)
         radii.append(r)
         first.append(first[-1] + len(r))
-    packed = pack_clearance(
-        chain.arrays, joints, around, reach, np.array(first, dtype=np.int64),
-        np.vstack(centres), np.concatenate(radii),
-        np.array([g for _, g in carrying], dtype=np.int64), solid.kind, solid.rotation,
-        solid.position, solid.size, solid.centre, solid.radius,
+    packed = _pack_spheres(
+        chain, geom, n_robot, np.array(first, dtype=np.int64), np.vstack(centres),
+        np.concatenate(radii), np.array([g for _, g in carrying], dtype=np.int64), solid,
         np.array([[a, b] for _, a, b in self_pairs], dtype=np.int64).reshape(-1, 2))
     # The kernels number robot-obstacle pairs as obstacle times geometries plus geometry.
     n_moving = len(moving)

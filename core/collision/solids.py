@@ -94,10 +94,13 @@ def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
     triangles = np.ascontiguousarray(triangles, dtype=np.int64)
     centres: list[np.ndarray] = []
     radii: list[float] = []
+
+    def covered(i: int) -> bool:  # inside a sphere taken already
+        return any(np.linalg.norm(points[i] - c) <= r
+                   for c, r in zip(centres, radii, strict=True))
+
     for start in range(0, len(order), _BATCH):
-        batch = [i for i in order[start:start + _BATCH]
-                 if not any(np.linalg.norm(points[i] - c) <= r
-                            for c, r in zip(centres, radii, strict=True))]
+        batch = [i for i in order[start:start + _BATCH] if not covered(i)]
         if not batch:
             continue
         if radii and room[batch[0]] < SMALLEST_SHARE * radii[0]:
@@ -108,8 +111,7 @@ def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
             # Inside: the surface winds around the point a whole number of times, not zero.
             if turns == 0 or abs(value - turns) >= 1e-3:
                 continue
-            if any(np.linalg.norm(points[i] - c) <= r for c, r in zip(centres, radii,
-                                                                     strict=True)):
+            if covered(i):
                 continue
             if radii and room[i] < SMALLEST_SHARE * radii[0]:
                 break

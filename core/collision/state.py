@@ -661,14 +661,12 @@ class StateQueries:
 
     def _coal_free_moved(self, x: np.ndarray, joint: int) -> bool:
         """:meth:`is_free_moved` as Coal decides it alone (see :meth:`_coal_free`)."""
-        if self._moved is None:
+        if self._moved is None or self.static_collisions:
             return self._coal_free(x)
         checker = (self._moved[joint] if joint in self._moved
                    else self._moved_checker(joint))
         if checker is None:
             return self._coal_free(x)
-        if self.static_collisions:
-            return False
         q = self.robot.to_q(x)
         self.checks += 1
         if self._pieces_first:
