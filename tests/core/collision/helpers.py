@@ -16,14 +16,17 @@ def box_at(x: float, y: float, side: float = 0.1, name: str = "box") -> Box:
     return Box(name=name, pose=Pose(position=[x, y, 0.0]), size=[side, side, side])
 
 
-#: Each geometry's own points, read once: reading a mesh's vertices from Coal costs more than
-#: the rest of a call, and the property tests ask for thousands of postures.
-_LOCAL: dict[int, tuple[object, np.ndarray]] = {}
+#: Each geometry's own points, read once per collision model and geometry index: reading a
+#: mesh from Coal costs more than the rest of a call, and the property tests ask for thousands
+#: of postures. (Keyed by the model, kept alive here, not by the geometry: Pinocchio hands out
+#: a new Python object for a geometry at every access.)
+_LOCAL: dict[tuple[int, int], tuple[object, np.ndarray]] = {}
 
 
-def _local_points(g: object) -> np.ndarray:
-    kept = _LOCAL.get(id(g))
-    if kept is None or kept[0] is not g:
+def _local_points(model: pin.GeometryModel, k: int) -> np.ndarray:
+    kept = _LOCAL.get((id(model), k))
+    if kept is None or kept[0] is not model:
+        g = model.geometryObjects[k].geometry
         if isinstance(g, coal.BVHModelBase | coal.ConvexBase):
             local = mesh_triangles(g)[0]
         elif isinstance(g, coal.Sphere):  # its surface at the 26 grid directions
@@ -34,7 +37,7 @@ def _local_points(g: object) -> np.ndarray:
             h = np.asarray(g.halfSide)
             local = np.array([[a, b, c] for a in (-h[0], h[0]) for b in (-h[1], h[1])
                               for c in (-h[2], h[2])])
-        kept = _LOCAL[id(g)] = (g, local)
+        kept = _LOCAL[(id(model), k)] = (model, local)
     return kept[1]
 
 
@@ -47,8 +50,8 @@ def points_by_geometry(world: CollisionWorld, x: np.ndarray) -> tuple[list[np.nd
     gdata = pin.GeometryData(robot.collision_model)
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, robot.to_q(x))
     points = []
-    for k, obj in enumerate(robot.collision_model.geometryObjects):
-        local = _local_points(obj.geometry)
+    for k in range(robot.collision_model.ngeoms):
+        local = _local_points(robot.collision_model, k)
         M = gdata.oMg[k]
         points.append(local @ np.asarray(M.rotation).T + np.asarray(M.translation))
     return points, [gdata.oMg[k].copy() for k in range(robot.collision_model.ngeoms)]

@@ -240,15 +240,16 @@ def test_direction_aware_measure_bounds_every_point(mbm, seed: int, name: str) -
             out.append((points[mover] - np.asarray(M.translation)) @ np.asarray(M.rotation))
         return out
 
+    relatives = [relative(k) for k in range(len(f))]
     for i in range(0, len(f), 12):
-        start, start_rel = samples[i][0], relative(i)
+        start, start_rel = samples[i][0], relatives[i]
         for j in range(i + 1, len(f)):
             allowed = measure[j] - measure[i] + 1e-9
             moved = max(float(np.max(np.linalg.norm(p - p0, axis=1)))
                         for p, p0 in zip(samples[j][0][:n_robot], start, strict=True))
             assert moved <= allowed
             moved = max(float(np.max(np.linalg.norm(p - p0, axis=1)))
-                        for p, p0 in zip(relative(j), start_rel, strict=True))
+                        for p, p0 in zip(relatives[j], start_rel, strict=True))
             assert moved <= allowed
 
 
