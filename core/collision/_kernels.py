@@ -33,6 +33,7 @@ __all__ = [
     "curvature_bound",
     "pack_clearance",
     "pair_weights",
+    "ray_crossings",
     "solids_workspace",
     "warm_up",
     "winding_numbers",
@@ -693,6 +694,63 @@ def winding_numbers(points: np.ndarray, vertices: np.ndarray, triangles: np.ndar
     return out
 
 
+@compiled
+def ray_crossings(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Per point of ``points`` ``(P, 3)``: the triangles (``vertices`` ``(V, 3)``,
+    ``triangles`` ``(T, 3)``) that the ray from it along +x crosses, counted +1 or -1 by
+    the side their normal faces, and whether the ray passes too near an edge, a vertex or
+    the point itself for the count to be trusted ``(P,)``. Trusted, the count of a closed,
+    consistently turned surface is its winding number about the point (the ray leaves the
+    solid as often as it enters it, once more for each turn); a triangle is a few
+    comparisons where the ray misses its box, against :func:`winding_numbers`' three roots
+    and an arc tangent."""
+    count = np.zeros(points.shape[0], dtype=np.int64)
+    unsure = np.zeros(points.shape[0], dtype=np.bool_)
+    eps = 1e-9
+    for i in range(points.shape[0]):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        total = 0
+        for t in range(triangles.shape[0]):
+            a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+            ay, az = vertices[a, 1], vertices[a, 2]
+            by, bz = vertices[b, 1], vertices[b, 2]
+            cy, cz = vertices[c, 1], vertices[c, 2]
+            if (py < min(ay, by, cy) - eps or py > max(ay, by, cy) + eps
+                    or pz < min(az, bz, cz) - eps or pz > max(az, bz, cz) + eps):
+                continue
+            ax, bx, cx = vertices[a, 0], vertices[b, 0], vertices[c, 0]
+            if px > max(ax, bx, cx) + eps:
+                continue  # wholly behind the ray's start
+            # Which side of each projected edge (y, z) the point lies on, and how far.
+            e0 = (by - ay) * (pz - az) - (bz - az) * (py - ay)
+            e1 = (cy - by) * (pz - bz) - (cz - bz) * (py - by)
+            e2 = (ay - cy) * (pz - cz) - (az - cz) * (py - cy)
+            l0 = math.sqrt((by - ay) ** 2 + (bz - az) ** 2)
+            l1 = math.sqrt((cy - by) ** 2 + (cz - bz) ** 2)
+            l2 = math.sqrt((ay - cy) ** 2 + (az - cz) ** 2)
+            if abs(e0) <= eps * l0 or abs(e1) <= eps * l1 or abs(e2) <= eps * l2:
+                unsure[i] = True  # on (or along) an edge's line within its box
+                continue
+            if not ((e0 > 0.0 and e1 > 0.0 and e2 > 0.0)
+                    or (e0 < 0.0 and e1 < 0.0 and e2 < 0.0)):
+                continue
+            # The normal's x part is twice the projected area: along the ray, no crossing.
+            nx = (by - ay) * (cz - az) - (bz - az) * (cy - ay)
+            ny = (bz - az) * (cx - ax) - (bx - ax) * (cz - az)
+            nz = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            if abs(nx) <= eps * (l0 * l2 + eps):
+                unsure[i] = True
+                continue
+            x = ax - (ny * (py - ay) + nz * (pz - az)) / nx
+            if abs(x - px) <= eps:
+                unsure[i] = True
+            elif x > px:
+                total += 1 if nx > 0.0 else -1
+        count[i] = total
+    return count, unsure
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the callers' argument types."""
     chain = sample_chain()
@@ -721,3 +779,4 @@ def warm_up() -> None:
     chain_close_pairs(np.array([0.1]), 1.0, ints, floats, 0.0, scales)
     chain_solids_meet(np.array([0.1]), ints, floats, 0.0, solids_workspace(ints))
     winding_numbers(np.zeros((1, 3)), np.eye(3), np.array([[0, 1, 2]], dtype=np.int64))
+    ray_crossings(np.zeros((1, 3)), np.eye(3), np.array([[0, 1, 2]], dtype=np.int64))

@@ -86,18 +86,43 @@ def spans_volume(points: np.ndarray) -> bool:
     return bool(singular[2] > FLAT_SHARE * max(singular[0], 1e-300))
 
 
+#: The meshes read lately (:func:`mesh_triangles`), by Coal's own id of the shape (the
+#: address of its C++ object), each kept with its Python object, so that the shape stays
+#: alive and its id its own while it is here; most recently used last.
+_TRIANGLES_KEPT = 64
+_triangles: OrderedDict[int, tuple[Any, np.ndarray, np.ndarray]] = OrderedDict()
+_triangles_lock = threading.Lock()
+
+
 def mesh_triangles(geometry: coal.BVHModelBase | coal.ConvexBase
                    ) -> tuple[np.ndarray, np.ndarray]:
     """A Coal mesh's (or triangulated convex shape's) vertices ``(V, 3)`` (its own frame, m)
-    and triangles ``(T, 3)``."""
-    if isinstance(geometry, coal.ConvexBase):
-        vertices = np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
-        faces = (geometry.polygons(i) for i in range(geometry.num_polygons))
-    else:
-        vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
-        faces = (geometry.tri_indices(i) for i in range(geometry.num_tris))
-    triangles = np.array([[t[0], t[1], t[2]] for t in faces], dtype=np.int64).reshape(-1, 3)
-    return vertices, triangles
+    and triangles ``(T, 3)``, arrays of the caller's own.
+
+    Coal hands a mesh's triangles over one call at a time (2-3 us each, 1 s for the 400000
+    of an SO-101's meshes), and a robot's first world reads each mesh several times (its
+    solids, hulls, pieces, check meshes): each is read once and kept (the last
+    :data:`_TRIANGLES_KEPT`; the meshes are never changed once built)."""
+    key = int(geometry.id())
+    with _triangles_lock:
+        kept = _triangles.get(key)
+        if kept is not None:
+            _triangles.move_to_end(key)
+    if kept is None:
+        if isinstance(geometry, coal.ConvexBase):
+            vertices = np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
+            faces = (geometry.polygons(i) for i in range(geometry.num_polygons))
+        else:
+            vertices = np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
+            faces = (geometry.tri_indices(i) for i in range(geometry.num_tris))
+        triangles = np.array([[t[0], t[1], t[2]] for t in faces],
+                             dtype=np.int64).reshape(-1, 3)
+        kept = (geometry, vertices, triangles)
+        with _triangles_lock:
+            _triangles[key] = kept
+            while len(_triangles) > _TRIANGLES_KEPT:
+                _triangles.popitem(last=False)
+    return kept[1].copy(), kept[2].copy()
 
 
 def mesh_hull(shape: Any) -> Any | None:

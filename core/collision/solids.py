@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
-from core.collision._kernels import winding_numbers
+from core.collision._kernels import ray_crossings, winding_numbers
 from core.collision.hulls import mesh_triangles, per_collision_model
 from core.model.robot import Robot
 
@@ -50,19 +50,27 @@ SMALLEST_SHARE = 0.2
 #: Coal's distance is exact far below either.
 SHRINK = 0.99
 SLACK_M = 1e-5
-#: Grid points whose winding numbers are asked at a time.
+#: Grid points whose winding numbers are asked at a time: at most this many, and about
+#: :data:`_BATCH_WORK` point-triangle pairs.
 _BATCH = 64
+_BATCH_WORK = 1 << 17
 
 
 def closed_mesh(triangles: np.ndarray) -> bool:
     """Is every edge of ``triangles`` ``(T, 3)`` (vertex indices) shared by exactly two of
     them? Then the surface bounds a solid."""
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    if not len(t):
+    if not len(t) or t.min() < 0:
         return False
-    edges = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
-    return bool(np.all(counts == 2))
+    # Each edge as one number (its lower vertex times the vertex count, plus the higher),
+    # sorted: closed where the sorted numbers come in equal pairs, each pair unlike the next
+    # (np.unique over the edges as rows took seconds on meshes of 100000 triangles).
+    a = np.concatenate([t[:, 0], t[:, 1], t[:, 2]])
+    b = np.concatenate([t[:, 1], t[:, 2], t[:, 0]])
+    keys = np.sort(np.minimum(a, b) * (int(t.max()) + 1) + np.maximum(a, b))
+    if len(keys) % 2:
+        return False
+    return bool(np.all(keys[0::2] == keys[1::2]) and np.all(keys[2::2] != keys[1:-1:2]))
 
 
 def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
@@ -99,14 +107,29 @@ def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
         return any(np.linalg.norm(points[i] - c) <= r
                    for c, r in zip(centres, radii, strict=True))
 
-    for start in range(0, len(order), _BATCH):
-        batch = [i for i in order[start:start + _BATCH] if not covered(i)]
-        if not batch:
-            continue
-        if radii and room[batch[0]] < SMALLEST_SHARE * radii[0]:
+    # A batch holds about the same work whatever the mesh (a few points of a mesh of 50000
+    # triangles, where each point's winding number takes a millisecond): points that a sphere
+    # found in the batch covers were asked for nothing.
+    size = max(1, min(_BATCH, _BATCH_WORK // len(triangles)))
+    cursor = 0
+    while cursor < len(order) and len(centres) < per_mesh:
+        batch: list[int] = []
+        while cursor < len(order) and len(batch) < size:
+            if not covered(order[cursor]):
+                batch.append(order[cursor])
+            cursor += 1
+        if not batch or (radii and room[batch[0]] < SMALLEST_SHARE * radii[0]):
             break
-        w = winding_numbers(points[batch], vertices, triangles)
-        for i, value in zip(batch, w.tolist(), strict=True):
+        # The rays' crossings first: a point whose ray crosses the surface as often inwards
+        # as outwards, no edge near, is outside (the winding number would be zero), and the
+        # solid-angle sum is made for the rest alone (hollow parts, such as the shells of an
+        # SO-101, had 93% of their roomy points in the cavity).
+        crossings, unsure = ray_crossings(points[batch], vertices, triangles)
+        maybe = [i for i, k, u in zip(batch, crossings.tolist(), unsure.tolist(), strict=True)
+                 if k or u]
+        winding = dict(zip(maybe, winding_numbers(points[maybe], vertices, triangles).tolist(),
+                           strict=True)) if maybe else {}
+        for i, value in ((i, winding.get(i, 0.0)) for i in batch):
             turns = round(value)
             # Inside: the surface winds around the point a whole number of times, not zero.
             if turns == 0 or abs(value - turns) >= 1e-3:
@@ -119,8 +142,6 @@ def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
             radii.append(float(room[i]))
             if len(centres) == per_mesh:
                 break
-        if len(centres) == per_mesh:
-            break
     if not centres:
         return None
     return np.array(centres), np.array(radii)

@@ -14,7 +14,7 @@ import pytest
 
 from bench.pose import fetch_robot
 from core.collision import CollisionWorld
-from core.collision._kernels import winding_numbers
+from core.collision._kernels import ray_crossings, winding_numbers
 from core.collision.hulls import mesh_triangles
 from core.collision.solids import (
     closed_mesh,
@@ -73,11 +73,60 @@ def test_winding_numbers_count_the_turns_of_a_closed_surface(ur5: Robot) -> None
                                _plain_winding(points, verts, tris), atol=1e-9)
 
 
+def test_ray_crossings_count_the_turns_where_trusted(ur5: Robot) -> None:
+    """The +x ray's signed crossings are the winding number wherever the kernel trusts them:
+    inside and outside a cube, and at random points in each of the UR5's closed meshes; a
+    ray along a cube's face or through its edge is not trusted."""
+    v, t = _cube()
+    rng = np.random.default_rng(1)
+    inside = rng.uniform(0.05, 0.95, size=(50, 3))
+    outside = rng.uniform(-1.0, 2.0, size=(200, 3))
+    outside = outside[np.any((outside < 0.0) | (outside > 1.0), axis=1)]
+    for points in (inside, outside):
+        count, unsure = ray_crossings(points, v, t)
+        assert not np.any(unsure)
+        np.testing.assert_array_equal(count, np.round(winding_numbers(points, v, t)))
+    assert np.all(ray_crossings(inside, v, t)[0] != 0)
+    grazing = np.array([[0.5, 1.0, 0.5], [-0.5, 0.0, 0.0], [0.5, 0.5, 0.0]])
+    assert np.all(ray_crossings(grazing, v, t)[1])
+    checked = 0
+    for obj in ur5.collision_model.geometryObjects:
+        if not isinstance(obj.geometry, coal.BVHModelBase):
+            continue
+        verts, tris = mesh_triangles(obj.geometry)
+        if not closed_mesh(tris):
+            continue
+        lo, hi = verts.min(axis=0), verts.max(axis=0)
+        points = rng.uniform(lo, hi, size=(60, 3))
+        count, unsure = ray_crossings(points, verts, tris)
+        w = winding_numbers(points, verts, tris)
+        np.testing.assert_allclose(w[~unsure], np.round(w[~unsure]), atol=1e-6)
+        np.testing.assert_array_equal(count[~unsure], np.round(w[~unsure]))
+        checked += int(np.count_nonzero(~unsure))
+    assert checked > 300
+
+
+def test_mesh_triangles_are_read_once_and_handed_out_as_copies(ur5: Robot) -> None:
+    shape = ur5.collision_model.geometryObjects[2].geometry
+    verts, tris = mesh_triangles(shape)
+    assert len(tris) == shape.num_tris and len(verts) == shape.num_vertices
+    first = shape.tri_indices(0)
+    assert tris[0].tolist() == [first[0], first[1], first[2]]
+    verts[:] = 0.0
+    tris[:] = 0
+    again_verts, again_tris = mesh_triangles(ur5.collision_model.geometryObjects[2].geometry)
+    np.testing.assert_array_equal(again_verts, np.asarray(shape.vertices()))
+    assert again_tris[0].tolist() == [first[0], first[1], first[2]]
+
+
 def test_a_mesh_with_a_hole_is_not_closed() -> None:
     v, t = _cube()
     assert closed_mesh(t)
     assert not closed_mesh(t[:-1])
     assert not closed_mesh(np.zeros((0, 3), dtype=np.int64))
+    assert not closed_mesh(np.vstack([t, t]))  # every edge shared by four
+    assert closed_mesh(np.vstack([t, t + 8]))  # two cubes
+    assert not closed_mesh(np.vstack([t, t[:1]]))  # one face twice: an odd count
     hollow = coal.BVHModelOBBRSS()
     hollow.beginModel(len(t) - 1, len(v))
     hollow.addVertices(v)
