@@ -25,7 +25,7 @@ from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.model.scene import Obstacle
 from core.motion.smoothing import smooth
-from core.pipeline import ControlOutcome, MotionOptions, MotionPlan, plan_motion
+from core.pipeline import ControlOutcome, MotionOptions, MotionPlan, motion_limits, plan_motion
 from core.search.planner import PlanResult, PlanStatus
 from core.warmup import warm_up
 from robots.registry import CustomRobotSpec, RobotRegistry
@@ -224,12 +224,15 @@ class PlanJob:
         t0 = time.perf_counter()
         robot = registry.get(self.robot)
         start = robot.reference if self.start is None else self.start
-        world = CollisionWorld(robot, self.obstacles)
+        # The request's limits and friction fit this robot: said before the world is built
+        # (a robot's first world can take seconds, its meshes' hulls and spheres).
+        motion_limits(robot, self.options)
         if self.options.control is not None:
-            try:  # per-joint friction fits this robot: said before any planning
+            try:
                 self.options.control.friction(robot.dof)
             except ReachplanError as exc:
                 raise exc.at("control") from None
+        world = CollisionWorld(robot, self.obstacles)
         motion = plan_motion(world, self.goal, start, self.options,
                              orientation=self.orientation)
         if not motion.solved:
