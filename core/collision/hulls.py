@@ -309,14 +309,18 @@ def _false_touches(robot: Robot, bounding: pin.GeometryModel, owner: np.ndarray
     out = np.zeros((SAMPLES, len(geom.collisionPairs)), dtype=bool)
     for n, x in enumerate(np.random.default_rng(0).uniform(lower, upper,
                                                            size=(SAMPLES, robot.dof))):
-        pin.computeCollisions(model, data, geom, mesh_data, robot.to_q(x), False)
-        pin.updateGeometryPlacements(model, data, bounding, bounding_data)
+        pin.updateGeometryPlacements(model, data, bounding, bounding_data, robot.to_q(x))
         pin.computeCollisions(bounding, bounding_data, False)
-        meshes = np.array([r.isCollision() for r in mesh_data.collisionResults])
-        touched = np.zeros(len(meshes), dtype=bool)
+        touched = np.zeros(len(out[n]), dtype=bool)
         np.logical_or.at(touched, owner,
                          [r.isCollision() for r in bounding_data.collisionResults])
-        out[n] = touched & ~meshes
+        # Only the pairs whose bounding geometries touch can touch falsely: their meshes
+        # alone are asked (each pair's verdict its own, Coal's cached guess being off).
+        touching = np.flatnonzero(touched).tolist()
+        if touching:
+            pin.updateGeometryPlacements(model, data, geom, mesh_data)
+            for k in touching:
+                out[n, k] = not pin.computeCollision(geom, mesh_data, k)
     return out
 
 
