@@ -55,6 +55,7 @@ from core.control import (
 )
 from core.control import simulate as simulate_loop
 from core.errors import InvalidInputError, ReachplanError
+from core.model.kinematics import Chain
 from core.model.orientation import Orientation
 from core.model.robot import Robot
 from core.motion.dynamics import mechanical_energy, torques
@@ -303,7 +304,7 @@ def _in_parts(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mot
             timed = _time_or_none(lambda: limits.time(curve, options.sample_period_s,  # noqa: B023 - called at once
                                                       acceleration))
             if timed is not None:
-                tau = torques(robot, timed.q, timed.qd, timed.qdd)
+                tau = torques(robot, timed.q, timed.qd, timed.qdd, world.chain)
                 check = _verify(world, timed, tau, limits, options)
                 if check.collision_free and check.position_ok:
                     parts.append(timed)
@@ -316,7 +317,7 @@ def _in_parts(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mot
 
 
 def _within_torque(robot: Robot, timer: Callable[[np.ndarray], TimedPath], acceleration: np.ndarray,
-                   tries: int = 4) -> tuple[TimedPath, np.ndarray]:
+                   tries: int = 4, chain: Chain | None = None) -> tuple[TimedPath, np.ndarray]:
     """Time with ``timer(acceleration)``, then lower the acceleration limits while the torques
     (RNEA) exceed the effort limits. The timing knows velocities and accelerations only; the
     torque that acceleration causes shrinks with it (gravity's share does not): each retry
@@ -328,14 +329,14 @@ def _within_torque(robot: Robot, timer: Callable[[np.ndarray], TimedPath], accel
     effort = robot.effort_limit
     for _ in range(tries):
         timed = timer(acc)
-        tau = torques(robot, timed.q, timed.qd, timed.qdd)
+        tau = torques(robot, timed.q, timed.qd, timed.qdd, chain)
         ratio = np.abs(tau) / effort
         worst = float(np.max(ratio))
         if worst <= 1.0:
             break
         rows = np.flatnonzero(np.any(ratio > 1.0, axis=1))
         still = np.zeros((len(rows), robot.dof))
-        gravity = torques(robot, timed.q[rows], still, still)
+        gravity = torques(robot, timed.q[rows], still, still, chain)
         over = ratio[rows] > 1.0
         moving = np.abs(tau[rows] - gravity)[over]
         room = (effort - np.abs(gravity))[over]
@@ -420,7 +421,7 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
                 where = _near(path, at)
             else:
                 timed_tau = _time_or_none(
-                    lambda: _within_torque(robot, timer, limits.acceleration))
+                    lambda: _within_torque(robot, timer, limits.acceleration, chain=world.chain))
                 if timed_tau is not None:
                     timed, tau = timed_tau
                     check = _verify(world, timed, tau, limits, options)
@@ -449,7 +450,7 @@ def time_nodes(world: CollisionWorld, nodes: np.ndarray, step: float, limits: Mo
         return curve
     # A curve this tight follows the lattice's corners and is often slower than the plan
     # in parts: the shorter table of the two is kept.
-    timed, tau = _within_torque(robot, in_parts, limits.acceleration)
+    timed, tau = _within_torque(robot, in_parts, limits.acceleration, chain=world.chain)
     split = Timing(timed=timed, tau=tau, check=_verify(world, timed, tau, limits, options),
                    smoothed=None, tightened=tightened, fallback=True)
     if curve is not None and not (split.check.collision_free and split.check.limits_ok

@@ -1,6 +1,7 @@
 """Compiled kernels of the timing (Numba): the speed limit curve, and the backward pass's
 braking reach and the forward pass's push with what they read of each grid interval
-(:mod:`core.motion.timing`), each tested against the plain statement in NumPy.
+(:mod:`core.motion.timing`), each tested against the plain statement in NumPy; and the
+inverse dynamics of a chain (:mod:`core.motion.dynamics`), tested against Pinocchio's.
 """
 
 from __future__ import annotations
@@ -10,8 +11,10 @@ import math
 import numpy as np
 
 from core._jit import compiled
+from core.model._kernels import sample_chain
 
 __all__ = [
+    "chain_rnea",
     "chebyshev_values",
     "chebyshev_vander",
     "max_speed_curve",
@@ -180,6 +183,143 @@ def speed_profile(d1: np.ndarray, d2: np.ndarray, du: np.ndarray, a: np.ndarray,
     return x
 
 
+@compiled
+def chain_rnea(X: np.ndarray, XD: np.ndarray, XDD: np.ndarray, mass: np.ndarray,
+               lever: np.ndarray, inertia: np.ndarray, armature: np.ndarray,
+               gravity: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
+               translation: np.ndarray, axes: np.ndarray, column: np.ndarray,
+               frame_parent: int, frame_offset: np.ndarray, sliding: np.ndarray) -> np.ndarray:
+    """Joint torques (forces, for joints that slide) ``(N, dof)`` of a chain
+    (:class:`core.model.kinematics.Chain`, its arrays after the bodies') at the rows of
+    coordinates ``X``, velocities ``XD`` and accelerations ``XDD`` ``(N, dof)``: the
+    recursive Newton-Euler algorithm as Pinocchio's ``rnea`` runs it, every motion and force
+    in its joint's own frame, the base accelerating against ``gravity`` ``(3,)``. Per joint:
+    the body's ``mass``, centre of mass ``lever`` ``(njoints, 3)`` and rotational
+    ``inertia`` about it ``(njoints, 3, 3)``, and ``armature`` per coordinate (added times
+    the acceleration, as Pinocchio adds it)."""
+    n, rows, dof = parents.shape[0], X.shape[0], X.shape[1]
+    any_slides = sliding.shape[0] > 0
+    out = np.zeros((rows, dof))
+    Rl = np.zeros((n, 3, 3))  # each joint's frame in its parent's, at this row
+    tl = np.zeros((n, 3))
+    w, v = np.zeros((n, 3)), np.zeros((n, 3))  # velocity: angular, linear
+    aw, av = np.zeros((n, 3)), np.zeros((n, 3))  # acceleration
+    fl, fn = np.zeros((n, 3)), np.zeros((n, 3))  # force: linear, moment
+    for r in range(rows):
+        av[0, 0], av[0, 1], av[0, 2] = -gravity[0], -gravity[1], -gravity[2]
+        for j in range(1, n):
+            p = parents[j]
+            k = column[j]
+            slides = any_slides and sliding[j] != 0
+            ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
+            th = 0.0 if slides else X[r, k]
+            s, c = math.sin(th), 1.0 - math.cos(th)
+            t = ((1.0 + c * (ax * ax - 1.0), -s * az + c * ax * ay, s * ay + c * ax * az),
+                 (s * az + c * ay * ax, 1.0 + c * (ay * ay - 1.0), -s * ax + c * ay * az),
+                 (-s * ay + c * az * ax, s * ax + c * az * ay, 1.0 + c * (az * az - 1.0)))
+            for i in range(3):
+                for m in range(3):
+                    Rl[j, i, m] = (rotation[j, i, 0] * t[0][m] + rotation[j, i, 1] * t[1][m]
+                                   + rotation[j, i, 2] * t[2][m])
+                tl[j, i] = translation[j, i]
+            if slides:
+                d = X[r, k]
+                for i in range(3):
+                    tl[j, i] += d * (rotation[j, i, 0] * ax + rotation[j, i, 1] * ay
+                                     + rotation[j, i, 2] * az)
+            qd, qdd = XD[r, k], XDD[r, k]
+            # The parent's velocity and acceleration seen in this frame: w' = R^T w,
+            # v' = R^T (v + w x t); then the joint's own motion S qd (S qdd).
+            pw, pv, paw, pav = w[p], v[p], aw[p], av[p]
+            t0, t1, t2 = tl[j, 0], tl[j, 1], tl[j, 2]
+            cv = (pv[0] + pw[1] * t2 - pw[2] * t1, pv[1] + pw[2] * t0 - pw[0] * t2,
+                  pv[2] + pw[0] * t1 - pw[1] * t0)
+            ca = (pav[0] + paw[1] * t2 - paw[2] * t1, pav[1] + paw[2] * t0 - paw[0] * t2,
+                  pav[2] + paw[0] * t1 - paw[1] * t0)
+            for i in range(3):
+                w[j, i] = Rl[j, 0, i] * pw[0] + Rl[j, 1, i] * pw[1] + Rl[j, 2, i] * pw[2]
+                v[j, i] = Rl[j, 0, i] * cv[0] + Rl[j, 1, i] * cv[1] + Rl[j, 2, i] * cv[2]
+                aw[j, i] = Rl[j, 0, i] * paw[0] + Rl[j, 1, i] * paw[1] + Rl[j, 2, i] * paw[2]
+                av[j, i] = Rl[j, 0, i] * ca[0] + Rl[j, 1, i] * ca[1] + Rl[j, 2, i] * ca[2]
+            # a += S qdd + v x (S qd), the motion cross product.
+            sx, sy, sz = ax * qd, ay * qd, az * qd
+            if slides:
+                av[j, 0] += ax * qdd + w[j, 1] * sz - w[j, 2] * sy
+                av[j, 1] += ay * qdd + w[j, 2] * sx - w[j, 0] * sz
+                av[j, 2] += az * qdd + w[j, 0] * sy - w[j, 1] * sx
+                v[j, 0] += sx
+                v[j, 1] += sy
+                v[j, 2] += sz
+            else:
+                w[j, 0] += sx
+                w[j, 1] += sy
+                w[j, 2] += sz
+                av[j, 0] += v[j, 1] * sz - v[j, 2] * sy
+                av[j, 1] += v[j, 2] * sx - v[j, 0] * sz
+                av[j, 2] += v[j, 0] * sy - v[j, 1] * sx
+                aw[j, 0] += ax * qdd + w[j, 1] * sz - w[j, 2] * sy
+                aw[j, 1] += ay * qdd + w[j, 2] * sx - w[j, 0] * sz
+                aw[j, 2] += az * qdd + w[j, 0] * sy - w[j, 1] * sx
+            # The body's force f = I a + v x* (I v), I of mass m, centre c, inertia Ic:
+            # I (v, w) = (m (v + w x c), Ic w + c x m (v + w x c)).
+            m_ = mass[j]
+            c0, c1, c2 = lever[j, 0], lever[j, 1], lever[j, 2]
+            wj, vj, awj, avj = w[j], v[j], aw[j], av[j]
+            hl = (m_ * (vj[0] + wj[1] * c2 - wj[2] * c1), m_ * (vj[1] + wj[2] * c0 - wj[0] * c2),
+                  m_ * (vj[2] + wj[0] * c1 - wj[1] * c0))
+            hn = (inertia[j, 0, 0] * wj[0] + inertia[j, 0, 1] * wj[1] + inertia[j, 0, 2] * wj[2]
+                  + c1 * hl[2] - c2 * hl[1],
+                  inertia[j, 1, 0] * wj[0] + inertia[j, 1, 1] * wj[1] + inertia[j, 1, 2] * wj[2]
+                  + c2 * hl[0] - c0 * hl[2],
+                  inertia[j, 2, 0] * wj[0] + inertia[j, 2, 1] * wj[1] + inertia[j, 2, 2] * wj[2]
+                  + c0 * hl[1] - c1 * hl[0])
+            gl = (m_ * (avj[0] + awj[1] * c2 - awj[2] * c1),
+                  m_ * (avj[1] + awj[2] * c0 - awj[0] * c2),
+                  m_ * (avj[2] + awj[0] * c1 - awj[1] * c0))
+            gn = (inertia[j, 0, 0] * awj[0] + inertia[j, 0, 1] * awj[1]
+                  + inertia[j, 0, 2] * awj[2] + c1 * gl[2] - c2 * gl[1],
+                  inertia[j, 1, 0] * awj[0] + inertia[j, 1, 1] * awj[1]
+                  + inertia[j, 1, 2] * awj[2] + c2 * gl[0] - c0 * gl[2],
+                  inertia[j, 2, 0] * awj[0] + inertia[j, 2, 1] * awj[1]
+                  + inertia[j, 2, 2] * awj[2] + c0 * gl[1] - c1 * gl[0])
+            # (v, w) x* (f, n) = (w x f, w x n + v x f).
+            fl[j, 0] = gl[0] + wj[1] * hl[2] - wj[2] * hl[1]
+            fl[j, 1] = gl[1] + wj[2] * hl[0] - wj[0] * hl[2]
+            fl[j, 2] = gl[2] + wj[0] * hl[1] - wj[1] * hl[0]
+            fn[j, 0] = (gn[0] + wj[1] * hn[2] - wj[2] * hn[1] + vj[1] * hl[2]
+                        - vj[2] * hl[1])
+            fn[j, 1] = (gn[1] + wj[2] * hn[0] - wj[0] * hn[2] + vj[2] * hl[0]
+                        - vj[0] * hl[2])
+            fn[j, 2] = (gn[2] + wj[0] * hn[1] - wj[1] * hn[0] + vj[0] * hl[1]
+                        - vj[1] * hl[0])
+        # Backward: each joint's torque is its axis on its force; the force passes to the
+        # parent as f' = R f, n' = R n + t x R f.
+        for j in range(n - 1, 0, -1):
+            k = column[j]
+            slides = any_slides and sliding[j] != 0
+            if slides:
+                tau = axes[j, 0] * fl[j, 0] + axes[j, 1] * fl[j, 1] + axes[j, 2] * fl[j, 2]
+            else:
+                tau = axes[j, 0] * fn[j, 0] + axes[j, 1] * fn[j, 1] + axes[j, 2] * fn[j, 2]
+            out[r, k] = tau + armature[k] * XDD[r, k]
+            p = parents[j]
+            if p > 0:
+                rf0 = Rl[j, 0, 0] * fl[j, 0] + Rl[j, 0, 1] * fl[j, 1] + Rl[j, 0, 2] * fl[j, 2]
+                rf1 = Rl[j, 1, 0] * fl[j, 0] + Rl[j, 1, 1] * fl[j, 1] + Rl[j, 1, 2] * fl[j, 2]
+                rf2 = Rl[j, 2, 0] * fl[j, 0] + Rl[j, 2, 1] * fl[j, 1] + Rl[j, 2, 2] * fl[j, 2]
+                t0, t1, t2 = tl[j, 0], tl[j, 1], tl[j, 2]
+                fl[p, 0] += rf0
+                fl[p, 1] += rf1
+                fl[p, 2] += rf2
+                for i in range(3):
+                    fn[p, i] += (Rl[j, i, 0] * fn[j, 0] + Rl[j, i, 1] * fn[j, 1]
+                                 + Rl[j, i, 2] * fn[j, 2])
+                fn[p, 0] += t1 * rf2 - t2 * rf1
+                fn[p, 1] += t2 * rf0 - t0 * rf2
+                fn[p, 2] += t0 * rf1 - t1 * rf0
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel here, with the callers' argument types."""
     grid = np.ones((2, 1))
@@ -187,3 +327,6 @@ def warm_up() -> None:
     chebyshev_vander(np.ones(2), 3)
     mvc = max_speed_curve(grid, grid, np.ones(1), np.ones(1))
     speed_profile(grid, grid, np.ones(1), np.ones(1), np.ones(1), mvc)
+    one = np.ones((1, 1))
+    chain_rnea(one, one, one, np.ones(2), np.zeros((2, 3)), np.tile(np.eye(3), (2, 1, 1)),
+               np.zeros(1), np.array([0.0, 0.0, -9.81]), *sample_chain())

@@ -168,6 +168,42 @@ def test_torques_and_energy_of_a_pendulum() -> None:
     assert mechanical_energy(t, const_qd, const_tau) == pytest.approx(3.0 * 0.5 * 2.0)
 
 
+@pytest.mark.parametrize("name", ["panda", "ur10", "xarm7", "fetch"])
+def test_the_compiled_inverse_dynamics_is_pinocchios(name: str) -> None:
+    """The chain's compiled RNEA gives Pinocchio's torques at random rows (the Fetch's torso
+    slides; the Panda's fingers are locked into its hand), with an armature on every joint
+    too, and for a single row; the pendulum's too."""
+    import dataclasses
+
+    from bench.pose import fetch_robot
+    from robots.builtin import load_builtin
+
+    robot = fetch_robot() if name == "fetch" else load_builtin(name)
+    chain = CollisionWorld(robot).chain
+    assert chain is not None
+    rng = np.random.default_rng(4)
+    lower, upper = robot.limits_around(robot.reference)
+    X = rng.uniform(lower, upper, size=(40, robot.dof))
+    XD, XDD = rng.normal(size=X.shape), 3.0 * rng.normal(size=X.shape)
+    plain = torques(robot, X, XD, XDD)
+    np.testing.assert_allclose(torques(robot, X, XD, XDD, chain), plain, rtol=1e-10,
+                               atol=1e-10)
+    np.testing.assert_allclose(torques(robot, X[:1], XD[:1], XDD[:1], chain), plain[:1],
+                               rtol=1e-10, atol=1e-10)
+    model = robot.model.copy()
+    model.armature = np.linspace(0.1, 0.5, robot.dof)
+    heavier = dataclasses.replace(robot, model=model)
+    np.testing.assert_allclose(torques(heavier, X, XD, XDD, chain),
+                               plain + model.armature * XDD, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(torques(heavier, X, XD, XDD), torques(heavier, X, XD, XDD, chain),
+                               rtol=1e-10, atol=1e-10)
+    pendulum = build_robot(pendulum_urdf(mass=2.0, length=0.5), name="p", ee_frame="tip")
+    q = np.array([[0.0], [0.4], [-1.0]])
+    np.testing.assert_allclose(
+        torques(pendulum, q, np.ones_like(q), q, CollisionWorld(pendulum).chain),
+        torques(pendulum, q, np.ones_like(q), q), rtol=1e-10, atol=1e-12)
+
+
 def test_the_verifier_catches_a_smoothed_corner_cut() -> None:
     arm = build_robot(two_link_urdf(), name="two_link", ee_frame="tip")
     # Around a post: j2 bends, then j1 turns, each leg checked free; the smoothed curve of the
