@@ -95,10 +95,11 @@ def serve(tree: Path) -> None:
                   "plan": _digest(motion.plan.waypoints),
                   "expanded": motion.plan.expanded,
                   "search_s": motion.plan.planning_time_s, "total_s": total,
-                  "table": None}
+                  "table": None, "motion": None}
         if motion.solved:
             timed = motion.timed
             answer["table"] = _digest(timed.t, timed.q, timed.qd, timed.qdd, motion.tau)
+            answer["motion"] = _digest(timed.t, timed.q, timed.qd, timed.qdd)
             answer["duration_s"] = timed.duration_s
             answer["energy_j"] = motion.energy_j
             # How far the table went beyond the position limits (rad; <= 0: inside).
@@ -201,17 +202,17 @@ def _report(rows: list[tuple[str, int, dict[str, Any], dict[str, Any]]], rev: st
              "", f"First {problems} MotionBenchMaker problems of each class, Panda, "
              "`plan_motion` with default options, both versions started together on each "
              "problem. *same plan*: waypoints equal to the bit; *same table*: t, q, qd, qdd, "
-             "tau equal to the bit (or both unsolved); *ratio*: this version's time over the "
-             "base's, per problem, median. *in limits*: solved tables whose every row is "
-             "inside the joint position limits (1e-9 rad); *worst beyond*: the farthest a "
-             "table went past a limit; *duration*, *energy*: this "
-             "version's over the base's, median over the problems whose tables differ (both "
+             "tau equal to the bit (or both unsolved); *same motion*: t, q, qd, qdd alone; "
+             "*ratio*: this version's time over the base's, per problem, median. *in limits*: "
+             "solved tables whose every row is inside the joint position limits (1e-9 rad); "
+             "*worst beyond*: the farthest a table went past a limit; *duration*, *energy*: "
+             "this version's over the base's, median over the problems whose tables differ (both "
              "solved); *fallback*: tables timed in parts that stop between them.", "",
-             "| scene | problems | solved (base / here) | same plan | same table "
+             "| scene | problems | solved (base / here) | same plan | same table | same motion "
              "| Coal checks (base / here) | same counts | search ratio | total ratio "
              "| in limits (base / here) | worst beyond, rad (base / here) | duration | energy "
              "| fallback (base / here) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     differing: list[str] = []
     for scene in scenes:
         sub = [(i, a, b) for s, i, a, b in rows if s == scene]
@@ -219,6 +220,7 @@ def _report(rows: list[tuple[str, int, dict[str, Any], dict[str, Any]]], rev: st
             continue
         same_plan = sum(a["plan"] == b["plan"] and a["status"] == b["status"] for _, a, b in sub)
         same_table = sum(a["table"] == b["table"] for _, a, b in sub)
+        same_motion = sum(a["motion"] == b["motion"] for _, a, b in sub)
         same_counts = sum((a["checks"], a["bounds"], a["distances"])
                           == (b["checks"], b["bounds"], b["distances"]) for _, a, b in sub)
         solved = (sum(a["status"] == "solved" for _, a, _ in sub),
@@ -237,14 +239,15 @@ def _report(rows: list[tuple[str, int, dict[str, Any], dict[str, Any]]], rev: st
         energy = _median_ratio([(a["energy_j"], b["energy_j"]) for a, b in changed])
         fallback = (sum(a["fallback"] for _, a, _ in sub), sum(b["fallback"] for _, _, b in sub))
         lines.append(f"| {scene} | {len(sub)} | {solved[0]} / {solved[1]} | {same_plan} "
-                     f"| {same_table} | {checks[0]} / {checks[1]} | {same_counts} "
+                     f"| {same_table} | {same_motion} | {checks[0]} / {checks[1]} | {same_counts} "
                      f"| {search:.3f} | {total:.3f} | {inside[0]} / {inside[1]} "
                      f"| {max(beyond[0], 0.0):.4f} / {max(beyond[1], 0.0):.4f} | {duration} "
                      f"| {energy} | {fallback[0]} / {fallback[1]} |")
         differing += [f"{scene} #{i + 1}" for i, a, b in sub
-                      if (a["plan"], a["table"], a["checks"]) != (b["plan"], b["table"],
-                                                                    b["checks"])]
-    lines += ["", "Problems that differ (their `index` in the scene file): "
+                      if (a["plan"], a["motion"], a["checks"]) != (b["plan"], b["motion"],
+                                                                     b["checks"])]
+    lines += ["", "Problems whose plan, motion or check count differ (their `index` in the "
+              "scene file): "
               + (", ".join(differing) if differing else "none.")]
     return "\n".join(lines)
 
