@@ -19,10 +19,10 @@ Every problem is known feasible (its goal configuration is free, inside the limi
 against gravity, as is the start), so a ``goal_unreachable`` or ``no_path`` from reachplan is
 a wrong answer and is listed. Besides the built-in robots and the Fetch, ``--robots`` takes the
 arms of example-robot-data in :data:`UNSEEN` (z1, kinova, ur3, baxter, bravo7, centauro,
-so100), registered as a user would register them (URDF, the package's SRDF where it has one,
-no reference), with acceleration limits of 2 rad/s^2 since their URDFs have none. Ratios are
-per problem solved by both; the median and the 95th percentile (nearest rank) per robot and
-scene kind. Needs ``pip install -e .[bench]`` (OMPL).
+so100, so101, tiago), registered as a user would register them (URDF, the package's SRDF
+where it has one, no reference), with acceleration limits of 2 rad/s^2 since their URDFs
+have none. Ratios are per problem solved by both; the median and the 95th percentile (nearest
+rank) per robot and scene kind. Needs ``pip install -e .[bench]`` (OMPL).
 """
 
 from __future__ import annotations
@@ -74,6 +74,8 @@ UNSEEN = {
                "bravo7_description/srdf/bravo7_no_ee.srdf", "contact_point"),
     "centauro": ("centauro_description/urdf/centauro.urdf", None, "ball1_tip"),
     "so100": ("so_arm_description/urdf/so100.urdf", None, "gripper"),
+    "so101": ("so_arm_description/urdf/so101.urdf", None, "gripper_frame_link"),
+    "tiago": ("tiago_description/robots/tiago_no_hand.urdf", None, "arm_tool_link"),
 }
 #: Velocity and effort limits for the joints whose URDF has no <limit> (Bravo7's continuous
 #: joints), given in joint_limits as a user would: the values its other joints have.
