@@ -88,8 +88,11 @@ def spans_volume(points: np.ndarray) -> bool:
 
 #: The meshes read lately (:func:`mesh_triangles`), by Coal's own id of the shape (the
 #: address of its C++ object), each kept with its Python object, so that the shape stays
-#: alive and its id its own while it is here; most recently used last.
+#: alive and its id its own while it is here; most recently used last. At most
+#: :data:`_TRIANGLES_KEPT` meshes and, beyond the newest, :data:`_TRIANGLES_BUDGET`
+#: triangles in all (about 100 MB with their vertices and the shapes held).
 _TRIANGLES_KEPT = 64
+_TRIANGLES_BUDGET = 2_000_000
 _triangles: OrderedDict[int, tuple[Any, np.ndarray, np.ndarray]] = OrderedDict()
 _triangles_lock = threading.Lock()
 
@@ -120,7 +123,9 @@ def mesh_triangles(geometry: coal.BVHModelBase | coal.ConvexBase
         kept = (geometry, vertices, triangles)
         with _triangles_lock:
             _triangles[key] = kept
-            while len(_triangles) > _TRIANGLES_KEPT:
+            while len(_triangles) > 1 and (
+                    len(_triangles) > _TRIANGLES_KEPT
+                    or sum(len(k[2]) for k in _triangles.values()) > _TRIANGLES_BUDGET):
                 _triangles.popitem(last=False)
     return kept[1].copy(), kept[2].copy()
 
