@@ -31,6 +31,7 @@ __all__ = [
     "chain_solids_meet",
     "chain_speed_bounds",
     "curvature_bound",
+    "enclosing_sphere",
     "pack_clearance",
     "pair_weights",
     "ray_crossings",
@@ -667,6 +668,35 @@ def _unpack_clearance(ints: np.ndarray, floats: np.ndarray) -> Any:
 
 
 @compiled
+def enclosing_sphere(points: np.ndarray, steps: int) -> tuple[np.ndarray, float]:
+    """A small sphere around ``points`` ``(n, 3)``: from the box centre, ``steps - 1`` steps
+    towards the farthest point (Badoiu and Clarkson), the radius to the farthest point at
+    the end. The arithmetic of the plain NumPy statement (each squared distance summed x, y,
+    z in order, the first farthest point on ties), so the same sphere to the bit."""
+    n = points.shape[0]
+    c = np.empty(3)
+    for k in range(3):
+        lo, hi = points[0, k], points[0, k]
+        for i in range(1, n):
+            lo = min(lo, points[i, k])
+            hi = max(hi, points[i, k])
+        c[k] = 0.5 * (lo + hi)
+    best = 0.0
+    for step in range(1, steps + 1):
+        far, best = 0, -1.0
+        for i in range(n):
+            dx, dy, dz = points[i, 0] - c[0], points[i, 1] - c[1], points[i, 2] - c[2]
+            d = dx * dx + dy * dy + dz * dz
+            if d > best:
+                far, best = i, d
+        if step == steps:
+            break
+        for k in range(3):
+            c[k] = c[k] + (points[far, k] - c[k]) / (step + 1)
+    return c, math.sqrt(best)
+
+
+@compiled
 def winding_numbers(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray
                     ) -> np.ndarray:
     """How many times the triangle surface (``vertices`` ``(V, 3)``, ``triangles`` ``(T, 3)``
@@ -780,3 +810,4 @@ def warm_up() -> None:
     chain_solids_meet(np.array([0.1]), ints, floats, 0.0, solids_workspace(ints))
     winding_numbers(np.zeros((1, 3)), np.eye(3), np.array([[0, 1, 2]], dtype=np.int64))
     ray_crossings(np.zeros((1, 3)), np.eye(3), np.array([[0, 1, 2]], dtype=np.int64))
+    enclosing_sphere(np.eye(3), 200)

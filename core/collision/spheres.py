@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
+from core.collision._kernels import enclosing_sphere
 from core.model.scene import box_corners
 
 __all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "ObstaclePrimitives", "RobotSpheres",
@@ -44,12 +45,10 @@ MAX_SLABS = 6
 
 def _enclosing(points: np.ndarray) -> tuple[np.ndarray, float]:
     """A small sphere around ``points`` ``(n, 3)``: the box centre, then a few hundred steps
-    towards the farthest point (Badoiu and Clarkson), radius to the farthest point."""
-    c = 0.5 * (points.min(axis=0) + points.max(axis=0))
-    for i in range(1, 200):
-        far = points[int(np.argmax(np.sum((points - c) ** 2, axis=1)))]
-        c = c + (far - c) / (i + 1)
-    return c, float(np.sqrt(np.max(np.sum((points - c) ** 2, axis=1))))
+    towards the farthest point (Badoiu and Clarkson), radius to the farthest point
+    (compiled: :func:`core.collision._kernels.enclosing_sphere`)."""
+    centre, radius = enclosing_sphere(np.ascontiguousarray(points, dtype=float), 200)
+    return centre, float(radius)
 
 
 def spheres_around(points: np.ndarray, max_slabs: int = MAX_SLABS
@@ -69,9 +68,13 @@ def spheres_around(points: np.ndarray, max_slabs: int = MAX_SLABS
         number = np.full(len(points), -1)
         number[hull.vertices] = np.arange(len(hull.vertices))
         points = points[hull.vertices]
-        edges = {tuple(sorted((int(number[a]), int(number[b]))))
-                 for tri in hull.simplices for a, b in ((tri[0], tri[1]), (tri[1], tri[2]),
-                                                        (tri[2], tri[0]))}
+        # The hull's edges, each once as (lower, higher) corner number, in order: one
+        # integer key per edge (a Python set of them took half a second on a few meshes).
+        corners = number[hull.simplices]
+        a = np.concatenate([corners[:, 0], corners[:, 1], corners[:, 2]])
+        b = np.concatenate([corners[:, 1], corners[:, 2], corners[:, 0]])
+        keys = np.unique(np.minimum(a, b) * len(points) + np.maximum(a, b))
+        edges = np.stack([keys // len(points), keys % len(points)], axis=1)
     centre, radius = _enclosing(points)
     if hull is None or max_slabs <= 1:
         return centre[None, :], np.array([radius])
@@ -85,7 +88,7 @@ def spheres_around(points: np.ndarray, max_slabs: int = MAX_SLABS
     slabs = int(min(max_slabs, max(1, math.ceil(length / max(float(widths.max()), 1e-9)))))
     if slabs == 1:
         return centre[None, :], np.array([radius])
-    E = np.array(sorted(edges), dtype=int)
+    E = edges
     cuts = np.linspace(t.min(), t.max(), slabs + 1)
     centres, radii = [], []
     for lo, hi in itertools.pairwise(cuts):

@@ -12,7 +12,12 @@ import pinocchio as pin
 import pytest
 
 from core.collision import CollisionWorld
-from core.collision._kernels import chain_clearance_bounds, chain_close_pairs, pack_clearance
+from core.collision._kernels import (
+    chain_clearance_bounds,
+    chain_close_pairs,
+    enclosing_sphere,
+    pack_clearance,
+)
 from core.collision.spheres import BOX, CAPSULE, CYLINDER, SPHERE, robot_spheres, spheres_around
 from core.errors import InvalidInputError
 from core.model._kernels import sample_chain
@@ -44,6 +49,24 @@ def test_slab_spheres_hold_an_elongated_hull() -> None:
     assert np.max(radii) < 0.5 * one
     assert np.all(_held(centres, radii, _inside_hull(points, 4000, rng)))
     assert np.all(_held(centres, radii, points))
+
+
+def test_the_compiled_enclosing_sphere_is_the_plain_statement_bit_for_bit() -> None:
+    """Badoiu and Clarkson's steps in NumPy (box centre, 199 steps to the farthest point,
+    the radius to the farthest at the end) and the kernel give the same sphere to the bit,
+    ties included (a cube's corners); every point lies inside it."""
+    rng = np.random.default_rng(7)
+    sets = [rng.normal(size=(n, 3)) * rng.uniform(0.01, 2.0, 3) for n in (1, 2, 5, 40, 700)]
+    sets.append(np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)]))
+    for points in sets:
+        c = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        for i in range(1, 200):
+            far = points[int(np.argmax(np.sum((points - c) ** 2, axis=1)))]
+            c = c + (far - c) / (i + 1)
+        radius = float(np.sqrt(np.max(np.sum((points - c) ** 2, axis=1))))
+        centre, r = enclosing_sphere(points, 200)
+        assert centre.tolist() == c.tolist() and r == radius
+        assert np.all(np.linalg.norm(points - centre, axis=1) <= r)
 
 
 def test_only_the_hull_counts_and_flat_sets_get_one_sphere() -> None:
