@@ -11,6 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from core.errors import ReachplanError
+from core.model.robot import Robot
 from core.motion.smoothing import (
     LIMIT_TOLERANCE,
     Piece,
@@ -173,11 +175,48 @@ def test_random_paths_along_the_limits_are_smoothed_and_timed_within_them(
         assert beyond >= path.limit_excess - 1e-6
         return
     assert beyond <= LIMIT_TOLERANCE
-    timed = time_path(path, velocity=robot.velocity_limit, acceleration=robot.acceleration_limit,
-                      sample_period_s=0.01)
+    try:
+        timed = time_path(path, velocity=robot.velocity_limit,
+                          acceleration=robot.acceleration_limit, sample_period_s=0.01)
+    except ReachplanError as exc:
+        # A walk that stands still for a while (every joint pressed against a limit; no
+        # planner's path repeats a node) may leave a curve the timing refuses: then the
+        # pipeline's parts still give a table inside the limits.
+        assert exc.code == "timing_failed" and _stands_still(nodes)
+        _assert_timed_in_parts_within_limits(robot, nodes, step)
+        return
     assert np.all(timed.q >= robot.lower - LIMIT_TOLERANCE)
     assert np.all(timed.q <= robot.upper + LIMIT_TOLERANCE)
     np.testing.assert_array_equal(timed.q[[0, -1]], nodes[[0, -1]])
+
+
+def _stands_still(nodes: np.ndarray) -> bool:
+    """Does the walk repeat a node (every joint still for a step)?"""
+    return bool(np.any(np.all(nodes[1:] == nodes[:-1], axis=1)))
+
+
+def _assert_timed_in_parts_within_limits(robot: Robot, nodes: np.ndarray, step: float) -> None:
+    from core.collision import CollisionWorld
+    from core.pipeline import MotionOptions, motion_limits, time_nodes
+
+    options = MotionOptions()
+    timing = time_nodes(CollisionWorld(robot), nodes, step, motion_limits(robot, options),
+                        options)
+    assert timing.check.collision_free and timing.check.limits_ok
+    assert np.all(timing.timed.q >= robot.lower - LIMIT_TOLERANCE)
+    assert np.all(timing.timed.q <= robot.upper + LIMIT_TOLERANCE)
+    np.testing.assert_array_equal(timing.timed.q[[0, -1]], nodes[[0, -1]])
+
+
+def test_a_walk_that_stands_still_along_the_limits_is_timed_in_parts() -> None:
+    """The slider's walk of seed 1225995533 stays at one node, every joint at a limit, for 24
+    nodes: the curve through them creeps, and the timing, kept within the limits only at its
+    grid, met 7886 times the acceleration limit between grid points and refused it
+    (``timing_failed``). The pipeline times the plan in parts instead, within the limits."""
+    robot = robot_named("slider")
+    nodes = path_into_limits(robot, np.random.default_rng(1225995533), 0.05)
+    assert _stands_still(nodes)
+    _assert_timed_in_parts_within_limits(robot, nodes, 0.05)
 
 
 def test_most_paths_along_the_limits_keep_a_smooth_curve(
