@@ -10,8 +10,10 @@ clients (plans with the uploaded robot and with a built-in one, reads of the rob
 uploads), and SIGKILLs one replica (its server process, as a crashed node would end) once a
 share of them is answered. Checks, and exits 1 if any fails: every request got a declared
 answer (200/201, or 502/503 only within the killed replica's window: sent before the load
-balancer's health checks took it out), every upload answered 201 reads back whole through
-every survivor, and the survivors went on serving. Bounded in requests and time; stops by
+balancer's health checks took it out; or, for a request in flight on the killed replica when
+it died, no answer at all: the balancer may drop the client's connection then, as a client of
+any crashed node must expect), every upload answered 201 reads back whole through every
+survivor, and the survivors went on serving. Bounded in requests and time; stops by
 itself. The test suite runs a short version (``tests/service/test_replicas.py``).
 """
 
@@ -269,7 +271,11 @@ def check(replicas: Replicas, run: Run, victim: int) -> None:
         ok = a.status in (200, 201)
         in_window = (run.killed_at and a.done >= run.killed_at
                      and a.sent <= run.killed_at + KILL_WINDOW_S)
-        if not ok and not (a.status in (502, 503) and in_window):
+        # (Seen once in many runs: HAProxy closed a client's connection whose plan had been
+        # sent to the victim 0.04 s before the kill, without an answer.)
+        in_flight = run.killed_at and a.sent <= run.killed_at <= a.done
+        if not ok and not ((a.status in (502, 503) and in_window)
+                           or (a.status == 0 and in_flight)):
             run.failures.append(f"{a.kind} answered {a.status} {a.code} "
                                 f"{a.sent - run.killed_at:+.2f} s from the kill")
     survivors = [u for i, u in enumerate(replicas.urls) if i != victim]

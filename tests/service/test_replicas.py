@@ -1,7 +1,7 @@
 """Three replicas on loopback ports sharing one data folder behind HAProxy (Debian's package):
 an upload through one is planned with through the others, and one replica killed under load
-leaves only declared answers, whole uploads and survivors that go on serving
-(``bench/replicas.py`` runs the longer version)."""
+leaves only declared answers (or none, for a request in flight on the killed replica), whole
+uploads and survivors that go on serving (``bench/replicas.py`` runs the longer version)."""
 
 from __future__ import annotations
 
@@ -26,4 +26,5 @@ def test_three_replicas_share_the_store_and_survive_a_kill(tmp_path: Path) -> No
     assert run.killed_at and sum(a.sent > run.killed_at for a in run.answers) >= 10
     assert len(run.uploads) >= 9  # the first, then one in five of the load's requests
     statuses = {a.status for a in run.answers}
-    assert statuses <= {200, 201, 502, 503}, run.by_code()
+    # (0: no answer, which the checks allow only for a request in flight at the kill.)
+    assert statuses <= {0, 200, 201, 502, 503}, run.by_code()
