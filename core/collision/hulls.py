@@ -38,7 +38,7 @@ from core.collision.pairs import plain_geometry_data
 if TYPE_CHECKING:
     from core.model.robot import Robot
 
-__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "loose_pairs", "mesh_hull",
+__all__ = ["FLAT_SHARE", "PiecesModel", "distance_model", "edge_keys", "loose_pairs", "mesh_hull",
            "mesh_parts", "mesh_pieces", "mesh_triangles", "per_collision_model", "pieces_loose",
            "pieces_model", "robot_check_meshes", "robot_hulls", "robot_parts", "robot_pieces",
            "spans_volume"]
@@ -128,6 +128,16 @@ def mesh_triangles(geometry: coal.BVHModelBase | coal.ConvexBase
                     or sum(len(k[2]) for k in _triangles.values()) > _TRIANGLES_BUDGET):
                 _triangles.popitem(last=False)
     return kept[1].copy(), kept[2].copy()
+
+
+def edge_keys(triangles: np.ndarray, count: int) -> np.ndarray:
+    """Each side of each of ``triangles`` ``(T, 3)`` (vertex numbers below ``count``) as one
+    integer, its lower vertex times ``count`` plus the higher, unsorted ``(3 T,)``: an edge's
+    sides in two triangles give the same key, and the keys sort as the (lower, higher)
+    pairs do (``np.unique`` over the pairs as rows took seconds on 100000 triangles)."""
+    a = np.concatenate([triangles[:, 0], triangles[:, 1], triangles[:, 2]])
+    b = np.concatenate([triangles[:, 1], triangles[:, 2], triangles[:, 0]])
+    return np.minimum(a, b) * count + np.maximum(a, b)
 
 
 def mesh_hull(shape: Any) -> Any | None:

@@ -34,7 +34,7 @@ import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
 from core.collision._kernels import ray_crossings, winding_numbers
-from core.collision.hulls import mesh_triangles, per_collision_model
+from core.collision.hulls import edge_keys, mesh_triangles, per_collision_model
 from core.model.robot import Robot
 
 __all__ = ["GRID", "PER_MESH", "closed_mesh", "inner_spheres", "nested_at_reference",
@@ -62,12 +62,8 @@ def closed_mesh(triangles: np.ndarray) -> bool:
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     if not len(t) or t.min() < 0:
         return False
-    # Each edge as one number (its lower vertex times the vertex count, plus the higher),
-    # sorted: closed where the sorted numbers come in equal pairs, each pair unlike the next
-    # (np.unique over the edges as rows took seconds on meshes of 100000 triangles).
-    a = np.concatenate([t[:, 0], t[:, 1], t[:, 2]])
-    b = np.concatenate([t[:, 1], t[:, 2], t[:, 0]])
-    keys = np.sort(np.minimum(a, b) * (int(t.max()) + 1) + np.maximum(a, b))
+    # Closed where the sorted edge keys come in equal pairs, each pair unlike the next.
+    keys = np.sort(edge_keys(t, int(t.max()) + 1))
     if len(keys) % 2:
         return False
     return bool(np.all(keys[0::2] == keys[1::2]) and np.all(keys[2::2] != keys[1:-1:2]))

@@ -29,6 +29,7 @@ import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
 from core.collision._kernels import enclosing_sphere
+from core.collision.hulls import edge_keys
 from core.model.scene import box_corners
 
 __all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "ObstaclePrimitives", "RobotSpheres",
@@ -68,12 +69,9 @@ def spheres_around(points: np.ndarray, max_slabs: int = MAX_SLABS
         number = np.full(len(points), -1)
         number[hull.vertices] = np.arange(len(hull.vertices))
         points = points[hull.vertices]
-        # The hull's edges, each once as (lower, higher) corner number, in order: one
-        # integer key per edge (a Python set of them took half a second on a few meshes).
-        corners = number[hull.simplices]
-        a = np.concatenate([corners[:, 0], corners[:, 1], corners[:, 2]])
-        b = np.concatenate([corners[:, 1], corners[:, 2], corners[:, 0]])
-        keys = np.unique(np.minimum(a, b) * len(points) + np.maximum(a, b))
+        # The hull's edges, each once as (lower, higher) corner number, in order (a Python
+        # set of them took half a second on a few meshes).
+        keys = np.unique(edge_keys(number[hull.simplices], len(points)))
         edges = np.stack([keys // len(points), keys % len(points)], axis=1)
     centre, radius = _enclosing(points)
     if hull is None or max_slabs <= 1:
@@ -88,17 +86,16 @@ def spheres_around(points: np.ndarray, max_slabs: int = MAX_SLABS
     slabs = int(min(max_slabs, max(1, math.ceil(length / max(float(widths.max()), 1e-9)))))
     if slabs == 1:
         return centre[None, :], np.array([radius])
-    E = edges
     cuts = np.linspace(t.min(), t.max(), slabs + 1)
     centres, radii = [], []
     for lo, hi in itertools.pairwise(cuts):
         inside = points[(t >= lo) & (t <= hi)]
         crossings = []
         for plane in (lo, hi):
-            ta, tb = t[E[:, 0]], t[E[:, 1]]
+            ta, tb = t[edges[:, 0]], t[edges[:, 1]]
             crossing = (ta - plane) * (tb - plane) < 0.0
             f = (plane - ta[crossing]) / (tb[crossing] - ta[crossing])
-            pa, pb = points[E[crossing, 0]], points[E[crossing, 1]]
+            pa, pb = points[edges[crossing, 0]], points[edges[crossing, 1]]
             crossings.append(pa + f[:, None] * (pb - pa))
         piece = np.vstack([inside, *crossings])
         c, r = _enclosing(piece)
