@@ -14,7 +14,7 @@ import numpy as np
 
 from core._jit import compiled
 
-__all__ = ["chain_cartesian_line", "chain_hands", "chain_null_projector",
+__all__ = ["axis_turn", "chain_cartesian_line", "chain_hands", "chain_null_projector",
            "chain_oriented_ik", "chain_oriented_iks", "chain_oriented_null_projector",
            "chain_placements", "chain_position_ik", "chain_position_iks", "fk_axis",
            "fk_carries", "fk_placed", "fk_placements", "fk_sphere_centres", "fk_workspace",
@@ -28,6 +28,19 @@ def fk_workspace(n: int, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     R = np.zeros((n, 3, 3))
     R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
     return R, np.zeros((n, 3)), np.zeros((3, dof))
+
+
+@compiled
+def axis_turn(ax: float, ay: float, az: float, th: float) -> tuple[tuple[float, float, float],
+                                                                  tuple[float, float, float],
+                                                                  tuple[float, float, float]]:
+    """The turn by ``th`` about the unit axis ``(ax, ay, az)``, by rows: I + sin K + (1 - cos)
+    K K, K v = a x v."""
+    s = math.sin(th)
+    c = 1.0 - math.cos(th)
+    return ((1.0 + c * (ax * ax - 1.0), -s * az + c * ax * ay, s * ay + c * ax * az),
+            (s * az + c * ay * ax, 1.0 + c * (ay * ay - 1.0), -s * ax + c * ay * az),
+            (-s * ay + c * az * ax, s * ax + c * az * ay, 1.0 + c * (az * az - 1.0)))
 
 
 @compiled
@@ -46,19 +59,8 @@ def fk_placements(x: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
         p = parents[j]
         slides = any_slides and sliding[j] != 0
         th = 0.0 if slides else x[column[j]]
-        s = math.sin(th)
-        c = 1.0 - math.cos(th)
-        ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
-        # The turn about a unit axis a: I + sin K + (1 - cos) K K, K v = a x v.
-        t00 = 1.0 + c * (ax * ax - 1.0)
-        t01 = -s * az + c * ax * ay
-        t02 = s * ay + c * ax * az
-        t10 = s * az + c * ay * ax
-        t11 = 1.0 + c * (ay * ay - 1.0)
-        t12 = -s * ax + c * ay * az
-        t20 = -s * ay + c * az * ax
-        t21 = s * ax + c * az * ay
-        t22 = 1.0 + c * (az * az - 1.0)
+        (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = axis_turn(
+            axes[j, 0], axes[j, 1], axes[j, 2], th)
         for r in range(3):
             m0 = (R[p, r, 0] * rotation[j, 0, 0] + R[p, r, 1] * rotation[j, 1, 0]
                   + R[p, r, 2] * rotation[j, 2, 0])

@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from core._jit import compiled
-from core.model._kernels import sample_chain
+from core.model._kernels import axis_turn, sample_chain
 
 __all__ = [
     "chain_rnea",
@@ -212,11 +212,7 @@ def chain_rnea(X: np.ndarray, XD: np.ndarray, XDD: np.ndarray, mass: np.ndarray,
             k = column[j]
             slides = any_slides and sliding[j] != 0
             ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
-            th = 0.0 if slides else X[r, k]
-            s, c = math.sin(th), 1.0 - math.cos(th)
-            t = ((1.0 + c * (ax * ax - 1.0), -s * az + c * ax * ay, s * ay + c * ax * az),
-                 (s * az + c * ay * ax, 1.0 + c * (ay * ay - 1.0), -s * ax + c * ay * az),
-                 (-s * ay + c * az * ax, s * ax + c * az * ay, 1.0 + c * (az * az - 1.0)))
+            t = axis_turn(ax, ay, az, 0.0 if slides else X[r, k])
             for i in range(3):
                 for m in range(3):
                     Rl[j, i, m] = (rotation[j, i, 0] * t[0][m] + rotation[j, i, 1] * t[1][m]
