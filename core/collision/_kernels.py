@@ -236,7 +236,10 @@ def chain_arc(X: np.ndarray, loose: np.ndarray, tight: np.ndarray, motion_radii:
     for i in range(n_seg):
         if tight[i]:
             curvature[i] = curvature_bound(X[i + 1] - X[i], motion_radii)
-            pieces[i] = min(24, max(1, math.ceil(8.0 * curvature[i] / loose[i])))
+            # (A segment that does not move, two equal rows of a table at rest, is one
+            # piece of measure zero.)
+            pieces[i] = (1 if loose[i] <= 0.0
+                         else min(24, max(1, math.ceil(8.0 * curvature[i] / loose[i]))))
             n_rows += pieces[i]
             n_at += pieces[i] + 1
         else:

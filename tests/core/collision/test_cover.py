@@ -508,7 +508,8 @@ def _plain_arc(world: CollisionWorld, X: np.ndarray, loose: np.ndarray, tight: n
             continue
         d = X[i + 1] - X[i]
         curvature = _plain_curvature(d, world.motion_radii)
-        pieces = min(24, max(1, math.ceil(8.0 * curvature / loose[i])))
+        pieces = (1 if loose[i] <= 0.0
+                  else min(24, max(1, math.ceil(8.0 * curvature / loose[i]))))
         f = np.arange(pieces + 1) / pieces
         plans.append((f, curvature, len(at)))
         at.append(row_config(i))
@@ -563,6 +564,32 @@ def test_compiled_arc_is_the_plain_statement_bit_for_bit(mbm, name: str) -> None
         rates, radii = rng.normal(size=k), rng.uniform(0.1, 1.0, size=k)
         assert curvature_bound(rates, radii) == _plain_curvature(rates, radii)
 
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_a_polyline_that_stands_still_between_rows_keeps_its_verdict(mbm, name: str) -> None:
+    """Rows repeated (a table at rest for a few samples: segments that do not move) are
+    measured as standing still: the same verdict as the polyline without them, free or not,
+    and the measure gains nothing on them (a repeated row once divided by a zero length)."""
+    robot = load_builtin(name)
+    world = CollisionWorld(robot, mbm["table_pick"][0].obstacles)
+    rng = np.random.default_rng(3)
+    lower, upper = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    verdicts = set()
+    for _ in range(40):
+        X = np.clip(rng.uniform(lower, upper) + np.cumsum(
+            rng.normal(scale=0.6, size=(4, robot.dof)), axis=0), lower, upper)
+        if not (world.is_free(X[0]) and world.is_free(X[-1])):
+            continue
+        still = np.repeat(X, [3, 1, 2, 3], axis=0)
+        want = world.path_is_free(X, resolution_m=0.01)
+        assert world.path_is_free(still, resolution_m=0.01) == want
+        verdicts.add(want)
+        loose = np.abs(np.diff(still, axis=0)) @ world.motion_radii
+        _, arc, _ = world._arc(still, loose, np.ones(len(loose), dtype=bool))
+        _, plain, _ = world._arc(X, np.abs(np.diff(X, axis=0)) @ world.motion_radii,
+                                 np.ones(len(X) - 1, dtype=bool))
+        assert arc[-1] == pytest.approx(plain[-1], rel=1e-12)
+    assert verdicts == {True, False}
 
 def _relative_points(world: CollisionWorld, x: np.ndarray) -> list[np.ndarray]:
     """Per self pair the world checks: the mover's points in the other geometry's frame."""
