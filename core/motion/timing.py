@@ -41,6 +41,12 @@ __all__ = ["MAX_DURATION_S", "TimedPath", "table_jerk", "time_path"]
 #: A profile slower than this has stalled (a numerical standstill), not planned a motion.
 MAX_DURATION_S = 3600.0
 
+#: A sampled table that breaks a limit by more than this factor is refused, not retimed: the
+#: grid does not see the curve there (one that creeps through nodes where it barely moves;
+#: smoothed plans break theirs by 1.4 times at most), and a share cut by the factor would
+#: make the whole table that much slower. The pipeline times such a path in parts.
+MAX_EXCESS = 4.0
+
 
 @dataclass(frozen=True)
 class TimedPath:
@@ -144,8 +150,9 @@ def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarra
 
     The jerk limits hold for the table as a controller follows it: the change of ``qdd``
     from one row to the next over their time step (:func:`table_jerk`).
-    The table is retimed with a smaller share of the limits, a finer grid or a longer filter
-    until it keeps them all (the grid keeps them, the samples in between may not).
+    The table is retimed with a smaller share of the limit it broke, a finer grid or a
+    longer filter until it keeps them all (the grid keeps them, the samples in between may
+    not); one that breaks a limit more than :data:`MAX_EXCESS` times over is refused.
 
     Args:
         velocity, acceleration, jerk: per joint, ``(dof,)``: rad/s, rad/s^2, rad/s^3.
@@ -172,7 +179,9 @@ def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarra
             profile = _profile(path, velocity=v * vshare, acceleration=a * ashare,
                                grid_per_node=grid, ramp_nodes=ramp_nodes)
         timed = _sample(path, profile, sample_period_s, window)
-        worst = max(float(np.max(np.abs(timed.qd) / v)), float(np.max(np.abs(timed.qdd) / a)))
+        worst_v = float(np.max(np.abs(timed.qd) / v))
+        worst_a = float(np.max(np.abs(timed.qdd) / a))
+        worst = max(worst_v, worst_a)
         worst_jerk = 0.0
         if j is not None:
             worst_jerk = float(np.max(np.abs(table_jerk(timed.t, timed.qdd)) / j))
@@ -195,10 +204,19 @@ def time_path(path: SmoothPath, *, velocity: np.ndarray, acceleration: np.ndarra
                 # speed) falls with the speed only.
                 vshare *= 0.95
                 profile = None
+        if worst > MAX_EXCESS:
+            raise ReachplanError("the timed table broke its limits between the timing's grid "
+                                 f"points {worst:.0f} times over", code="timing_failed")
         if worst > 1.0:
-            # A finer grid (the samples fall between grid points) and a smaller share.
-            vshare *= 0.995 / worst
-            ashare *= 0.995 / worst
+            # A finer grid (the samples fall between grid points) and a smaller share of the
+            # limit the samples broke, that one only: most excesses are accelerations where
+            # the filter averages the path speed's changes over a stretch whose bend changes
+            # faster (a velocity share lowered with them made those tables up to 12% longer,
+            # no fewer retimings).
+            if worst_v > 1.0:
+                vshare *= 0.995 / worst_v
+            if worst_a > 1.0:
+                ashare *= 0.995 / worst_a
             grid = min(4 * grid_per_node, 2 * grid)
             profile = None
     raise ReachplanError("the timed table could not be kept within the limits",

@@ -24,6 +24,7 @@ from core.motion.smoothing import (
     smooth,
 )
 from core.motion.timing import time_path
+from core.pipeline import Timing
 from robots.build import build_robot
 from tests.core.motion.paths import ROBOTS, path_into_limits, robot_named
 from tests.robots_planar import planar_urdf
@@ -195,28 +196,43 @@ def _stands_still(nodes: np.ndarray) -> bool:
     return bool(np.any(np.all(nodes[1:] == nodes[:-1], axis=1)))
 
 
-def _assert_timed_in_parts_within_limits(robot: Robot, nodes: np.ndarray, step: float) -> None:
+def _assert_timed_in_parts_within_limits(robot: Robot, nodes: np.ndarray, step: float
+                                         ) -> Timing:
+    """The pipeline's table of ``nodes`` keeps every limit and its ends (whether it is free
+    of collisions is another matter: a random walk along the limits may run the arm into
+    itself)."""
     from core.collision import CollisionWorld
     from core.pipeline import MotionOptions, motion_limits, time_nodes
 
     options = MotionOptions()
     timing = time_nodes(CollisionWorld(robot), nodes, step, motion_limits(robot, options),
                         options)
-    assert timing.check.collision_free and timing.check.limits_ok
+    assert timing.check.limits_ok
     assert np.all(timing.timed.q >= robot.lower - LIMIT_TOLERANCE)
     assert np.all(timing.timed.q <= robot.upper + LIMIT_TOLERANCE)
     np.testing.assert_array_equal(timing.timed.q[[0, -1]], nodes[[0, -1]])
+    return timing
 
 
 def test_a_walk_that_stands_still_along_the_limits_is_timed_in_parts() -> None:
     """The slider's walk of seed 1225995533 stays at one node, every joint at a limit, for 24
     nodes: the curve through them creeps, and the timing, kept within the limits only at its
     grid, met 7886 times the acceleration limit between grid points and refused it
-    (``timing_failed``). The pipeline times the plan in parts instead, within the limits."""
+    (``timing_failed``). The pipeline times the plan in parts instead, within the limits.
+    Cutting only the acceleration's share by that excess, the timing once kept the curve in
+    a table of 240 s; an excess that large is refused at once, and the parts take 2 s."""
+    from core.pipeline import MotionOptions, motion_limits
+
     robot = robot_named("slider")
     nodes = path_into_limits(robot, np.random.default_rng(1225995533), 0.05)
     assert _stands_still(nodes)
-    _assert_timed_in_parts_within_limits(robot, nodes, 0.05)
+    limits = motion_limits(robot, MotionOptions())
+    with pytest.raises(ReachplanError, match="times over") as refused:
+        limits.time(smooth(nodes, 0.05, lower=robot.lower, upper=robot.upper), 0.01)
+    assert refused.value.code == "timing_failed"
+    timing = _assert_timed_in_parts_within_limits(robot, nodes, 0.05)
+    assert timing.fallback and timing.check.collision_free
+    assert timing.timed.duration_s < 5.0
 
 
 def test_most_paths_along_the_limits_keep_a_smooth_curve(

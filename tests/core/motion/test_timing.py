@@ -99,6 +99,41 @@ def test_a_jerk_limit_costs_time_only_where_it_binds() -> None:
     assert np.max(np.abs(table_jerk(free.t, free.qdd))) < np.max(np.abs(free.qdd)) / 0.01
 
 
+def test_a_table_that_breaks_one_limit_is_retimed_under_that_one_only(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A staircase of single-joint steps, timed near its velocity limits: its first table
+    breaks the acceleration limits between grid points (the filter averages the path speed's
+    changes over a stretch whose bend changes faster) and keeps the velocity limits. The
+    retimed table takes a smaller share of the accelerations alone, and still reaches its
+    velocity limit's share (a velocity share cut with it would leave it at 0.94)."""
+    from core.motion import timing
+
+    rng = np.random.default_rng(0)
+    steps = []
+    for i in range(40):
+        k = 0 if i % 3 else int(rng.integers(1, 3))
+        step = np.zeros(3)
+        step[k] = 0.1 * (1 if k == 0 else rng.choice([-1, 1]))
+        steps.append(step)
+    nodes = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+    velocity, acceleration = np.full(3, 2.0), np.full(3, 10.0)
+    tables: list[TimedPath] = []
+    sample = timing._sample
+
+    def kept(*args, **kwargs) -> TimedPath:
+        tables.append(sample(*args, **kwargs))
+        return tables[-1]
+
+    monkeypatch.setattr(timing, "_sample", kept)
+    timed = time_path(smooth(nodes, 0.1), velocity=velocity, acceleration=acceleration)
+    check_table(timed, nodes, velocity, acceleration)
+    first = tables[0]
+    assert len(tables) >= 2
+    assert np.max(np.abs(first.qdd) / acceleration) > 1.0
+    assert np.max(np.abs(first.qd) / velocity) <= 1.0
+    assert np.max(np.abs(timed.qd) / velocity) >= 0.975
+
+
 @pytest.mark.parametrize(("distance", "jerk"), [(1.0, 10.0), (2.0, 1.0), (0.5, 100.0)])
 def test_a_jerk_bound_straight_line_is_near_the_jerk_optimum(distance: float,
                                                             jerk: float) -> None:
