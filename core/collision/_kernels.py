@@ -32,6 +32,7 @@ __all__ = [
     "chain_speed_bounds",
     "curvature_bound",
     "enclosing_sphere",
+    "kmeans_labels",
     "pack_clearance",
     "pair_weights",
     "ray_crossings",
@@ -700,6 +701,44 @@ def enclosing_sphere(points: np.ndarray, steps: int) -> tuple[np.ndarray, float]
 
 
 @compiled
+def kmeans_labels(points: np.ndarray, centres: np.ndarray, rounds: int) -> np.ndarray:
+    """Lloyd's k-means on ``points`` ``(N, 3)`` from ``centres`` ``(k, 3)``: ``rounds`` times
+    each point labelled by its nearest centre (the first of equals), then each centre moved
+    to its points' mean (kept where it has none); the last labels ``(N,)``. The operations of
+    the NumPy statement (:func:`core.collision.hulls._groups`' own, kept in the tests) in
+    its order, so the same labels: its arrays of every point against every centre cost a
+    second on a fine mesh's tens of thousands of triangles."""
+    n, k = points.shape[0], centres.shape[0]
+    c = centres.copy()
+    label = np.zeros(n, dtype=np.int64)
+    sums = np.zeros((k, 3))
+    counts = np.zeros(k, dtype=np.int64)
+    for _ in range(rounds):
+        for i in range(n):
+            best, arg = math.inf, 0
+            for j in range(k):
+                dx = points[i, 0] - c[j, 0]
+                dy = points[i, 1] - c[j, 1]
+                dz = points[i, 2] - c[j, 2]
+                d = dx * dx + dy * dy + dz * dz
+                if d < best:
+                    best, arg = d, j
+            label[i] = arg
+        sums[:] = 0.0
+        counts[:] = 0
+        for i in range(n):
+            j = label[i]
+            for m in range(3):
+                sums[j, m] += points[i, m]
+            counts[j] += 1
+        for j in range(k):
+            if counts[j]:
+                for m in range(3):
+                    c[j, m] = sums[j, m] / counts[j]
+    return label
+
+
+@compiled
 def winding_numbers(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray
                     ) -> np.ndarray:
     """How many times the triangle surface (``vertices`` ``(V, 3)``, ``triangles`` ``(T, 3)``
@@ -814,3 +853,4 @@ def warm_up() -> None:
     winding_numbers(np.zeros((1, 3)), np.eye(3), np.array([[0, 1, 2]], dtype=np.int64))
     ray_crossings(np.zeros((1, 3)), np.eye(3), np.array([[0, 1, 2]], dtype=np.int64))
     enclosing_sphere(np.eye(3), 200)
+    kmeans_labels(np.eye(3), np.eye(3)[:2].copy(), 2)

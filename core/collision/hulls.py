@@ -33,6 +33,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from core.collision._kernels import kmeans_labels
 from core.collision.pairs import plain_geometry_data
 
 if TYPE_CHECKING:
@@ -224,13 +225,10 @@ def _groups(centroids: np.ndarray, k: int) -> np.ndarray:
     for _ in range(1, k):
         seeds.append(centroids[int(np.argmax(nearest))])
         nearest = np.minimum(nearest, np.linalg.norm(centroids - seeds[-1], axis=1))
-    centres = np.array(seeds)
-    label = np.zeros(len(centroids), dtype=np.int64)
-    for _ in range(_ROUNDS):
-        label = np.argmin(((centroids[:, None, :] - centres[None]) ** 2).sum(axis=2), axis=1)
-        centres = np.array([centroids[label == j].mean(axis=0) if np.any(label == j)
-                            else centres[j] for j in range(k)])
-    return label
+    # The rounds compiled (core.collision._kernels.kmeans_labels, the NumPy statement's
+    # operations in its order, tested against it).
+    return kmeans_labels(np.ascontiguousarray(centroids, dtype=float),
+                         np.array(seeds, dtype=float), _ROUNDS)
 
 
 def _triangle_groups(shape: Any, k: int) -> tuple[np.ndarray, list[np.ndarray]] | None:

@@ -54,6 +54,8 @@ SLACK_M = 1e-5
 #: :data:`_BATCH_WORK` point-triangle pairs.
 _BATCH = 64
 _BATCH_WORK = 1 << 17
+#: Grid points tested against the hull's facets at a time.
+_HULL_ROWS = 64
 
 
 def closed_mesh(triangles: np.ndarray) -> bool:
@@ -82,10 +84,15 @@ def inner_spheres(shape: Any, per_mesh: int = PER_MESH, grid: int = GRID
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     axes = [np.linspace(lo[i], hi[i], grid + 2)[1:-1] for i in range(3)]
     points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    # Points outside the vertices' hull are outside the solid.
+    # Points outside the vertices' hull are outside the solid. (A few dozen points at a time:
+    # against the thousands of facets of a fine mesh's hull, all the points at once made
+    # arrays of a hundred megabytes, and the time went on memory.)
     with contextlib.suppress(QhullError, ValueError):
         planes = ConvexHull(vertices).equations
-        points = points[np.all(points @ planes[:, :3].T + planes[:, 3] < 0.0, axis=1)]
+        normals, offsets = planes[:, :3].T, planes[:, 3]
+        points = points[np.concatenate([
+            np.all(points[k:k + _HULL_ROWS] @ normals + offsets < 0.0, axis=1)
+            for k in range(0, len(points), _HULL_ROWS)])]
     here, point, turn = coal.Transform3s(), coal.Sphere(0.0), np.eye(3)
     request = coal.DistanceRequest()
     room = SHRINK * np.array([

@@ -62,6 +62,40 @@ def test_every_triangle_lies_in_one_piece(name: str) -> None:
         assert held.all(), f"{geom.geometryObjects[g].name}: {np.sum(~held)} triangles out"
 
 
+def _plain_kmeans(points: np.ndarray, centres: np.ndarray, rounds: int) -> np.ndarray:
+    """Lloyd's rounds as NumPy states them: every point against every centre, the nearest
+    (the first of equals), then each centre its points' mean (kept where it has none)."""
+    label = np.zeros(len(points), dtype=np.int64)
+    for _ in range(rounds):
+        label = np.argmin(((points[:, None, :] - centres[None]) ** 2).sum(axis=2), axis=1)
+        centres = np.array([points[label == j].mean(axis=0) if np.any(label == j)
+                            else centres[j] for j in range(len(centres))])
+    return label
+
+
+@pytest.mark.parametrize("name", ["ur5", "xarm7"])
+def test_the_compiled_kmeans_labels_as_numpy_does(name: str) -> None:
+    """The triangles' centroids of every mesh (and random clouds with ties and an empty
+    group), from the farthest-point seeds and from random ones: the same labels."""
+    from core.collision._kernels import kmeans_labels
+
+    geom = load_builtin(name).collision_model
+    rng = np.random.default_rng(5)
+    clouds = [rng.integers(0, 4, size=(60, 3)).astype(float), rng.normal(size=(500, 3))]
+    for obj in geom.geometryObjects:
+        if isinstance(obj.geometry, coal.BVHModelBase) and obj.geometry.num_tris:
+            vertices, triangles = mesh_triangles(obj.geometry)
+            clouds.append(vertices[triangles].mean(axis=1))
+    for cloud in clouds:
+        for k in (2, 3):
+            seeds = cloud[rng.choice(len(cloud), size=k, replace=False)]
+            np.testing.assert_array_equal(kmeans_labels(cloud, seeds.copy(), hulls._ROUNDS),
+                                          _plain_kmeans(cloud, seeds, hulls._ROUNDS))
+    far = np.array([[100.0, 100.0, 100.0], [0.0, 0.0, 0.0]])  # the first centre gets none
+    np.testing.assert_array_equal(kmeans_labels(clouds[1], far.copy(), 3),
+                                  _plain_kmeans(clouds[1], far, 3))
+
+
 def test_the_parts_split_the_triangles_as_the_pieces_do() -> None:
     """Each UR10 mesh's parts hold its triangles once each, every part's inside the piece of
     its index: a state check asks the parts of the two pieces that touched."""
