@@ -84,16 +84,29 @@ def clutter(kind: str, goal: np.ndarray, towards_base: np.ndarray,
               for s in (1, -1))]
 
 
+#: Draws in a row without a scene before :func:`scenes` gives up on a robot (the arms of
+#: the benchmarks need a few hundred at most, the SO-100 the most).
+TRIES = 2000
+
+
 def scenes(robot: Robot, count: int, seed: int
            ) -> list[tuple[str, list[Obstacle], np.ndarray, np.ndarray]]:
     """``count`` scenes ``(kind, obstacles, goal point, goal configuration)``, the kinds in
-    turn, seeded per robot by ``seed``."""
+    turn, seeded per robot by ``seed``. Where :data:`TRIES` draws in a row give no scene of
+    the kind due (its clutter always on the robot, say), the run stops with the kind named
+    rather than drawing on for ever."""
     rng = np.random.default_rng(seed)
     lower, upper = robot.limits_around(robot.reference)
     bare = CollisionWorld(robot)
-    out = []
+    out: list[tuple[str, list[Obstacle], np.ndarray, np.ndarray]] = []
+    draws = 0  # since the last scene found
     while len(out) < count:
         kind = KINDS[len(out) % len(KINDS)]
+        draws += 1
+        if draws > TRIES:
+            raise SystemExit(f"{robot.name}: no {kind} scene in {TRIES} draws (after "
+                             f"{len(out)} scenes): no goal posture drawn kept itself and the "
+                             "reference posture free of its clutter")
         x = rng.uniform(lower, upper)
         if not bare.is_free(x):
             continue
@@ -105,6 +118,7 @@ def scenes(robot: Robot, count: int, seed: int
         world = CollisionWorld(robot, obstacles)
         if world.is_free(x) and world.is_free(robot.reference):
             out.append((kind, obstacles, goal, x))
+            draws = 0
     return out
 
 
