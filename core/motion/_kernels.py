@@ -184,6 +184,25 @@ def speed_profile(d1: np.ndarray, d2: np.ndarray, du: np.ndarray, a: np.ndarray,
 
 
 @compiled
+def _inertia_times(m: float, c: np.ndarray, inertia: np.ndarray, v: np.ndarray,
+                   w: np.ndarray) -> tuple[tuple[float, float, float],
+                                           tuple[float, float, float]]:
+    """A body's spatial inertia (mass ``m``, centre of mass ``c`` ``(3,)``, rotational
+    ``inertia`` ``(3, 3)`` about it) times the motion ``(v, w)`` (linear, angular): the force
+    ``(m (v + w x c), Ic w + c x m (v + w x c))``, linear part and moment."""
+    c0, c1, c2 = c[0], c[1], c[2]
+    lin = (m * (v[0] + w[1] * c2 - w[2] * c1), m * (v[1] + w[2] * c0 - w[0] * c2),
+           m * (v[2] + w[0] * c1 - w[1] * c0))
+    mom = (inertia[0, 0] * w[0] + inertia[0, 1] * w[1] + inertia[0, 2] * w[2]
+           + c1 * lin[2] - c2 * lin[1],
+           inertia[1, 0] * w[0] + inertia[1, 1] * w[1] + inertia[1, 2] * w[2]
+           + c2 * lin[0] - c0 * lin[2],
+           inertia[2, 0] * w[0] + inertia[2, 1] * w[1] + inertia[2, 2] * w[2]
+           + c0 * lin[1] - c1 * lin[0])
+    return lin, mom
+
+
+@compiled
 def chain_rnea(X: np.ndarray, XD: np.ndarray, XDD: np.ndarray, mass: np.ndarray,
                lever: np.ndarray, inertia: np.ndarray, armature: np.ndarray,
                gravity: np.ndarray, parents: np.ndarray, rotation: np.ndarray,
@@ -256,28 +275,10 @@ def chain_rnea(X: np.ndarray, XD: np.ndarray, XDD: np.ndarray, mass: np.ndarray,
                 aw[j, 0] += ax * qdd + w[j, 1] * sz - w[j, 2] * sy
                 aw[j, 1] += ay * qdd + w[j, 2] * sx - w[j, 0] * sz
                 aw[j, 2] += az * qdd + w[j, 0] * sy - w[j, 1] * sx
-            # The body's force f = I a + v x* (I v), I of mass m, centre c, inertia Ic:
-            # I (v, w) = (m (v + w x c), Ic w + c x m (v + w x c)).
-            m_ = mass[j]
-            c0, c1, c2 = lever[j, 0], lever[j, 1], lever[j, 2]
-            wj, vj, awj, avj = w[j], v[j], aw[j], av[j]
-            hl = (m_ * (vj[0] + wj[1] * c2 - wj[2] * c1), m_ * (vj[1] + wj[2] * c0 - wj[0] * c2),
-                  m_ * (vj[2] + wj[0] * c1 - wj[1] * c0))
-            hn = (inertia[j, 0, 0] * wj[0] + inertia[j, 0, 1] * wj[1] + inertia[j, 0, 2] * wj[2]
-                  + c1 * hl[2] - c2 * hl[1],
-                  inertia[j, 1, 0] * wj[0] + inertia[j, 1, 1] * wj[1] + inertia[j, 1, 2] * wj[2]
-                  + c2 * hl[0] - c0 * hl[2],
-                  inertia[j, 2, 0] * wj[0] + inertia[j, 2, 1] * wj[1] + inertia[j, 2, 2] * wj[2]
-                  + c0 * hl[1] - c1 * hl[0])
-            gl = (m_ * (avj[0] + awj[1] * c2 - awj[2] * c1),
-                  m_ * (avj[1] + awj[2] * c0 - awj[0] * c2),
-                  m_ * (avj[2] + awj[0] * c1 - awj[1] * c0))
-            gn = (inertia[j, 0, 0] * awj[0] + inertia[j, 0, 1] * awj[1]
-                  + inertia[j, 0, 2] * awj[2] + c1 * gl[2] - c2 * gl[1],
-                  inertia[j, 1, 0] * awj[0] + inertia[j, 1, 1] * awj[1]
-                  + inertia[j, 1, 2] * awj[2] + c2 * gl[0] - c0 * gl[2],
-                  inertia[j, 2, 0] * awj[0] + inertia[j, 2, 1] * awj[1]
-                  + inertia[j, 2, 2] * awj[2] + c0 * gl[1] - c1 * gl[0])
+            # The body's force f = I a + v x* (I v).
+            wj, vj = w[j], v[j]
+            hl, hn = _inertia_times(mass[j], lever[j], inertia[j], vj, wj)
+            gl, gn = _inertia_times(mass[j], lever[j], inertia[j], av[j], aw[j])
             # (v, w) x* (f, n) = (w x f, w x n + v x f).
             fl[j, 0] = gl[0] + wj[1] * hl[2] - wj[2] * hl[1]
             fl[j, 1] = gl[1] + wj[2] * hl[0] - wj[0] * hl[2]
