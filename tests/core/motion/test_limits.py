@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from core.collision import CollisionWorld
 from core.errors import ReachplanError
 from core.model.robot import Robot
 from core.motion.smoothing import (
@@ -24,7 +25,7 @@ from core.motion.smoothing import (
     smooth,
 )
 from core.motion.timing import time_path
-from core.pipeline import Timing
+from core.pipeline import MotionOptions, Timing, motion_limits, time_nodes
 from robots.build import build_robot
 from tests.core.motion.paths import ROBOTS, path_into_limits, robot_named
 from tests.robots_planar import planar_urdf
@@ -201,9 +202,6 @@ def _assert_timed_in_parts_within_limits(robot: Robot, nodes: np.ndarray, step: 
     """The pipeline's table of ``nodes`` keeps every limit and its ends (whether it is free
     of collisions is another matter: a random walk along the limits may run the arm into
     itself)."""
-    from core.collision import CollisionWorld
-    from core.pipeline import MotionOptions, motion_limits, time_nodes
-
     options = MotionOptions()
     timing = time_nodes(CollisionWorld(robot), nodes, step, motion_limits(robot, options),
                         options)
@@ -221,8 +219,6 @@ def test_a_walk_that_stands_still_along_the_limits_is_timed_in_parts() -> None:
     (``timing_failed``). The pipeline times the plan in parts instead, within the limits.
     Cutting only the acceleration's share by that excess, the timing once kept the curve in
     a table of 240 s; an excess that large is refused at once, and the parts take 2 s."""
-    from core.pipeline import MotionOptions, motion_limits
-
     robot = robot_named("slider")
     nodes = path_into_limits(robot, np.random.default_rng(1225995533), 0.05)
     assert _stands_still(nodes)
